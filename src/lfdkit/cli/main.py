@@ -1,0 +1,215 @@
+"""The ``lfdkit`` command.
+
+Sub-commands are thin: they parse arguments, load data through
+:func:`lfdkit.datasets.load_dataset`, call the library and print where the
+results went.  Fit methods and benchmarks are plug-ins listed below by module
+name (a fixed list in code, never read from input); each module defines
+
+* fit plug-ins (``lfdkit/cli/fit_<method>.py``): ``HELP``, ``add_arguments(parser)``,
+  ``fit(demos, args) -> model``;
+* bench plug-ins (``lfdkit/bench/<name>.py``): ``HELP``, ``add_arguments(parser)``,
+  ``run(args) -> dict`` (the JSON record; the CLI writes it when ``--json`` is given).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import sys
+from pathlib import Path
+
+FIT_PLUGINS: dict[str, str] = {
+    "gmr": "lfdkit.cli.fit_gmr",
+    "seds": "lfdkit.cli.fit_seds",
+    "dmp": "lfdkit.cli.fit_dmp",
+    "cldmp": "lfdkit.cli.fit_cldmp",
+}
+
+BENCH_PLUGINS: dict[str, str] = {
+    "gmm": "lfdkit.bench.gmm",
+    "dtw": "lfdkit.bench.dtw",
+    "lasa": "lfdkit.bench.lasa",
+    "seds-table": "lfdkit.bench.seds_table",
+    "seds-speed": "lfdkit.bench.seds_speed",
+    "dmp-kd": "lfdkit.bench.dmp_kd",
+    "dmp-convergence": "lfdkit.bench.dmp_convergence",
+    "dmp-generalization": "lfdkit.bench.dmp_generalization",
+    "dmp-robustness": "lfdkit.bench.dmp_robustness",
+    "recognition": "lfdkit.bench.recognition",
+    "dmp-speed": "lfdkit.bench.dmp_speed",
+}
+
+
+def _available(plugins: dict[str, str]) -> dict[str, object]:
+    """Import the plug-ins that exist in this installation."""
+    found = {}
+    for name, mod in plugins.items():
+        try:
+            found[name] = importlib.import_module(mod)
+        except ModuleNotFoundError as exc:
+            if exc.name is None or not exc.name.startswith(mod.rsplit(".", 1)[0]):
+                raise
+    return found
+
+
+def _data_help() -> str:
+    return "DATA: lasa:NAME, dsopt:PATH (a ds-opt .mat file), or a path to a CSV/NPZ recording"
+
+
+def _add_demo_selection(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--demos", default=None, help="1-based demo indices to use, e.g. 1,2,3,4 (default: all)")
+    p.add_argument("--subsample", type=int, default=1, help="keep every N-th sample (default 1)")
+
+
+def load_demos(spec: str, demos: str | None = None, subsample: int = 1):
+    """Load DATA and apply ``--demos`` / ``--subsample`` (shared by every sub-command)."""
+    from lfdkit.datasets import load_dataset
+
+    ds = load_dataset(spec)
+    if demos:
+        try:
+            idx = [int(s) - 1 for s in demos.split(",") if s.strip()]
+        except ValueError:
+            raise ValueError(f"--demos must be comma-separated 1-based integers, got {demos!r}") from None
+        if any(i < 0 or i >= len(ds) for i in idx):
+            raise ValueError(f"--demos indices must be in 1..{len(ds)} for {spec}, got {demos!r}")
+        ds = ds.select(idx)
+    if subsample != 1:
+        ds = ds.subsample(subsample)
+    return ds
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="lfdkit",
+        description="Teach robots motion skills from demonstrations: SEDS, DMPs, TP-GMM, GMR.",
+        epilog=_data_help(),
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+
+    p = sub.add_parser("datasets", help="list the datasets lfdkit can load")
+    p.set_defaults(func=cmd_datasets)
+
+    p = sub.add_parser("show", help="plot a dataset's demonstrations", epilog=_data_help())
+    p.add_argument("data", metavar="DATA")
+    p.add_argument("--plot", required=True, metavar="FILE", help="PNG file to write")
+    _add_demo_selection(p)
+    p.set_defaults(func=cmd_show)
+
+    p = sub.add_parser("fit", help="learn a model from demonstrations")
+    fsub = p.add_subparsers(dest="method", metavar="METHOD")
+    fsub.required = True
+    for name, mod in _available(FIT_PLUGINS).items():
+        fp = fsub.add_parser(name, help=mod.HELP, description=mod.HELP, epilog=_data_help())
+        fp.add_argument("data", metavar="DATA")
+        fp.add_argument("--out", required=True, metavar="MODEL", help="model file to write (.npz)")
+        fp.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+        _add_demo_selection(fp)
+        mod.add_arguments(fp)
+        fp.set_defaults(func=cmd_fit, plugin=mod)
+
+    p = sub.add_parser("rollout", help="roll a saved model out and plot it")
+    p.add_argument("model", metavar="MODEL")
+    p.add_argument("--data", default=None, help="DATA whose demo starts seed the rollouts (default: the training data)")
+    p.add_argument("--plot", default=None, metavar="FILE", help="PNG file to write")
+    p.add_argument("--dt", type=float, default=None, help="integration step (default: the data's sampling period)")
+    p.add_argument("--steps", type=int, default=None, help="maximum number of steps")
+    p.set_defaults(func=cmd_rollout)
+
+    p = sub.add_parser("demo", help="run the main demo on the embedded LASA data")
+    p.add_argument("--out", default="demo-output", help="output folder (default demo-output)")
+    p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser("bench", help="run a benchmark (see 'lfdkit bench all')")
+    bsub = p.add_subparsers(dest="bench", metavar="BENCH")
+    bsub.required = True
+    benches = _available(BENCH_PLUGINS)
+    for name, mod in benches.items():
+        bp = bsub.add_parser(name, help=mod.HELP, description=mod.HELP)
+        bp.add_argument("--json", default=None, metavar="FILE", help="write the figures as JSON")
+        mod.add_arguments(bp)
+        bp.set_defaults(func=cmd_bench, plugin=mod)
+    bp = bsub.add_parser("all", help="run every benchmark with its defaults, JSON into --out")
+    bp.add_argument("--out", default="bench-output")
+    bp.add_argument("--skip", default="", help="comma-separated benchmark names to skip")
+    bp.set_defaults(func=cmd_bench_all, benches=benches)
+    return parser
+
+
+def cmd_datasets(args: argparse.Namespace) -> int:
+    from lfdkit.datasets import list_datasets
+
+    for line in list_datasets():
+        print(line)
+    return 0
+
+
+def cmd_show(args: argparse.Namespace) -> int:
+    from lfdkit.viz import plot_demos, save_figure
+
+    ds = load_demos(args.data, args.demos, args.subsample)
+    fig = plot_demos(ds)
+    path = save_figure(fig, args.plot)
+    print(f"{len(ds)} demonstrations of {ds.name} ({ds.n_dims}-D, {ds.n_samples} samples) -> {path}")
+    return 0
+
+
+def cmd_fit(args: argparse.Namespace) -> int:
+    ds = load_demos(args.data, args.demos, args.subsample)
+    model = args.plugin.fit(ds, args)
+    model.training_data_ = {"data": args.data, "demos": args.demos, "subsample": args.subsample}
+    path = model.save(args.out)
+    print(f"fitted {type(model).__name__} on {len(ds)} demos of {ds.name} -> {path}")
+    return 0
+
+
+def cmd_rollout(args: argparse.Namespace) -> int:
+    from lfdkit.cli.rollout import rollout_command
+
+    return rollout_command(args)
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from lfdkit.cli.demo import run_demo
+
+    return run_demo(Path(args.out))
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    record = args.plugin.run(args)
+    if args.json:
+        path = Path(args.json)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(record, indent=2, default=float))
+        print(f"wrote {path}")
+    return 0
+
+
+def cmd_bench_all(args: argparse.Namespace) -> int:
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    skip = {s for s in args.skip.split(",") if s}
+    parser = build_parser()
+    for name in args.benches:
+        if name in skip:
+            continue
+        print(f"=== lfdkit bench {name} ===", flush=True)
+        bargs = parser.parse_args(["bench", name, "--json", str(out / f"{name}.json")])
+        cmd_bench(bargs)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except (ValueError, FileNotFoundError) as exc:
+        print(f"lfdkit {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
