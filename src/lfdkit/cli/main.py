@@ -116,6 +116,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", default=None, metavar="FILE", help="PNG file to write")
     p.add_argument("--dt", type=float, default=None, help="integration step (default: the data's sampling period)")
     p.add_argument("--steps", type=int, default=None, help="maximum number of steps")
+    p.add_argument("--frames", default=None, metavar="SPEC", help="task frames for a TP-GMM reproduction")
+    p.add_argument(
+        "--controller",
+        default="lqr-finite",
+        choices=["lqr-finite", "lqr-infinite", "pd"],
+        help="tracking controller for a TP-GMM reproduction (default lqr-finite)",
+    )
     p.set_defaults(func=cmd_rollout)
 
     p = sub.add_parser("demo", help="run the main demo on the embedded LASA data")

@@ -3,12 +3,13 @@
 A model file is a single ``.npz`` archive (``np.savez``) holding
 
 * ``__meta__``: a UTF-8 JSON document ``{"format": "lfdkit-model", "version": 1,
-  "class": NAME, "params": {...}, "arrays": [names], "checksum": SHA256}``;
+  "class": NAME, "params": {...}, "arrays": [names], "checksum": SHA256,
+  "training_data": {"data": DATA, "demos": ..., "subsample": ...} or null}``;
 * one entry per array named in ``arrays``.
 
 Loading looks ``NAME`` up in :data:`MODEL_REGISTRY` (filled by the
 :func:`register_model` decorator when lfdkit's modules are imported), checks the
-SHA-256 of the arrays against the stored checksum, and calls
+SHA-256 of the arrays and header against the stored checksum, and calls
 ``cls.from_dict(params, arrays)``.  It never unpickles (``allow_pickle=False``)
 and never imports a module named in the file.
 
@@ -60,8 +61,10 @@ def register_model(name: str):
     return deco
 
 
-def _checksum(arrays: dict[str, np.ndarray]) -> str:
+def _checksum(arrays: dict[str, np.ndarray], header: dict) -> str:
+    """SHA-256 over the arrays and the JSON header (class, params, training data)."""
     h = hashlib.sha256()
+    h.update(json.dumps(header, sort_keys=True).encode("utf-8"))
     for key in sorted(arrays):
         a = np.ascontiguousarray(arrays[key])
         h.update(key.encode())
@@ -83,13 +86,17 @@ def save_model(model: Any, path: str | Path) -> Path:
             raise ValueError(f"array {k!r} of {name} has dtype object; only numeric arrays can be saved")
         if k == "__meta__":
             raise ValueError("array name '__meta__' is reserved")
+    header = {"class": name, "params": params, "training_data": getattr(model, "training_data_", None)}
+    try:
+        json.dumps(header)
+    except TypeError as exc:
+        raise ValueError(f"parameters of {name} are not JSON-serialisable: {exc}") from None
     meta = {
         "format": FORMAT_NAME,
         "version": FORMAT_VERSION,
-        "class": name,
-        "params": params,
+        **header,
         "arrays": sorted(arrays),
-        "checksum": _checksum(arrays),
+        "checksum": _checksum(arrays, header),
     }
     path = Path(path)
     if path.suffix != ".npz":
@@ -139,7 +146,8 @@ def load_model(path: str | Path) -> Any:
         raise ModelFileError(
             f"{path}: format version {meta.get('version')!r} is not supported (this lfdkit reads {FORMAT_VERSION})"
         )
-    if meta.get("checksum") != _checksum(arrays):
+    header = {k: meta.get(k) for k in ("class", "params", "training_data")}
+    if meta.get("checksum") != _checksum(arrays, header):
         raise ModelFileError(f"{path}: checksum mismatch, the file was modified or damaged")
     name = meta.get("class")
     cls = MODEL_REGISTRY.get(name) if isinstance(name, str) else None
@@ -149,9 +157,13 @@ def load_model(path: str | Path) -> Any:
     if not isinstance(params, dict):
         raise ModelFileError(f"{path}: metadata 'params' must be a JSON object")
     try:
-        return cls.from_dict(params, arrays)
+        model = cls.from_dict(params, arrays)
     except (KeyError, ValueError, TypeError, IndexError) as exc:
         raise ModelFileError(f"{path}: could not rebuild {name} ({type(exc).__name__}: {exc})") from None
+    training = meta.get("training_data")
+    if isinstance(training, dict):
+        model.training_data_ = training
+    return model
 
 
 def _import_model_modules() -> None:

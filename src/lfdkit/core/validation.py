@@ -21,6 +21,7 @@ __all__ = [
     "check_rng",
     "NotFittedError",
     "check_is_fitted",
+    "ConvergenceWarning",
 ]
 
 QUATERNION_TOLERANCE = 1e-6
@@ -106,8 +107,8 @@ def check_time(t: Any, name: str = "t", n_samples: int | None = None) -> np.ndar
     if np.any(steps <= 0):
         i = int(np.argmax(steps <= 0))
         raise ValueError(
-            f"{name} must be strictly increasing, got {name}[{i}]={t[i]!r} followed by "
-            f"{name}[{i + 1}]={t[i + 1]!r}"
+            f"{name} must be strictly increasing, got {name}[{i}]={float(t[i])!r} followed by "
+            f"{name}[{i + 1}]={float(t[i + 1])!r}"
         )
     return t
 
@@ -157,3 +158,7 @@ def _shape_str(shape: tuple[int | None, ...] | None) -> str:
     names = iter("nmkpqr")
     parts = [str(s) if s is not None else next(names) for s in shape]
     return "(" + ", ".join(parts) + ("," if len(parts) == 1 else "") + ")"
+
+
+class ConvergenceWarning(UserWarning):
+    """An iterative fit (EM, an optimizer) stopped at its iteration limit before converging."""

@@ -1,0 +1,140 @@
+"""GMR dynamical system: a GMM over (x, xdot) conditioned on x (seed 002 eq. 3).
+
+No stability guarantee: this is the unconstrained baseline that SEDS
+(:mod:`lfdkit.seds`) constrains.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..core.demonstration import DemoSet
+from ..core.policy import FirstOrderDS
+from ..core.serialization import register_model
+from ..core.validation import check_is_fitted
+
+__all__ = ["GMRDS"]
+
+
+@register_model("GMRDS")
+class GMRDS(FirstOrderDS):
+    """Velocity field ``xdot = E[xdot | x]`` of a GMM fitted to (x, xdot) samples.
+
+    Parameters
+    ----------
+    n_components : int or "bic"
+        Number of Gaussians K, or ``"bic"`` to choose K in ``2..max_components`` by BIC.
+    max_components : int
+        Largest K tried with ``"bic"``.
+    reg_covar : float
+        Added to covariance diagonals in EM.
+    n_init : int
+        EM restarts (k-means++ initialisations); the best likelihood is kept.
+    rng : None, int or Generator
+        Randomness of the initialisation.
+
+    Attributes
+    ----------
+    gmm_ : lfdkit.stats.gmm.GMM
+        Joint model of (x, xdot), dimension 2 D.
+    n_dims_ : int
+    attractor_ : ndarray, shape (D,)
+        Mean end point of the training demonstrations.
+    """
+
+    def __init__(
+        self,
+        n_components: int | str = 8,
+        max_components: int = 15,
+        reg_covar: float = 1e-6,
+        n_init: int = 1,
+        rng: Any = None,
+    ) -> None:
+        self.n_components = n_components
+        self.max_components = max_components
+        self.reg_covar = reg_covar
+        self.n_init = n_init
+        self.rng = rng
+
+    def fit(self, demos: DemoSet) -> GMRDS:
+        """Fit on a :class:`DemoSet` carrying velocities (``differentiate`` first if not)."""
+        from ..stats.gmm import GMM, select_n_components_bic
+
+        if not isinstance(demos, DemoSet):
+            raise ValueError(f"demos must be a DemoSet, got {type(demos).__name__}")
+        X = demos.stacked("x")
+        V = demos.stacked("xdot")
+        Z = np.hstack([X, V])
+        rng = np.random.default_rng(self.rng)
+        if self.n_components == "bic":
+            upper = min(int(self.max_components), max(1, Z.shape[0] // (2 * Z.shape[1])))
+            _, gmm, _ = select_n_components_bic(Z, range(1, upper + 1), rng=rng)
+        else:
+            k = self.n_components
+            if not isinstance(k, (int, np.integer)) or k < 1:
+                raise ValueError(f"n_components must be a positive integer or 'bic', got {k!r}")
+            gmm = GMM(int(k), reg_covar=self.reg_covar, n_init=self.n_init, rng=rng).fit(Z)
+        self.gmm_ = gmm
+        self.n_dims_ = demos.n_dims
+        self.attractor_ = demos.attractor()
+        self._prepare()
+        return self
+
+    def _prepare(self) -> None:
+        from ..stats.gmr import precompute_gmr
+
+        d = self.n_dims_
+        self._pre = precompute_gmr(self.gmm_.params_, np.arange(d), np.arange(d, 2 * d))
+
+    def _velocity(self, X: np.ndarray) -> np.ndarray:
+        from ..stats.gmr import gmr_mean_precomputed
+
+        return gmr_mean_precomputed(self._pre, X)
+
+    def velocity_covariance(self, X: Any) -> np.ndarray:
+        """Conditional covariance of the velocity, shape (n, D, D) (seed 002 eq. 3)."""
+        from ..stats.gmr import gmr
+
+        check_is_fitted(self, "n_dims_")
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        d = self.n_dims_
+        return gmr(self.gmm_.params_, X, np.arange(d), np.arange(d, 2 * d))[1]
+
+    # --- serialization -------------------------------------------------------
+    def to_dict(self) -> tuple[dict, dict[str, np.ndarray]]:
+        check_is_fitted(self, "n_dims_")
+        p = self.gmm_.params_
+        params = {
+            "n_components": self.n_components if isinstance(self.n_components, str) else int(self.n_components),
+            "max_components": int(self.max_components),
+            "reg_covar": float(self.reg_covar),
+            "n_init": int(self.n_init),
+            "n_dims": int(self.n_dims_),
+        }
+        arrays = {"priors": p.priors, "means": p.means, "covs": p.covs, "attractor": self.attractor_}
+        return params, arrays
+
+    @classmethod
+    def from_dict(cls, params: dict, arrays: dict[str, np.ndarray]) -> GMRDS:
+        from ..stats.gmm import GMM, GMMParams
+
+        model = cls(
+            n_components=params["n_components"],
+            max_components=params["max_components"],
+            reg_covar=params["reg_covar"],
+            n_init=params["n_init"],
+        )
+        gmm = GMM(int(arrays["priors"].shape[0]), reg_covar=params["reg_covar"])
+        gmm.params_ = GMMParams(arrays["priors"], arrays["means"], arrays["covs"])
+        model.gmm_ = gmm
+        model.n_dims_ = int(params["n_dims"])
+        if gmm.params_.means.shape[1] != 2 * model.n_dims_:
+            raise ValueError(
+                f"GMRDS of dimension {model.n_dims_} needs {2 * model.n_dims_}-D components, "
+                f"got {gmm.params_.means.shape[1]}-D"
+            )
+        model.attractor_ = np.asarray(arrays["attractor"], dtype=float)
+        model._prepare()
+        return model
