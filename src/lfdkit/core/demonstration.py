@@ -15,13 +15,14 @@ arrived.
 from __future__ import annotations
 
 import dataclasses
+import operator
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from .validation import check_array, check_quaternions, check_time
+from .validation import check_array, check_positive, check_quaternions, check_time
 
 __all__ = ["TaskFrame", "Demonstration", "DemoSet"]
 
@@ -98,6 +99,8 @@ class Demonstration:
         n, d = x.shape
         if n < 2:
             raise ValueError(f"a demonstration needs at least 2 samples, got {n}")
+        if d < 1:
+            raise ValueError(f"x must have at least one dimension (shape (N, D) with D >= 1), got shape {x.shape}")
         t = check_time(self.t, "t", n_samples=n)
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "x", x)
@@ -115,6 +118,8 @@ class Demonstration:
             if q.shape[0] != n:
                 raise ValueError(f"q must have shape ({n}, 4) (one quaternion per sample), got {q.shape}")
             object.__setattr__(self, "q", q)
+        if isinstance(self.frames, TaskFrame) or not isinstance(self.frames, Iterable):
+            raise ValueError(f"frames must be a sequence of TaskFrame objects, got {type(self.frames).__name__}")
         frames = tuple(self.frames)
         for f in frames:
             if not isinstance(f, TaskFrame):
@@ -182,6 +187,8 @@ class DemoSet:
     meta: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        if isinstance(self.demos, Demonstration) or not isinstance(self.demos, Iterable):
+            raise ValueError(f"demos must be a sequence of Demonstration objects, got {type(self.demos).__name__}")
         demos = tuple(self.demos)
         if len(demos) == 0:
             raise ValueError("a DemoSet needs at least one demonstration, got 0")
@@ -195,8 +202,8 @@ class DemoSet:
         if self.dt is None:
             steps = np.concatenate([np.diff(d.t) for d in demos])
             object.__setattr__(self, "dt", float(np.median(steps)))
-        elif not (np.isfinite(self.dt) and self.dt > 0):
-            raise ValueError(f"dt must be finite and > 0, got {self.dt!r}")
+        else:
+            object.__setattr__(self, "dt", check_positive(self.dt, "dt"))
 
     # --- sequence protocol -------------------------------------------------
     def __len__(self) -> int:
@@ -234,16 +241,23 @@ class DemoSet:
 
     def select(self, indices: Iterable[int]) -> DemoSet:
         """Keep the demonstrations at 0-based ``indices`` (in that order)."""
-        idx = [int(i) for i in indices]
         n = len(self.demos)
+        given = list(indices) if isinstance(indices, Iterable) and not isinstance(indices, str) else indices
+        if not isinstance(given, list) or any(isinstance(i, (bool, np.bool_)) for i in given):
+            raise ValueError(f"demo indices must be a sequence of integers in 0..{n - 1}, got {given!r}")
+        try:
+            idx = [operator.index(i) for i in given]
+        except TypeError:
+            raise ValueError(f"demo indices must be integers in 0..{n - 1}, got {given!r}") from None
         bad = [i for i in idx if not -n <= i < n]
         if bad or not idx:
-            raise ValueError(f"demo indices must be in 0..{n - 1} and not empty, got {list(indices)}")
+            raise ValueError(f"demo indices must be in 0..{n - 1} and not empty, got {given!r}")
         return self.replace(demos=tuple(self.demos[i] for i in idx))
 
     def subsample(self, step: int) -> DemoSet:
         """Keep every ``step``-th sample of every demonstration (the first sample included)."""
-        if int(step) != step or step < 1:
+        is_number = isinstance(step, (int, float, np.integer, np.floating)) and not isinstance(step, bool)
+        if not is_number or not np.isfinite(step) or int(step) != step or step < 1:
             raise ValueError(f"subsample step must be an integer >= 1, got {step!r}")
         out = self.map(lambda d: d.take(slice(None, None, int(step))))
         return out.replace(dt=self.dt * int(step))
@@ -251,6 +265,8 @@ class DemoSet:
     # --- stacked views ---------------------------------------------------------
     def stacked(self, field_name: str = "x") -> np.ndarray:
         """Concatenate one field over demonstrations, shape (sum N_i, D)."""
+        if field_name not in ("t", "x", "xdot", "xddot", "q"):
+            raise ValueError(f"field_name must be one of 't', 'x', 'xdot', 'xddot', 'q', got {field_name!r}")
         arrays = [getattr(d, field_name) for d in self.demos]
         if any(a is None for a in arrays):
             raise ValueError(
@@ -278,9 +294,20 @@ class DemoSet:
         units: str = "",
     ) -> DemoSet:
         """Build a set from position arrays sampled every ``dt`` seconds."""
+        dt = check_positive(dt, "dt")
+        if isinstance(positions, np.ndarray) and positions.ndim == 2:
+            raise ValueError(
+                f"positions must be a sequence of (N, D) arrays (one per demonstration), got one 2-D array of shape "
+                f"{positions.shape}; wrap a single demonstration in a list"
+            )
+        positions = list(positions)
+        if velocities is not None and len(velocities) != len(positions):
+            raise ValueError(
+                f"velocities must hold one array per demonstration ({len(positions)}), got {len(velocities)}"
+            )
         demos = []
         for i, x in enumerate(positions):
-            x = np.asarray(x, dtype=float)
+            x = check_array(x, f"positions[{i}]", min_rows=2)
             t = np.arange(x.shape[0]) * float(dt)
             v = None if velocities is None else velocities[i]
             demos.append(Demonstration(t=t, x=x, xdot=v))

@@ -123,7 +123,10 @@ def load_model(path: str | Path) -> Any:
     if not path.exists():
         raise ModelFileError(f"model file {str(path)!r} does not exist")
     try:
-        with np.load(path, allow_pickle=False) as npz:
+        loaded = np.load(path, allow_pickle=False)
+        if not isinstance(loaded, np.lib.npyio.NpzFile):  # a bare .npy array, not an archive
+            raise ModelFileError(f"{path} is not an lfdkit model file (a single .npy array, not an .npz archive)")
+        with loaded as npz:
             if "__meta__" not in npz.files:
                 raise ModelFileError(f"{path} is not an lfdkit model file (no '__meta__' entry)")
             meta = json.loads(npz["__meta__"].tobytes().decode("utf-8"))

@@ -62,13 +62,19 @@ def check_array(
     array : ndarray of float64
     """
     try:
+        is_complex = np.iscomplexobj(x)
+    except (TypeError, ValueError):
+        is_complex = False
+    if is_complex:  # np.asarray(..., float64) would silently drop the imaginary part
+        raise ValueError(f"{name} must be real, got complex values")
+    try:
         arr = np.asarray(x, dtype=np.float64)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{name} must be a numeric array, got {type(x).__name__}: {exc}") from None
     if shape is not None:
         ndim = len(shape)
     if ndim is not None and arr.ndim != ndim:
-        want = _shape_str(shape) if shape is not None else f"{ndim} dimensions"
+        want = _shape_str(shape if shape is not None else (None,) * ndim)
         raise ValueError(f"{name} must have shape {want}, got shape {arr.shape}")
     if shape is not None:
         for axis, (want, got) in enumerate(zip(shape, arr.shape)):
@@ -121,7 +127,7 @@ def check_quaternions(q: Any, name: str = "q", tol: float = QUATERNION_TOLERANCE
     if bad.any():
         i = int(np.argmax(bad))
         raise ValueError(
-            f"{name} must hold unit quaternions (|q| = 1 within {tol:g}), got |{name}[{i}]| = {norms[i]:.6g}"
+            f"{name} must hold unit quaternions (|q| = 1 within {tol:g}), got |{name}[{i}]| = {norms[i]:.9g}"
             f" ({int(bad.sum())} of {len(q)} rows are not unit)"
         )
     return q
