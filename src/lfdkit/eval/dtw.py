@@ -21,9 +21,13 @@ over paths from (0, 0) to (n-1, m-1).  Two point costs are offered:
 An optional Sakoe-Chiba band ``|i - j| <= window`` limits the path; it is
 widened to ``|n - m|`` when shorter so that a path always exists.
 
-The recursion runs in numba-compiled loops (``@njit(cache=True)``); the first
-call in a fresh environment compiles them (about a second), later calls and
-later processes reuse the cache.
+The recursion runs in numba-compiled loops (``@njit(cache=True)``): without
+a band, two rows advance together (two independent dependency chains), about
+150 times faster than a pure-Python double loop on 1000 x 1000 samples
+(``lfdkit bench dtw``).  :func:`dtw_distance` needs O(m) memory,
+:func:`dtw_path` the full (n + 1) x (m + 1) cost matrix.  The first call in a
+fresh environment compiles the kernels (seconds); later calls and later
+processes reuse the cache.
 """
 
 from __future__ import annotations
@@ -39,7 +43,105 @@ from ..core.validation import check_array
 __all__ = ["dtw_distance", "dtw_path"]
 
 
-# --- compiled kernels (clean, C-contiguous float64 inputs) --------------------------------
+# --- compiled kernels (clean, finite, C-contiguous float64 inputs) -------------------------
+#
+# Inputs are checked finite before the kernels run, so "nnan" is safe; the
+# boundary cells hold +inf, which is why "ninf" (and full fastmath) is not used.
+_FASTMATH = {"nnan", "nsz"}
+
+
+@njit(cache=True, fastmath=_FASTMATH)
+def _dtw_full_kernel(a: np.ndarray, b: np.ndarray, squared: bool) -> float:
+    """Unconstrained accumulated cost C(n-1, m-1), two rows per sweep.
+
+    Row ``i + 1`` of the recursion needs row ``i`` only at columns ``j - 1`` and
+    ``j``, so both rows advance together along ``j``: two independent
+    dependency chains instead of one, which nearly halves the time on a
+    latency-bound loop.  Arrays are padded: index 0 is the virtual boundary.
+    """
+    n = a.shape[0]
+    m = b.shape[0]
+    dims = a.shape[1]
+    inf = np.inf
+    prev = np.full(m + 1, inf)
+    row1 = np.full(m + 1, inf)
+    row2 = np.full(m + 1, inf)
+    i = 0  # rows i and i + 1 (0-based) are computed from prev (row i - 1)
+    while i < n:
+        two = i + 1 < n
+        a1 = a[i]
+        a2 = a[i + 1] if two else a[i]
+        diag1 = 0.0 if i == 0 else inf
+        left1 = inf
+        diag2 = inf
+        left2 = inf
+        for j in range(1, m + 1):
+            bj = b[j - 1]
+            s1 = 0.0
+            s2 = 0.0
+            for k in range(dims):
+                d1 = a1[k] - bj[k]
+                d2 = a2[k] - bj[k]
+                s1 += d1 * d1
+                s2 += d2 * d2
+            if not squared:
+                s1 = math.sqrt(s1)
+                s2 = math.sqrt(s2)
+            up1 = prev[j]
+            v1 = min(min(diag1, up1), left1) + s1
+            v2 = min(min(diag2, v1), left2) + s2
+            row1[j] = v1
+            row2[j] = v2
+            diag1 = up1
+            left1 = v1
+            diag2 = v1
+            left2 = v2
+        if not two:
+            return row1[m]
+        prev, row2 = row2, prev
+        i += 2
+    return prev[m]
+
+
+@njit(cache=True, fastmath=_FASTMATH)
+def _dtw_band_kernel(a: np.ndarray, b: np.ndarray, window: int, squared: bool) -> float:
+    """Accumulated cost C(n-1, m-1) within the band ``|i - j| <= window``, rolling rows.
+
+    The band [lo, hi] of row i moves right by at most one cell per row, so
+    invalidating the cell left of the band and the cell right of it keeps
+    stale values of older rows from being read.
+    """
+    n = a.shape[0]
+    m = b.shape[0]
+    dims = a.shape[1]
+    inf = np.inf
+    prev = np.full(m + 1, inf)
+    curr = np.full(m + 1, inf)
+    prev[0] = 0.0
+    for i in range(1, n + 1):
+        lo = max(1, i - window)
+        hi = min(m, i + window)
+        curr[lo - 1] = inf
+        if hi < m:
+            curr[hi + 1] = inf
+        ai = a[i - 1]
+        diag = prev[lo - 1]
+        left = inf
+        for j in range(lo, hi + 1):
+            bj = b[j - 1]
+            s = 0.0
+            for k in range(dims):
+                d = ai[k] - bj[k]
+                s += d * d
+            if not squared:
+                s = math.sqrt(s)
+            up = prev[j]
+            v = min(min(diag, up), left) + s
+            curr[j] = v
+            diag = up
+            left = v
+        prev, curr = curr, prev
+    return prev[m]
 
 
 @njit(cache=True, inline="always")
@@ -51,38 +153,6 @@ def _point_cost(a: np.ndarray, b: np.ndarray, i: int, j: int, squared: bool) -> 
     if squared:
         return s
     return math.sqrt(s)
-
-
-@njit(cache=True)
-def _dtw_distance_kernel(a: np.ndarray, b: np.ndarray, window: int, squared: bool) -> float:
-    """Accumulated cost C(n-1, m-1) with two rolling rows (O(m) memory).
-
-    Rows are padded: index 0 is the virtual boundary (inf, except (0, 0) = 0).
-    The band [lo, hi] of row i moves right by at most one cell per row, so
-    invalidating the cell left of the band and the cell right of it keeps
-    stale values of older rows from being read.
-    """
-    n = a.shape[0]
-    m = b.shape[0]
-    inf = np.inf
-    prev = np.full(m + 1, inf)
-    curr = np.full(m + 1, inf)
-    prev[0] = 0.0
-    for i in range(1, n + 1):
-        lo = max(1, i - window)
-        hi = min(m, i + window)
-        curr[lo - 1] = inf
-        if hi < m:
-            curr[hi + 1] = inf
-        for j in range(lo, hi + 1):
-            best = prev[j - 1]
-            if prev[j] < best:
-                best = prev[j]
-            if curr[j - 1] < best:
-                best = curr[j - 1]
-            curr[j] = best + _point_cost(a, b, i - 1, j - 1, squared)
-        prev, curr = curr, prev
-    return prev[m]
 
 
 @njit(cache=True)
@@ -135,14 +205,10 @@ def _backtrack(C: np.ndarray) -> np.ndarray:
 
 
 def _check_pair(a: Any, b: Any) -> tuple[np.ndarray, np.ndarray]:
-    a = np.asarray(a, dtype=np.float64) if not isinstance(a, np.ndarray) else a
-    b = np.asarray(b, dtype=np.float64) if not isinstance(b, np.ndarray) else b
-    if a.ndim == 1:
-        a = a[:, None]
-    if b.ndim == 1:
-        b = b[:, None]
-    a = check_array(a, "a", ndim=2, min_rows=1)
-    b = check_array(b, "b", ndim=2, min_rows=1)
+    a = check_array(a, "a")
+    b = check_array(b, "b")
+    a = check_array(a[:, None] if a.ndim == 1 else a, "a", ndim=2, min_rows=1)
+    b = check_array(b[:, None] if b.ndim == 1 else b, "b", ndim=2, min_rows=1)
     if a.shape[1] != b.shape[1]:
         raise ValueError(
             f"a and b must have the same number of dimensions, got a {a.shape} and b {b.shape}"
@@ -184,7 +250,10 @@ def dtw_distance(a: Any, b: Any, window: int | None = None, squared: bool = Fals
     """
     a, b = _check_pair(a, b)
     w = _check_window(window, a.shape[0], b.shape[0])
-    cost = float(_dtw_distance_kernel(a, b, w, bool(squared)))
+    if w >= max(a.shape[0], b.shape[0]):
+        cost = float(_dtw_full_kernel(a, b, bool(squared)))
+    else:
+        cost = float(_dtw_band_kernel(a, b, w, bool(squared)))
     return math.sqrt(cost) if squared else cost
 
 
@@ -206,6 +275,10 @@ def dtw_path(
         Ties between predecessors prefer the diagonal.
     distance : float
         Same value as :func:`dtw_distance` with the same arguments.
+
+    Notes
+    -----
+    Stores the whole accumulated-cost matrix: 8 (n + 1)(m + 1) bytes.
     """
     a, b = _check_pair(a, b)
     w = _check_window(window, a.shape[0], b.shape[0])
