@@ -52,10 +52,13 @@ class FirstOrderDS:
         """Integrate the system from ``x0`` (shape (D,) or (n_starts, D)).
 
         Keyword arguments are those of :func:`lfdkit.core.rollout.rollout`
-        (``method``, ``stop``, ``perturbations``...).  Returns its
+        (``method``, ``stop``, ``perturbations``...); ``goal`` defaults to the
+        model's attractor, so a ``MoveGoal`` perturbation translates the
+        attractor of the learned system.  Returns its
         :class:`~lfdkit.core.rollout.RolloutResult`.
         """
         from .rollout import rollout
 
         check_is_fitted(self, "n_dims_")
+        kwargs.setdefault("goal", self.attractor_)
         return rollout(lambda x, t: self._velocity(x), x0, dt=dt, n_steps=n_steps, order=1, **kwargs)
