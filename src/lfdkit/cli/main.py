@@ -24,6 +24,7 @@ FIT_PLUGINS: dict[str, str] = {
     "seds": "lfdkit.cli.fit_seds",
     "dmp": "lfdkit.cli.fit_dmp",
     "cldmp": "lfdkit.cli.fit_cldmp",
+    "tpgmm": "lfdkit.cli.fit_tpgmm",
 }
 
 BENCH_PLUGINS: dict[str, str] = {
@@ -38,6 +39,9 @@ BENCH_PLUGINS: dict[str, str] = {
     "dmp-robustness": "lfdkit.bench.dmp_robustness",
     "recognition": "lfdkit.bench.recognition",
     "dmp-speed": "lfdkit.bench.dmp_speed",
+    "tpgmm-mic": "lfdkit.bench.tpgmm_mic",
+    "tpgmm-speed": "lfdkit.bench.tpgmm_speed",
+    "walk": "lfdkit.bench.walk",
 }
 
 

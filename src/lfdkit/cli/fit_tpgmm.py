@@ -1,0 +1,68 @@
+"""``lfdkit fit tpgmm DATA --frames SPEC``: task-parameterized GMM over task frames (seed 002)."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..core.demonstration import DemoSet
+
+HELP = "task-parameterized GMM over task frames (time-driven GMR reproduction, minimal intervention control)"
+
+FRAMES_HELP = (
+    "task frames: 'start-end' (default; a frame at each demo's start oriented along its initial direction, "
+    "and one at its end), 'demo' (the frames stored with the demonstrations), or 'npz:PATH' with arrays "
+    "A (M, P, d, d) and b (M, P, d), one fixed frame set per demonstration in the data's coordinates"
+)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--frames", default="start-end", metavar="SPEC", help=FRAMES_HELP)
+    p.add_argument("--components", default="3", help="number of components K, or 'bic' (default 3)")
+    p.add_argument("--max-components", type=int, default=8, help="largest K tried with 'bic' (default 8)")
+    p.add_argument("--samples", type=int, default=100, help="resample each demo to this many points (default 100)")
+    p.add_argument("--reg", type=float, default=1e-4, help="relative covariance regularisation (default 1e-4)")
+
+
+def frames_for(demos: DemoSet, spec: str, n_samples: int) -> DemoSet:
+    """Attach task frames to (resampled) demonstrations according to ``spec``."""
+    import numpy as np
+
+    from ..core.demonstration import Demonstration, TaskFrame
+    from ..tpgmm.tasks import lasa_frame_task
+
+    if spec == "start-end":
+        if demos.n_dims != 2:
+            raise ValueError(f"--frames start-end needs 2-D demonstrations, got {demos.n_dims}-D; use npz:PATH")
+        return lasa_frame_task(demos=demos, n_samples=n_samples).demos
+    if spec == "demo":
+        return demos
+    if spec.startswith("npz:"):
+        with np.load(spec[4:], allow_pickle=False) as f:
+            A, b = np.asarray(f["A"], dtype=float), np.asarray(f["b"], dtype=float)
+        m, d = len(demos), demos.n_dims
+        if A.ndim != 4 or A.shape[0] != m or A.shape[2:] != (d, d) or b.shape != A.shape[:3]:
+            raise ValueError(f"{spec}: A must have shape ({m}, P, {d}, {d}) and b ({m}, P, {d}), got {A.shape}, {b.shape}")
+        lengths = {dm.n_samples for dm in demos}
+        if len(lengths) != 1:
+            raise ValueError(f"demonstrations have different lengths {sorted(lengths)}; align them first")
+        return demos.replace(demos=tuple(
+            Demonstration(t=dm.t, x=dm.x, frames=tuple(TaskFrame(A[i, j], b[i, j], f"frame{j + 1}") for j in range(A.shape[1])))
+            for i, dm in enumerate(demos)
+        ))
+    raise ValueError(f"--frames must be 'start-end', 'demo' or 'npz:PATH', got {spec!r}")
+
+
+def fit(demos: DemoSet, args: argparse.Namespace):
+    from ..tpgmm import TPGMM
+
+    if args.components == "bic":
+        k, cands = "bic", tuple(range(1, int(args.max_components) + 1))
+    else:
+        try:
+            k, cands = int(args.components), (1, 2, 3, 4, 5, 6)
+        except ValueError:
+            raise ValueError(f"--components must be an integer or 'bic', got {args.components!r}") from None
+    framed = frames_for(demos, args.frames, int(args.samples))
+    model = TPGMM(k, candidates=cands, reg_covar=args.reg, rng=args.seed).fit(framed)
+    model.frames_spec_ = args.frames
+    return model

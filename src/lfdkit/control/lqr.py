@@ -1,0 +1,514 @@
+"""Linear quadratic regulators for minimal intervention control (seed 002 §II-C, eqs. 4-6).
+
+The controlled system is a double integrator per dimension, state
+``s = [x, xdot]`` (2d), command ``u = xddot`` (d); with step ``dt`` and a
+zero-order hold it is exactly
+
+    s_{n+1} = A s_n + B u_n,   A = [[I, dt I], [0, I]],   B = [[dt^2/2 I], [dt I]].
+
+Tracking a reference ``x_hat_n`` with the cost of eq. (5),
+``sum_n (x_hat_n - x_n)^T Q_n (x_hat_n - x_n) + u_n^T R u_n``, is solved on the
+error state ``e = s - [x_hat; 0]``; the feedback ``u = -K e`` with
+``K = [K^P, K^V]`` is the spring-damper law of eq. (4),
+``u = K^P (x_hat - x) - K^V xdot``.
+
+* :func:`finite_horizon_lqr`: backward Riccati recursion with time-varying
+  ``Q_n`` and a final value (zero final feedback by default), eq. (5);
+* :func:`infinite_horizon_gain`: the stationary gain of the current ``Q_n``
+  from the algebraic Riccati equation (discrete via scipy's
+  ``solve_discrete_are``, or continuous in closed form), eq. (6);
+* :func:`pd_gains`: the constant-gain baseline of §III (``K^P = 100 I``,
+  damping ratio ``1/sqrt(2)``).
+
+Conventions of the finite-horizon problem: ``T`` steps, states ``s_0..s_T``,
+commands ``u_0..u_{T-1}``, cost
+``sum_{n<T} s_n^T Q_n s_n + u_n^T R u_n + s_T^T P_T s_T`` whose optimum from
+step ``n`` is ``s_n^T P_n s_n``.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.linalg
+
+from ..core.validation import check_array, check_positive
+
+__all__ = [
+    "double_integrator",
+    "check_weight_matrix",
+    "precision_from_covariance",
+    "position_cost",
+    "LQRSolution",
+    "finite_horizon_lqr",
+    "infinite_horizon_gain",
+    "infinite_horizon_gains",
+    "double_integrator_care_gain",
+    "double_integrator_dare_gain",
+    "pd_gains",
+    "split_gains",
+    "tracking_gains",
+    "TrackingResult",
+    "simulate_tracking",
+    "quadratic_cost",
+]
+
+
+def double_integrator(n_dims: int, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretisation of ``xddot = u`` in ``n_dims`` dimensions.
+
+    Returns
+    -------
+    A : ndarray, shape (2d, 2d)
+    B : ndarray, shape (2d, d)
+    """
+    d = int(n_dims)
+    if d < 1:
+        raise ValueError(f"n_dims must be >= 1, got {n_dims!r}")
+    dt = check_positive(dt, "dt")
+    eye = np.eye(d)
+    A = np.block([[eye, dt * eye], [np.zeros((d, d)), eye]])
+    B = np.vstack([0.5 * dt * dt * eye, dt * eye])
+    return A, B
+
+
+def check_weight_matrix(M: Any, n: int, name: str = "R", strict: bool = True) -> np.ndarray:
+    """Check a weight matrix is ``(n, n)``, symmetric and positive (semi-)definite.
+
+    A scalar is read as ``M I``.  Raises ``ValueError`` otherwise.
+    """
+    arr = np.asarray(M, dtype=float)
+    if arr.ndim == 0:
+        arr = float(arr) * np.eye(n)
+    arr = check_array(arr, name, shape=(n, n))
+    if not np.allclose(arr, arr.T, rtol=1e-8, atol=1e-12 * max(1.0, np.abs(arr).max())):
+        raise ValueError(f"{name} must be symmetric")
+    w = np.linalg.eigvalsh(0.5 * (arr + arr.T))
+    if (w[0] <= 0) if strict else (w[0] < -1e-12 * max(1.0, abs(w[-1]))):
+        kind = "positive definite" if strict else "positive semi-definite"
+        raise ValueError(f"{name} must be {kind}, got smallest eigenvalue {w[0]:.3g}")
+    return 0.5 * (arr + arr.T)
+
+
+def precision_from_covariance(cov: Any, max_condition: float = 1e8, name: str = "covariance") -> np.ndarray:
+    """``Q_n = Sigma_hat_n^-1`` (eq. 5), regularising near-singular covariances with a warning.
+
+    Eigenvalues below ``lambda_max / max_condition`` are raised to that floor
+    before inverting (through the eigendecomposition), so ``Q`` stays finite.
+
+    Parameters
+    ----------
+    cov : array_like, shape (T, d, d) or (d, d)
+    max_condition : float
+
+    Returns
+    -------
+    Q : ndarray, same shape as ``cov``
+    """
+    cov = check_array(cov, name)
+    if cov.ndim not in (2, 3) or cov.shape[-1] != cov.shape[-2]:
+        raise ValueError(f"{name} must have shape (T, d, d) or (d, d), got {cov.shape}")
+    max_condition = check_positive(max_condition, "max_condition")
+    w, v = np.linalg.eigh(0.5 * (cov + np.swapaxes(cov, -1, -2)))
+    floor = np.maximum(w[..., -1:], np.finfo(float).tiny) / max_condition
+    low = w < floor
+    if low.any():
+        n_bad = int(low.any(axis=-1).sum()) if cov.ndim == 3 else 1
+        warnings.warn(
+            f"{n_bad} {name} matri{'x is' if n_bad == 1 else 'ces are'} singular or badly conditioned; "
+            f"eigenvalues were raised to lambda_max / {max_condition:.0e} before inverting (Q = Sigma^-1)",
+            RuntimeWarning,
+            stacklevel=2,
+        )
+        w = np.maximum(w, floor)
+    Q = (v / w[..., None, :]) @ np.swapaxes(v, -1, -2)
+    return 0.5 * (Q + np.swapaxes(Q, -1, -2))
+
+
+def position_cost(Q_pos: np.ndarray, Q_vel: np.ndarray | float = 0.0) -> np.ndarray:
+    """State weight ``blockdiag(Q_pos, Q_vel)`` for the double-integrator state ``[x, xdot]``.
+
+    Parameters
+    ----------
+    Q_pos : ndarray, shape (..., d, d)
+    Q_vel : ndarray (..., d, d) or float
+
+    Returns
+    -------
+    Q : ndarray, shape (..., 2d, 2d)
+    """
+    Q_pos = np.asarray(Q_pos, dtype=float)
+    d = Q_pos.shape[-1]
+    out = np.zeros(Q_pos.shape[:-2] + (2 * d, 2 * d))
+    out[..., :d, :d] = Q_pos
+    out[..., d:, d:] = Q_vel if np.ndim(Q_vel) else float(Q_vel) * np.eye(d)
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class LQRSolution:
+    """Gains and value matrices of a finite-horizon LQR.
+
+    Attributes
+    ----------
+    K : ndarray, shape (T, m, n)
+        Feedback gains, ``u_n = -K_n s_n``.
+    P : ndarray, shape (T + 1, n, n)
+        Value matrices, ``V_n(s) = s^T P_n s`` (``P[T]`` is the final value).
+    """
+
+    K: np.ndarray
+    P: np.ndarray
+
+
+def finite_horizon_lqr(
+    A: np.ndarray, B: np.ndarray, Q: Any, R: Any, P_final: Any | None = None, check: bool = True
+) -> LQRSolution:
+    """Backward Riccati recursion with time-varying state weights (seed 002 eq. 5).
+
+    ``P_T = P_final``; for ``n = T-1 .. 0``:
+    ``K_n = (R + B^T P_{n+1} B)^-1 B^T P_{n+1} A`` and
+    ``P_n = Q_n + A^T P_{n+1} (A - B K_n)``.  With ``P_final = 0`` (default) the
+    last feedback ``K_{T-1}`` is zero: the robot becomes compliant at the end.
+
+    Parameters
+    ----------
+    A : ndarray, shape (n, n)
+    B : ndarray, shape (n, m)
+    Q : array_like, shape (T, n, n)
+        State weights, symmetric positive semi-definite.
+    R : array_like, shape (m, m) or float
+        Command weight, positive definite.
+    P_final : array_like, shape (n, n), optional
+        Final value matrix (zero by default).
+    check : bool
+        Validate the inputs (skip in inner loops on clean arrays).
+
+    Returns
+    -------
+    LQRSolution
+    """
+    n, m = B.shape
+    if check:
+        A = check_array(A, "A", shape=(n, n))
+        Q = check_array(Q, "Q", shape=(None, n, n))
+        R = check_weight_matrix(R, m, "R")
+        P_final = np.zeros((n, n)) if P_final is None else check_weight_matrix(P_final, n, "P_final", strict=False)
+    elif P_final is None:
+        P_final = np.zeros((n, n))
+    T = Q.shape[0]
+    K = np.empty((T, m, n))
+    P = np.empty((T + 1, n, n))
+    P[T] = P_final
+    At = A.T
+    Bt = B.T
+    for k in range(T - 1, -1, -1):
+        Pn = P[k + 1]
+        PB = Pn @ B
+        PA = Pn @ A
+        S = R + Bt @ PB
+        Kk = np.linalg.solve(S, Bt @ PA)
+        K[k] = Kk
+        Pk = Q[k] + At @ (PA - PB @ Kk)
+        P[k] = 0.5 * (Pk + Pk.T)
+    return LQRSolution(K, P)
+
+
+def infinite_horizon_gain(
+    A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, discrete: bool = True
+) -> tuple[np.ndarray, np.ndarray]:
+    """Stationary LQR gain for a constant ``Q`` (seed 002 eq. 6).
+
+    Parameters
+    ----------
+    A, B : ndarray
+        Discrete system (``discrete=True``) or continuous ``sdot = A s + B u``.
+    Q : ndarray, shape (n, n)
+    R : ndarray, shape (m, m)
+    discrete : bool
+        Solve the discrete (``scipy.linalg.solve_discrete_are``) or continuous
+        (``solve_continuous_are``) algebraic Riccati equation.
+
+    Returns
+    -------
+    K : ndarray, shape (m, n)
+        ``u = -K s``.
+    P : ndarray, shape (n, n)
+        Riccati solution.
+    """
+    if discrete:
+        P = scipy.linalg.solve_discrete_are(A, B, Q, R)
+        K = np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
+    else:
+        P = scipy.linalg.solve_continuous_are(A, B, Q, R)
+        K = np.linalg.solve(R, B.T @ P)
+    return K, 0.5 * (P + P.T)
+
+
+def double_integrator_care_gain(Q_pos: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Closed-form continuous-time LQR gains of ``xddot = u`` with cost ``x^T Q x + u^T R u``.
+
+    In the coordinates ``z = R^{1/2} x`` the problem decouples into
+    ``K^P_z = W^{1/2}``, ``K^V_z = (2 K^P_z)^{1/2}`` with
+    ``W = R^{-1/2} Q R^{-1/2}``; mapping back gives
+    ``K^P = R^{-1/2} K^P_z R^{1/2}`` and ``K^V = R^{-1/2} K^V_z R^{1/2}``.
+    (Matches ``scipy.linalg.solve_continuous_are``, at the cost of three
+    symmetric eigendecompositions.)
+
+    Parameters
+    ----------
+    Q_pos : ndarray, shape (d, d)
+        Position weight, symmetric positive semi-definite.
+    R : ndarray, shape (d, d)
+        Command weight, symmetric positive definite.
+
+    Returns
+    -------
+    KP, KV : ndarray, shape (d, d)
+    """
+    wr, vr = np.linalg.eigh(R)
+    r_half = (vr * np.sqrt(wr)) @ vr.T
+    r_mhalf = (vr / np.sqrt(wr)) @ vr.T
+    W = r_mhalf @ Q_pos @ r_mhalf
+    ww, vw = np.linalg.eigh(0.5 * (W + W.T))
+    kp_z_eig = np.sqrt(np.sqrt(np.maximum(ww, 0.0)))  # eigenvalues of W^{1/2} are sqrt(ww); K^P_z = W^{1/2}
+    kp_z = (vw * (kp_z_eig**2)) @ vw.T
+    kv_z = (vw * np.sqrt(2.0) * kp_z_eig) @ vw.T  # (2 W^{1/2})^{1/2}
+    return r_mhalf @ kp_z @ r_half, r_mhalf @ kv_z @ r_half
+
+
+def double_integrator_dare_gain(Q_pos: np.ndarray, R: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Discrete-time infinite-horizon LQR gains of the zero-order-hold double integrator (eq. 6), fast.
+
+    In the coordinates ``z = V^T R^{1/2} x``, with ``V`` the eigenvectors of
+    ``W = R^{-1/2} Q R^{-1/2}`` (eigenvalues ``w_i``), the discrete ARE splits
+    into ``d`` scalar double integrators with cost ``w_i z_i^2 + v_i^2``.  Each
+    2-state ARE is solved through the stable eigenspace ``[U1; U2]`` of its
+    4 x 4 symplectic matrix (``P_i = U2 U1^-1``), all ``d`` at once.  Equals
+    ``scipy.linalg.solve_discrete_are`` on the full ``2d``-state system.
+
+    Parameters
+    ----------
+    Q_pos : ndarray, shape (d, d)
+        Position weight, symmetric positive semi-definite.
+    R : ndarray, shape (d, d)
+        Command weight, symmetric positive definite.
+    dt : float
+
+    Returns
+    -------
+    KP, KV : ndarray, shape (d, d)
+        ``u = -KP x - KV xdot``.
+    """
+    r_half, r_mhalf = _sqrt_factors(R)
+    return _dare_gain_kernel(Q_pos, r_half, r_mhalf, _scalar_di_symplectic(float(dt)))
+
+
+def _sqrt_factors(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``R^{1/2}`` and ``R^{-1/2}`` of a symmetric positive definite matrix."""
+    wr, vr = np.linalg.eigh(R)
+    return (vr * np.sqrt(wr)) @ vr.T, (vr / np.sqrt(wr)) @ vr.T
+
+
+def _dare_gain_kernel(Q_pos, r_half, r_mhalf, consts) -> tuple[np.ndarray, np.ndarray]:
+    """Body of :func:`double_integrator_dare_gain` with the R factors and symplectic constants precomputed."""
+    z_const, z_lin, a1, b1 = consts
+    W = r_mhalf @ Q_pos @ r_mhalf
+    ww, V = np.linalg.eigh(W)
+    wmax = ww[-1]
+    if wmax <= 0:
+        z = np.zeros_like(Q_pos)
+        return z, z.copy()
+    q = np.maximum(ww, 1e-14 * wmax)
+    Z = z_const + q[:, None, None] * z_lin  # (d, 4, 4)
+    lam, U = np.linalg.eig(Z)
+    order = np.argsort(np.abs(lam), axis=1)[:, :2]  # the two stable eigenvalues of each block
+    Us = np.take_along_axis(U, order[:, None, :], axis=2)  # (d, 4, 2)
+    # P = U2 U1^-1, solved transposed: U1^T P^T = U2^T
+    P = np.real(np.linalg.solve(np.swapaxes(Us[:, :2, :], 1, 2), np.swapaxes(Us[:, 2:, :], 1, 2)))
+    pb = P @ b1  # (d, 2)  (P is symmetric)
+    gain = (pb @ a1) / (1.0 + pb @ b1)[:, None]
+    gain[ww <= 1e-14 * wmax] = 0.0
+    left = r_mhalf @ V
+    right = V.T @ r_half
+    return (left * gain[:, 0]) @ right, (left * gain[:, 1]) @ right
+
+
+def _scalar_di_symplectic(dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Symplectic matrix ``Z(q) = Z0 + q Z1`` of the scalar double integrator's DARE (R = 1, Q = diag(q, 0))."""
+    a1 = np.array([[1.0, dt], [0.0, 1.0]])
+    b1 = np.array([0.5 * dt * dt, dt])
+    a_it = np.array([[1.0, 0.0], [-dt, 1.0]])  # A^-T
+    G = np.outer(b1, b1)
+    e11 = np.array([[1.0, 0.0], [0.0, 0.0]])
+    z0 = np.block([[a1, -G @ a_it], [np.zeros((2, 2)), a_it]])
+    z1 = np.block([[G @ a_it @ e11, np.zeros((2, 2))], [-a_it @ e11, np.zeros((2, 2))]])
+    return z0, z1, a1, b1
+
+
+def infinite_horizon_gains(
+    Q_pos: np.ndarray, R: Any, dt: float, method: str = "discrete"
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per-step infinite-horizon gains for the double integrator, one ARE per ``Q_n`` (eq. 6).
+
+    Parameters
+    ----------
+    Q_pos : ndarray, shape (T, d, d)
+        Position weights ``Q_n``.
+    R : array_like, shape (d, d) or float
+    dt : float
+        Control period (for the discrete ARE).
+    method : {"discrete", "scipy", "continuous"}
+        Discrete ARE of the zero-order-hold system, solved by the decoupled
+        fast solver :func:`double_integrator_dare_gain` (default) or by
+        ``scipy.linalg.solve_discrete_are`` on the full system (slow), or the
+        closed-form continuous-time gains (:func:`double_integrator_care_gain`).
+
+    Returns
+    -------
+    KP, KV : ndarray, shape (T, d, d)
+    """
+    Q_pos = check_array(Q_pos, "Q", ndim=3)
+    T, d, _ = Q_pos.shape
+    R = check_weight_matrix(R, d, "R")
+    KP = np.empty((T, d, d))
+    KV = np.empty((T, d, d))
+    if method == "discrete":
+        r_half, r_mhalf = _sqrt_factors(R)
+        consts = _scalar_di_symplectic(float(dt))
+        for n in range(T):
+            KP[n], KV[n] = _dare_gain_kernel(Q_pos[n], r_half, r_mhalf, consts)
+    elif method == "scipy":
+        A, B = double_integrator(d, dt)
+        for n in range(T):
+            K, _ = infinite_horizon_gain(A, B, position_cost(Q_pos[n]), R)
+            KP[n], KV[n] = K[:, :d], K[:, d:]
+    elif method == "continuous":
+        for n in range(T):
+            KP[n], KV[n] = double_integrator_care_gain(Q_pos[n], R)
+    else:
+        raise ValueError(f"method must be 'discrete', 'scipy' or 'continuous', got {method!r}")
+    return KP, KV
+
+
+def pd_gains(n_dims: int, stiffness: float = 100.0, damping_ratio: float = 1.0 / np.sqrt(2.0)) -> tuple[np.ndarray, np.ndarray]:
+    """Constant diagonal gains of the §III baseline: ``K^P = k I``, ``K^V = 2 zeta sqrt(k) I``."""
+    k = check_positive(stiffness, "stiffness")
+    z = check_positive(damping_ratio, "damping_ratio")
+    eye = np.eye(int(n_dims))
+    return k * eye, 2.0 * z * np.sqrt(k) * eye
+
+
+def split_gains(K: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``K = [K^P, K^V]`` (..., d, 2d) -> stiffness and damping (..., d, d) of eq. (4)."""
+    d = K.shape[-2]
+    return K[..., :d], K[..., d:]
+
+
+def tracking_gains(
+    cov: Any,
+    dt: float,
+    controller: str = "lqr-finite",
+    R: Any = 1.0,
+    stiffness: float = 100.0,
+    damping_ratio: float = 1.0 / np.sqrt(2.0),
+    max_condition: float = 1e8,
+    infinite_method: str = "discrete",
+) -> tuple[np.ndarray, np.ndarray]:
+    """Stiffness and damping along a flow tube ``Sigma_hat_n`` for one of the three controllers.
+
+    Parameters
+    ----------
+    cov : array_like, shape (T, d, d)
+        Reference covariances; ``Q_n = Sigma_hat_n^-1`` (regularised, with a warning, when singular).
+    dt : float
+    controller : {"lqr-finite", "lqr-infinite", "pd"}
+    R : array_like or float
+        Command weight (positive definite); seed 002 uses ``R = I``.
+    stiffness, damping_ratio : float
+        Of the constant-gain baseline.
+    max_condition : float
+        See :func:`precision_from_covariance`.
+    infinite_method : {"discrete", "scipy", "continuous"}
+
+    Returns
+    -------
+    KP, KV : ndarray, shape (T, d, d)
+    """
+    cov = check_array(cov, "cov", ndim=3)
+    T, d, _ = cov.shape
+    if controller == "pd":
+        kp, kv = pd_gains(d, stiffness, damping_ratio)
+        return np.broadcast_to(kp, (T, d, d)).copy(), np.broadcast_to(kv, (T, d, d)).copy()
+    if controller not in ("lqr-finite", "lqr-infinite"):
+        raise ValueError(f"controller must be 'lqr-finite', 'lqr-infinite' or 'pd', got {controller!r}")
+    R = check_weight_matrix(R, d, "R")
+    Q = precision_from_covariance(cov, max_condition, "reference covariance")
+    if controller == "lqr-infinite":
+        return infinite_horizon_gains(Q, R, dt, infinite_method)
+    A, B = double_integrator(d, dt)
+    sol = finite_horizon_lqr(A, B, position_cost(Q), R, check=False)
+    return split_gains(sol.K)
+
+
+@dataclass(frozen=True, eq=False)
+class TrackingResult:
+    """A simulated double-integrator tracking run.
+
+    Attributes
+    ----------
+    x, xdot : ndarray, shape (T + 1, d)
+        Positions and velocities at steps 0..T.
+    u : ndarray, shape (T, d)
+        Commands (accelerations) of eq. (4) at steps 0..T-1.
+    """
+
+    x: np.ndarray
+    xdot: np.ndarray
+    u: np.ndarray
+
+
+def simulate_tracking(
+    x_ref: Any, KP: Any, KV: Any, dt: float, x0: Any | None = None, xdot0: Any | None = None
+) -> TrackingResult:
+    """Simulate ``u_n = K^P_n (x_hat_n - x_n) - K^V_n xdot_n`` (eq. 4) on the exact double integrator.
+
+    Parameters
+    ----------
+    x_ref : array_like, shape (T, d)
+    KP, KV : array_like, shape (T, d, d) or (d, d)
+    dt : float
+    x0, xdot0 : array_like, shape (d,), optional
+        Initial state (default: ``x_ref[0]`` at rest).
+
+    Returns
+    -------
+    TrackingResult
+    """
+    x_ref = check_array(x_ref, "x_ref", ndim=2)
+    T, d = x_ref.shape
+    KP = np.broadcast_to(check_array(KP, "KP"), (T, d, d))
+    KV = np.broadcast_to(check_array(KV, "KV"), (T, d, d))
+    dt = check_positive(dt, "dt")
+    x = np.empty((T + 1, d))
+    v = np.empty((T + 1, d))
+    u = np.empty((T, d))
+    x[0] = x_ref[0] if x0 is None else check_array(x0, "x0", shape=(d,))
+    v[0] = 0.0 if xdot0 is None else check_array(xdot0, "xdot0", shape=(d,))
+    for n in range(T):
+        un = KP[n] @ (x_ref[n] - x[n]) - KV[n] @ v[n]
+        u[n] = un
+        x[n + 1] = x[n] + dt * v[n] + 0.5 * dt * dt * un
+        v[n + 1] = v[n] + dt * un
+    return TrackingResult(x, v, u)
+
+
+def quadratic_cost(s: np.ndarray, u: np.ndarray, Q: np.ndarray, R: np.ndarray, P_final: np.ndarray | None = None) -> float:
+    """``sum_{n<T} s_n^T Q_n s_n + u_n^T R u_n + s_T^T P_final s_T`` for states (T+1, n) and commands (T, m)."""
+    c = float(np.einsum("ti,tij,tj->", s[:-1], Q, s[:-1]) + np.einsum("ti,ij,tj->", u, R, u))
+    if P_final is not None:
+        c += float(s[-1] @ P_final @ s[-1])
+    return c

@@ -1,0 +1,63 @@
+"""Task-parameterized GMM with minimal intervention control (seed 002).
+
+Notation: datapoints ``xi = [t, x]`` (D = 1 + d, time first), P task frames
+``{A_{n,j}, b_{n,j}}`` mapping local to global coordinates (``xi = A u + b``),
+K components with per-frame centers ``mu_i^(j)`` and covariances
+``Sigma_i^(j)``.
+
+* :mod:`.frames`: frames (fixed or moving, eq. 7 block frames) and the tensor dataset;
+* :mod:`.model`: :class:`TPGMM`, EM over frames (eq. 1), k-means init, BIC;
+* :mod:`.reproduction`: temporary GMM (eq. 2) and GMR with time input (eq. 3), the flow tube;
+* :mod:`.mic`: minimal intervention control along the flow tube (eqs. 4-6, via :mod:`lfdkit.control`);
+* :mod:`.tasks`: the synthetic peg-transport task of §III and LASA-based frame tasks;
+* :mod:`.commands`: ``lfdkit rollout`` / ``make demo`` helpers (the only code here that writes files).
+"""
+
+from .commands import demo_tpgmm, parse_frames_spec, rollout_command_tpgmm
+from .frames import (
+    FrameSet,
+    block_frame,
+    lift_time,
+    observe_in_frames,
+    pan_tilt_from_direction,
+    rotation_2d,
+    rotation_from_pan_tilt,
+    tensor_dataset,
+)
+from .model import TPGMM, TPGMMParams, tpgmm_bic, tpgmm_e_step, tpgmm_em, tpgmm_m_step
+from .mic import CONTROLLERS, MICResult, minimal_intervention_rollout
+from .reproduction import OnlineReproducer, Reproduction, gmr_per_step, product_of_transformed_gaussians, reproduce
+from .tasks import ConePose, FrameTask, lasa_frame_task, moved_start_frames, peg_transport_task
+
+__all__ = [
+    "demo_tpgmm",
+    "parse_frames_spec",
+    "rollout_command_tpgmm",
+    "FrameSet",
+    "block_frame",
+    "lift_time",
+    "observe_in_frames",
+    "pan_tilt_from_direction",
+    "rotation_2d",
+    "rotation_from_pan_tilt",
+    "tensor_dataset",
+    "TPGMM",
+    "TPGMMParams",
+    "tpgmm_bic",
+    "tpgmm_e_step",
+    "tpgmm_em",
+    "tpgmm_m_step",
+    "CONTROLLERS",
+    "MICResult",
+    "minimal_intervention_rollout",
+    "OnlineReproducer",
+    "Reproduction",
+    "gmr_per_step",
+    "product_of_transformed_gaussians",
+    "reproduce",
+    "ConePose",
+    "FrameTask",
+    "lasa_frame_task",
+    "moved_start_frames",
+    "peg_transport_task",
+]

@@ -1,0 +1,150 @@
+"""LQR for minimal intervention control: Riccati recursion vs scipy's ARE, value function vs simulated cost."""
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from lfdkit.control import (
+    damped_pinv,
+    double_integrator,
+    double_integrator_care_gain,
+    double_integrator_dare_gain,
+    finite_horizon_lqr,
+    infinite_horizon_gain,
+    pan_tilt_jacobian,
+    pd_gains,
+    position_cost,
+    precision_from_covariance,
+    pullback_precision,
+    quadratic_cost,
+    simulate_tracking,
+    tracking_gains,
+)
+
+
+def _spd(rng, d, scale=1.0):
+    M = rng.normal(size=(d, d))
+    return scale * (M @ M.T + 0.1 * np.eye(d))
+
+
+def test_finite_horizon_gains_match_dare_far_from_the_end():
+    rng = np.random.default_rng(0)
+    d, dt, T = 3, 0.02, 800
+    A, B = double_integrator(d, dt)
+    Qp = _spd(rng, d, 50.0)
+    R = _spd(rng, d)
+    sol = finite_horizon_lqr(A, B, np.repeat(position_cost(Qp)[None], T, axis=0), R)
+    K_inf, P_inf = infinite_horizon_gain(A, B, position_cost(Qp), R)
+    assert np.allclose(sol.K[0], K_inf, rtol=1e-6, atol=1e-8)
+    assert np.allclose(sol.P[0], P_inf, rtol=1e-6, atol=1e-8)
+    assert np.allclose(sol.K[-1], 0.0)  # zero final feedback (P_T = 0)
+    assert not np.allclose(sol.K[-5], K_inf, rtol=1e-2)  # near the end the gains differ
+
+
+def test_closed_loop_cost_equals_value_function():
+    rng = np.random.default_rng(1)
+    d, dt, T = 2, 0.05, 60
+    A, B = double_integrator(d, dt)
+    Q = np.stack([position_cost(_spd(rng, d, 10.0), _spd(rng, d, 0.1)) for _ in range(T)])
+    R = _spd(rng, d, 0.5)
+    for P_final in (None, _spd(rng, 2 * d, 3.0)):
+        sol = finite_horizon_lqr(A, B, Q, R, P_final=P_final)
+        s = np.empty((T + 1, 2 * d))
+        u = np.empty((T, d))
+        s[0] = rng.normal(size=2 * d)
+        for n in range(T):
+            u[n] = -sol.K[n] @ s[n]
+            s[n + 1] = A @ s[n] + B @ u[n]
+        cost = quadratic_cost(s, u, Q, R, P_final)
+        assert cost == pytest.approx(float(s[0] @ sol.P[0] @ s[0]), rel=1e-10)
+        # any other gain sequence costs more
+        u2 = u + 0.05 * rng.normal(size=u.shape)
+        s2 = s.copy()
+        for n in range(T):
+            s2[n + 1] = A @ s2[n] + B @ u2[n]
+        assert quadratic_cost(s2, u2, Q, R, P_final) > cost
+
+
+def test_fast_dare_and_care_match_scipy():
+    rng = np.random.default_rng(2)
+    for d in (1, 3, 7):
+        dt = 0.01
+        Qp, R = _spd(rng, d, 20.0), _spd(rng, d)
+        A, B = double_integrator(d, dt)
+        K, _ = infinite_horizon_gain(A, B, position_cost(Qp), R)
+        kp, kv = double_integrator_dare_gain(Qp, R, dt)
+        assert np.allclose(kp, K[:, :d], rtol=1e-8, atol=1e-10)
+        assert np.allclose(kv, K[:, d:], rtol=1e-8, atol=1e-10)
+        Ac = np.block([[np.zeros((d, d)), np.eye(d)], [np.zeros((d, d)), np.zeros((d, d))]])
+        Bc = np.vstack([np.zeros((d, d)), np.eye(d)])
+        Kc, _ = infinite_horizon_gain(Ac, Bc, position_cost(Qp), R, discrete=False)
+        kp_c, kv_c = double_integrator_care_gain(Qp, R)
+        assert np.allclose(kp_c, Kc[:, :d], rtol=1e-8, atol=1e-10)
+        assert np.allclose(kv_c, Kc[:, d:], rtol=1e-8, atol=1e-10)
+    # a rank-deficient Q (redundant directions) gets zero gain there
+    kp, kv = double_integrator_dare_gain(np.diag([4.0, 0.0]), np.eye(2), 0.01)
+    assert abs(kp[1, 1]) < 1e-12 and kp[0, 0] > 0
+
+
+def test_pd_baseline_damping_ratio():
+    kp, kv = pd_gains(3)
+    assert np.allclose(kp, 100 * np.eye(3))
+    # continuous closed loop xddot = -kp x - kv xdot has damping ratio 1/sqrt(2)
+    lam = np.roots([1.0, kv[0, 0], kp[0, 0]])
+    zeta = -lam.real[0] / abs(lam[0])
+    assert zeta == pytest.approx(1 / np.sqrt(2))
+
+
+def test_simulate_tracking_follows_a_constant_reference_and_matches_the_model():
+    dt, T = 0.01, 600
+    ref = np.tile([1.0, -2.0], (T, 1))
+    kp, kv = pd_gains(2, 50.0, 1.0)
+    res = simulate_tracking(ref, kp, kv, dt, x0=np.zeros(2))
+    assert np.allclose(res.x[-1], ref[-1], atol=1e-3)
+    A, B = double_integrator(2, dt)
+    s = np.concatenate([res.x[10], res.xdot[10]])
+    assert np.allclose(A @ s + B @ res.u[10], np.concatenate([res.x[11], res.xdot[11]]))
+
+
+def test_tracking_gains_bad_input_and_regularisation():
+    cov = np.tile(np.eye(2) * 0.01, (5, 1, 1))
+    with pytest.raises(ValueError, match="positive definite"):
+        tracking_gains(cov, 0.01, "lqr-finite", R=np.diag([1.0, -1.0]))
+    with pytest.raises(ValueError, match="controller"):
+        tracking_gains(cov, 0.01, "magic")
+    sing = cov.copy()
+    sing[:, 1, 1] = 0.0
+    with pytest.warns(RuntimeWarning, match="singular"):
+        Q = precision_from_covariance(sing, max_condition=1e6)
+    assert np.all(np.isfinite(Q))
+    # more precision -> stiffer LQR gains
+    kp_lo, _ = tracking_gains(cov, 0.01, "lqr-infinite")
+    kp_hi, _ = tracking_gains(cov / 100, 0.01, "lqr-infinite")
+    assert np.all(np.linalg.eigvalsh(kp_hi[0] - kp_lo[0]) > 0)
+
+
+def test_kinematic_helpers():
+    rng = np.random.default_rng(3)
+    J = rng.normal(size=(3, 7))
+    assert np.allclose(damped_pinv(J, 0.0), np.linalg.pinv(J), atol=1e-10)
+    Qx = _spd(rng, 3)
+    Qq = pullback_precision(J, Qx, 1e-3)
+    e = rng.normal(size=7)
+    assert e @ Qq @ e == pytest.approx((J @ e) @ Qx @ (J @ e) + 1e-3 * e @ e)
+    from lfdkit.tpgmm.frames import pan_tilt_from_direction
+
+    u = np.array([0.2, -0.3, 0.9])
+    u /= np.linalg.norm(u)
+    G = pan_tilt_jacobian(u)
+    eps = 1e-6
+    fd = np.column_stack([(pan_tilt_from_direction(u + eps * ei) - pan_tilt_from_direction(u - eps * ei)) / (2 * eps) for ei in np.eye(3)])
+    assert np.allclose(G, fd, atol=1e-7)
+
+
+def test_scipy_riccati_consistency_small():
+    # sanity: scipy's DARE solution satisfies the Riccati equation our recursion iterates
+    A, B = double_integrator(1, 0.1)
+    Q, R = position_cost(np.eye(1) * 5), np.eye(1)
+    P = scipy.linalg.solve_discrete_are(A, B, Q, R)
+    sol = finite_horizon_lqr(A, B, Q[None], R, P_final=P)
+    assert np.allclose(sol.P[0], P, atol=1e-10)
