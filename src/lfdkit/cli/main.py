@@ -51,8 +51,8 @@ def _available(plugins: dict[str, str]) -> dict[str, object]:
     for name, mod in plugins.items():
         try:
             found[name] = importlib.import_module(mod)
-        except ModuleNotFoundError as exc:
-            if exc.name is None or not exc.name.startswith(mod.rsplit(".", 1)[0]):
+        except ModuleNotFoundError as exc:  # a subsystem not part of this installation
+            if exc.name is None or not exc.name.startswith("lfdkit"):
                 raise
     return found
 
