@@ -7,6 +7,7 @@ name (a fixed list in code, never read from input); each module defines
 
 * fit plug-ins (``lfdkit/cli/fit_<method>.py``): ``HELP``, ``add_arguments(parser)``,
   ``fit(demos, args) -> model``;
+* command plug-ins (``lfdkit/cli/<command>.py``): ``add_parser(subparsers)``;
 * bench plug-ins (``lfdkit/bench/<name>.py``): ``HELP``, ``add_arguments(parser)``,
   ``run(args) -> dict`` (the JSON record; the CLI writes it when ``--json`` is given).
 """
@@ -26,6 +27,13 @@ FIT_PLUGINS: dict[str, str] = {
     "cldmp": "lfdkit.cli.fit_cldmp",
     "tpgmm": "lfdkit.cli.fit_tpgmm",
 }
+
+COMMAND_PLUGINS: dict[str, str] = {
+    "recognize": "lfdkit.cli.recognize",
+    "sim": "lfdkit.cli.sim",
+    "walk": "lfdkit.cli.walk",
+}
+"""Whole sub-commands; each module defines ``add_parser(subparsers)`` that sets ``func``."""
 
 BENCH_PLUGINS: dict[str, str] = {
     "gmm": "lfdkit.bench.gmm",
@@ -132,6 +140,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("demo", help="run the main demo on the embedded LASA data")
     p.add_argument("--out", default="demo-output", help="output folder (default demo-output)")
     p.set_defaults(func=cmd_demo)
+
+    for mod in _available(COMMAND_PLUGINS).values():
+        mod.add_parser(sub)
 
     p = sub.add_parser("bench", help="run a benchmark (see 'lfdkit bench all')")
     bsub = p.add_subparsers(dest="bench", metavar="BENCH")

@@ -1,0 +1,110 @@
+"""``lfdkit bench walk``: humanoid walking by imitation in low-dimensional subspaces (seed 001).
+
+For each clip (default: the DeepMimic ``walk`` and ``turn_left0``) the full
+pipeline runs: retarget -> 3-D eigenposes -> cylindrical embedding -> learning
+loop with motion scaling in MuJoCo.  Stable = a whole episode (20 s) with the
+torso above 70 % of its standing height and within 30 degrees of upright.
+
+Measured, not claimed: ``max_stable_scale`` is the largest scale at which an
+episode actually completed; ``gyro_rms_unoptimised`` is a *fresh* episode of
+the unoptimised human pattern at that same scale (it may fall: see
+``unoptimised_fell``); ``gyro_rms_optimised`` is the stable episode's RMS.
+The top-level figures are the first clip's; every clip is under ``clips``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+HELP = "humanoid walk by imitation: largest stable scale, distance, gyro RMS before/after (seed 001)"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--clips", default="walk,turn_left0", help="comma-separated DeepMimic clip names (default walk,turn_left0)")
+    parser.add_argument("--episodes", type=int, default=30, help="learning-episode budget per clip (default 30)")
+    parser.add_argument("--episode-s", type=float, default=20.0, help="episode duration (default 20 s)")
+    parser.add_argument("--seed", type=int, default=0)
+
+
+def _speed(sim, gait) -> float:
+    """Real-time factor of the simulator on the unoptimised pattern (sim seconds per wall second)."""
+    from lfdkit.subspace.learning import NominalController, run_episode
+
+    t0 = time.perf_counter()
+    ep = run_episode(sim, gait, NominalController(lambda p: 0.0 * gait.embedding.g(p), gait.phase_rate * sim.control_dt), 0.0, 5.0, 0.0)
+    return ep.duration / (time.perf_counter() - t0)
+
+
+def bench_clip(clip: str, episodes: int, episode_s: float, seed: int) -> dict:
+    from lfdkit.robots.humanoid import HumanoidSim
+    from lfdkit.subspace.learning import LearningConfig, NominalController, run_episode
+    from lfdkit.subspace.walk import learn_walk
+
+    t0 = time.perf_counter()
+    res = learn_walk(clip, None, LearningConfig(max_episodes=episodes, episode_s=episode_s), seed=seed, progress=True)
+    wall = time.perf_counter() - t0
+    lr, gait = res.learning, res.gait
+    best = lr.best
+    sim = HumanoidSim()
+    rec = {
+        "clip": clip,
+        "max_stable_scale": float(lr.max_stable_scale),
+        "distance_m": None,
+        "forward_m": None,
+        "gyro_rms_unoptimised": None,
+        "unoptimised_fell": None,
+        "gyro_rms_optimised": None,
+        "optimised_mode": None,
+        "episodes": len(lr.episodes),
+        "episodes_fell": int(sum(e.fell for e in lr.episodes)),
+        "wall_s": wall,
+        "variance_explained": [float(v) for v in gait.eigenposes.explained_variance_ratio_],
+        "pca_rmse_deg": float(np.rad2deg(gait.eigenposes.reconstruction_rmse(res.retarget.angles))),
+        "unmapped_joints": list(res.retarget.unmapped),
+        "realtime_factor": _speed(sim, gait),
+        "log": lr.log,
+    }
+    if best is not None:
+        s = best.scale
+        nominal = run_episode(sim, gait, NominalController(lambda p: s * gait.embedding.g(p), gait.phase_rate * sim.control_dt), s, episode_s, 2.0)
+        rec.update(
+            distance_m=best.distance,
+            forward_m=best.forward_distance,
+            gyro_rms_unoptimised=nominal.gyro_rms,
+            unoptimised_fell=nominal.fell,
+            gyro_rms_optimised=best.gyro_rms,
+            optimised_mode=best.mode,
+        )
+    return rec
+
+
+def run(args: argparse.Namespace) -> dict:
+    clips = [c for c in args.clips.split(",") if c]
+    if not clips:
+        raise ValueError("--clips must name at least one clip")
+    per = {c: bench_clip(c, args.episodes, args.episode_s, args.seed) for c in clips}
+    first = per[clips[0]]
+    record = {k: first[k] for k in ("max_stable_scale", "distance_m", "gyro_rms_unoptimised", "gyro_rms_optimised", "episodes", "wall_s")}
+    record["wall_s"] = sum(r["wall_s"] for r in per.values())
+    record["realtime_factor"] = min(r["realtime_factor"] for r in per.values())
+    record["targets"] = {
+        "scale_at_least_0.8": first["max_stable_scale"] >= 0.8,
+        "distance_at_least_2m": (first["distance_m"] or 0.0) >= 2.0,
+        "realtime_at_least_10x": record["realtime_factor"] >= 10.0,
+        "second_clip_stable": all(r["max_stable_scale"] > 0 for r in per.values()),
+    }
+    record["clips"] = per
+    print(f"{'clip':14s} {'max scale':>9s} {'dist [m]':>9s} {'gyro unopt':>10s} {'gyro opt':>9s} {'episodes':>8s} {'fell':>5s} {'wall [s]':>8s} {'x real':>7s}")
+    for c, r in per.items():
+        f = lambda v: "-" if v is None else f"{v:.3f}"  # noqa: E731
+        unopt = f(r["gyro_rms_unoptimised"]) + ("*" if r["unoptimised_fell"] else "")
+        print(
+            f"{c:14s} {r['max_stable_scale']:9.3f} {f(r['distance_m']):>9s} {unopt:>10s} {f(r['gyro_rms_optimised']):>9s} "
+            f"{r['episodes']:8d} {r['episodes_fell']:5d} {r['wall_s']:8.1f} {r['realtime_factor']:7.1f}"
+        )
+    print("(* = the unoptimised pattern fell at that scale; seed 001 reached about 0.8 of full scale)")
+    print("targets:", ", ".join(f"{k}={'yes' if v else 'NO'}" for k, v in record["targets"].items()))
+    return record

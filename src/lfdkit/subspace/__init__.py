@@ -1,0 +1,50 @@
+"""Humanoid motion imitation in low-dimensional subspaces (seed 001: Chalodhorn, Grimes, Rao).
+
+Notation, shared by the modules: a posture ``q`` (J,) maps to eigenposes
+``y = W^T (q - mu)`` (3-D by default); the cylindrical action ``a = (phi, r, h_1..)``
+with ``[r, h] = g(phi)`` parameterises a gait by its phase; the NARX predictor
+``s_{t+1} = F(s_t, s_{t-1}, a_t, a_{t-1})`` forecasts the 3-axis gyro ``s``;
+action selection minimises ``Gamma = sum_i lambda_i w_i^2`` of the forecast.
+
+Modules: :mod:`.eigenposes`, :mod:`.cylindrical`, :mod:`.narx`,
+:mod:`.action_selection`, :mod:`.learning` (steps 1-7, motion scaling),
+:mod:`.walk` (learn / save / play a walk from a DeepMimic clip).
+"""
+
+from .action_selection import SearchSpace, gyro_cost, sample_search_space, select_action
+from .cylindrical import CylindricalEmbedding, cartesian_from_cylindrical, cylindrical_from_cartesian
+from .eigenposes import Eigenposes
+from .learning import (
+    EpisodeRecord,
+    GaitModel,
+    LearningConfig,
+    LearningResult,
+    NominalController,
+    PredictiveController,
+    build_gait,
+    learn_gait,
+    run_episode,
+)
+from .narx import ExtrapolationWarning, NARXPredictor
+
+__all__ = [
+    "Eigenposes",
+    "CylindricalEmbedding",
+    "cylindrical_from_cartesian",
+    "cartesian_from_cylindrical",
+    "NARXPredictor",
+    "ExtrapolationWarning",
+    "SearchSpace",
+    "gyro_cost",
+    "sample_search_space",
+    "select_action",
+    "GaitModel",
+    "EpisodeRecord",
+    "LearningConfig",
+    "LearningResult",
+    "NominalController",
+    "PredictiveController",
+    "build_gait",
+    "learn_gait",
+    "run_episode",
+]

@@ -1,0 +1,415 @@
+"""The learning loop of seed 001 (steps 1-7) with motion scaling.
+
+1. PCA of the human gait (:class:`~lfdkit.subspace.eigenposes.Eigenposes`);
+2. the cylindrical action-subspace embedding ``[r, h] = g(phi)``;
+3. execute the (scaled) pattern on the robot, projected back to joint angles;
+4. train the NARX gyro predictor on the recorded sensory-motor data;
+5. choose actions with the predictor (model-predictive action selection);
+6. execute them and record the gyro;
+7. repeat 4-6.
+
+Motion scaling: the pattern is scaled about the subspace origin (the mean
+posture), ``(phi, r, h) -> (phi, s r, s h)``.  Learning starts at ``s = 0.3``
+(scaled further down until the unoptimised pattern is stable); once an
+optimised episode is stable, ``g`` is refitted to the executed (optimised)
+actions and that result is scaled up by ``scale_step`` towards 1.0.
+
+A fall (torso below 70 % of standing height or tilted more than 30 degrees)
+ends the episode; it is recorded, its data still train the predictor, and
+learning continues.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+from lfdkit.core.validation import check_positive, check_rng
+
+from .action_selection import SearchSpace, sample_search_space, select_action
+from .cylindrical import CylindricalEmbedding
+from .eigenposes import Eigenposes
+from .narx import ExtrapolationWarning, NARXPredictor
+
+__all__ = [
+    "GaitModel",
+    "EpisodeRecord",
+    "LearningConfig",
+    "LearningResult",
+    "NominalController",
+    "PredictiveController",
+    "run_episode",
+    "learn_gait",
+]
+
+
+@dataclass(frozen=True)
+class GaitModel:
+    """A gait in the action subspace: eigenposes + embedding + nominal phase rate.
+
+    Attributes
+    ----------
+    eigenposes : Eigenposes
+    embedding : CylindricalEmbedding
+        ``g`` at full (human) scale.
+    period_s : float
+        Nominal duration of one gait cycle (one turn of phi).
+    """
+
+    eigenposes: Eigenposes
+    embedding: CylindricalEmbedding
+    period_s: float
+
+    @property
+    def phase_rate(self) -> float:
+        """Nominal dphi/dt (rad/s)."""
+        return 2.0 * np.pi / self.period_s
+
+    def posture(self, actions: np.ndarray) -> np.ndarray:
+        """Joint angles (n, J) of actions (n, d) = (phi, r, h, ...): inverse cylindrical, then inverse PCA."""
+        return self.eigenposes.inverse_transform(self.embedding.from_cylindrical(np.atleast_2d(actions)))
+
+    def start_phase(self) -> float:
+        """Phase of the first training posture (where a walk starts)."""
+        return 0.0
+
+
+@dataclass
+class EpisodeRecord:
+    """What one episode executed and sensed.
+
+    ``actions[t]`` was commanded at step t and ``gyro[t]`` read at the end of it.
+    """
+
+    scale: float
+    mode: str
+    actions: np.ndarray
+    gyro: np.ndarray
+    height: np.ndarray
+    tilt: np.ndarray
+    xy: np.ndarray
+    fell: bool
+    fall_time: float | None
+    control_dt: float
+    postures: np.ndarray | None = None
+
+    @property
+    def duration(self) -> float:
+        return len(self.gyro) * self.control_dt
+
+    @property
+    def gyro_rms(self) -> float:
+        return float(np.sqrt(np.mean(self.gyro**2))) if len(self.gyro) else float("nan")
+
+    @property
+    def distance(self) -> float:
+        """Planar displacement of the torso from start to end (m)."""
+        return float(np.linalg.norm(self.xy[-1] - self.xy[0])) if len(self.xy) else 0.0
+
+    @property
+    def forward_distance(self) -> float:
+        """Displacement along +x (the starting heading) (m)."""
+        return float(self.xy[-1, 0] - self.xy[0, 0]) if len(self.xy) else 0.0
+
+    def summary(self) -> dict:
+        return {
+            "scale": round(float(self.scale), 4),
+            "mode": self.mode,
+            "steps": int(len(self.gyro)),
+            "fell": bool(self.fell),
+            "fall_time": None if self.fall_time is None else round(float(self.fall_time), 3),
+            "gyro_rms": round(self.gyro_rms, 5),
+            "distance_m": round(self.distance, 4),
+            "forward_m": round(self.forward_distance, 4),
+        }
+
+
+# --- controllers -------------------------------------------------------------------------
+class NominalController:
+    """The unoptimised pattern: phi advances at the nominal rate, ``[r, h] = scale g(phi)``."""
+
+    mode = "nominal"
+
+    def __init__(self, g: Callable[[np.ndarray], np.ndarray], phase_step: float, phi0: float = 0.0):
+        self.g, self.phase_step, self.phi0 = g, phase_step, phi0
+
+    def act(self, t: int, s_t, s_prev, a_prev, ramp: float) -> np.ndarray:
+        phi = self.phi0 + t * self.phase_step if a_prev is None else a_prev[0] + self.phase_step
+        return np.concatenate([[phi], ramp * self.g(np.array([phi]))[0]])
+
+
+class PredictiveController:
+    """Model-predictive action selection with a NARX predictor (seed eq. 4.7).
+
+    ``mode="online"`` uses the measured gyro at every step (the predictive
+    controller of the seed's Fig. 5); ``mode="plan"`` uses the predictor's own
+    predictions in place of the measurements (an open-loop action plan).
+    """
+
+    def __init__(self, predictor: NARXPredictor, g, space: SearchSpace, phase_step: float, rng: Any = None, mode: str = "online", phi0: float = 0.0):
+        if mode not in ("online", "plan"):
+            raise ValueError(f"mode must be 'online' or 'plan', got {mode!r}")
+        self.predictor, self.g, self.space = predictor, g, space
+        self.phase_step, self.rng, self.mode, self.phi0 = phase_step, check_rng(rng), mode, phi0
+        self.n_extrapolated = 0
+        self._pred: list[np.ndarray] = []
+
+    def act(self, t: int, s_t, s_prev, a_prev, ramp: float) -> np.ndarray:
+        if a_prev is None or t < 2:  # the predictor needs two past states
+            phi = self.phi0 + t * self.phase_step if a_prev is None else a_prev[0] + self.phase_step
+            return np.concatenate([[phi], ramp * self.g(np.array([phi]))[0]])
+        if self.mode == "plan" and len(self._pred) >= 2:
+            s_t, s_prev = self._pred[-1], self._pred[-2]
+        cands = sample_search_space(a_prev[0], self.g, self.space, self.rng, scale=ramp)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", ExtrapolationWarning)
+            best, _, _, omega = select_action(lambda a: self.predictor.predict_step(s_t, s_prev, a, a_prev), cands, self.space.lambdas)
+        if any(issubclass(w.category, ExtrapolationWarning) for w in caught):
+            self.n_extrapolated += 1
+        i = int(np.argmin(((omega**2) @ np.asarray(self.space.lambdas))))
+        self._pred.append(omega[i])
+        return best
+
+
+def run_episode(
+    sim,
+    gait: GaitModel,
+    controller,
+    scale: float,
+    duration_s: float = 20.0,
+    ramp_s: float = 2.0,
+    record_postures: bool = False,
+) -> EpisodeRecord:
+    """Execute one episode on the black-box simulator and record it.
+
+    The robot starts in the mean posture (the subspace origin); the pattern's
+    amplitude ramps linearly from 0 to its full value over ``ramp_s`` seconds.
+    The episode ends early when the robot falls (``sim.is_fallen()``).
+
+    Parameters
+    ----------
+    sim : HumanoidSim-like
+        Needs ``reset(posture)``, ``step(posture) -> gyro (3,)``, ``control_dt``,
+        ``torso_height()``, ``torso_tilt()``, ``torso_xy()``, ``is_fallen()``.
+    gait : GaitModel
+    controller : NominalController or PredictiveController
+    scale : float
+        Recorded in the result (the controller's ``g`` already carries it).
+    """
+    check_positive(duration_s, "duration_s")
+    n = int(round(duration_s / sim.control_dt))
+    d = gait.embedding.n_dims_
+    A = np.zeros((n, d))
+    G = np.zeros((n, 3))
+    H = np.zeros(n)
+    tilt = np.zeros(n)
+    XY = np.zeros((n + 1, 2))
+    P = np.zeros((n, gait.eigenposes.n_joints_)) if record_postures else None
+    s_prev = s_t = sim.reset(gait.posture(np.zeros((1, d)))[0])
+    XY[0] = sim.torso_xy()
+    a_prev = None
+    fell, fall_time, T = False, None, n
+    for t in range(n):
+        ramp = min(1.0, (t + 1) * sim.control_dt / ramp_s) if ramp_s > 0 else 1.0
+        a = controller.act(t, s_t, s_prev, a_prev, ramp)
+        q = gait.posture(a[None, :])[0]
+        gyro = sim.step(q)
+        A[t], G[t], H[t], tilt[t], XY[t + 1] = a, gyro, sim.torso_height(), sim.torso_tilt(), sim.torso_xy()
+        if P is not None:
+            P[t] = q
+        s_prev, s_t, a_prev = s_t, gyro, a
+        if not np.all(np.isfinite(gyro)) or sim.is_fallen():
+            fell, fall_time, T = True, (t + 1) * sim.control_dt, t + 1
+            break
+    return EpisodeRecord(
+        float(scale), controller.mode, A[:T], G[:T], H[:T], tilt[:T], XY[: T + 1], fell, fall_time, sim.control_dt, None if P is None else P[:T]
+    )
+
+
+# --- the loop -------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class LearningConfig:
+    """Settings of :func:`learn_gait`.
+
+    Attributes
+    ----------
+    start_scale : float
+        First scale tried (seed: 0.3).
+    scale_step : float
+        Increment when an optimised episode is stable.
+    max_scale : float
+    min_scale : float
+        Lowest scale tried when scaling down to find a stable start.
+    max_episodes : int
+        Budget of episodes (all kinds).
+    retries_per_scale : int
+        Failed optimised episodes allowed at one scale before the step is halved / learning stops.
+    optimise_episodes : int
+        Stable optimised episodes run at a scale (repeating steps 4-6) before scaling up.
+    episode_s, ramp_s : float
+    history : int
+        Number of most recent episodes the predictor is trained on.
+    space : SearchSpace or None
+        None: eps_phi = 2 x the nominal phase step, min step = 0.5 x it, eps_r = eps_h = 0.
+    mode : {"online", "plan"}
+    n_kernels : int
+    """
+
+    start_scale: float = 0.3
+    scale_step: float = 0.1
+    max_scale: float = 1.0
+    min_scale: float = 0.1
+    max_episodes: int = 30
+    retries_per_scale: int = 3
+    optimise_episodes: int = 1
+    episode_s: float = 20.0
+    ramp_s: float = 2.0
+    history: int = 6
+    space: SearchSpace | None = None
+    mode: str = "online"
+    n_kernels: int = 60
+
+
+@dataclass
+class LearningResult:
+    """Outcome of :func:`learn_gait`."""
+
+    episodes: list = field(default_factory=list)
+    max_stable_scale: float = 0.0
+    best_episode: int | None = None
+    embedding: CylindricalEmbedding | None = None
+    predictor: NARXPredictor | None = None
+    log: list = field(default_factory=list)
+
+    @property
+    def best(self) -> EpisodeRecord | None:
+        return None if self.best_episode is None else self.episodes[self.best_episode]
+
+
+def default_space(gait: GaitModel, control_dt: float, n_samples: int = 64, lambdas=(1.0, 1.0, 1.0)) -> SearchSpace:
+    step = gait.phase_rate * control_dt
+    return SearchSpace(eps_phi=2.0 * step, min_phase_step=0.5 * step, n_samples=n_samples, lambdas=tuple(lambdas))
+
+
+def _scaled_g(embedding: CylindricalEmbedding, factor: float):
+    return lambda phi: factor * embedding.g(phi)
+
+
+def learn_gait(
+    sim,
+    gait: GaitModel,
+    config: LearningConfig | None = None,
+    rng: Any = None,
+    progress: bool = True,
+    log: Callable[[dict], None] | None = None,
+) -> LearningResult:
+    """Run the learning loop with motion scaling on a black-box robot.
+
+    Parameters
+    ----------
+    sim : HumanoidSim-like
+    gait : GaitModel
+        The human pattern at full scale.
+    config : LearningConfig, optional
+    rng : int or Generator, optional
+    progress : bool, default True
+        Show a tqdm bar over episodes.
+    log : callable, optional
+        Called with each episode's summary dict.
+
+    Returns
+    -------
+    LearningResult
+        ``max_stable_scale`` is the largest scale at which an episode (of any
+        kind) lasted its whole duration without a fall.
+    """
+    cfg = config or LearningConfig()
+    rng = check_rng(rng)
+    space = cfg.space or default_space(gait, sim.control_dt)
+    step = gait.phase_rate * sim.control_dt
+    result = LearningResult()
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=cfg.max_episodes, desc="learning episodes", unit="ep")
+
+    def record(ep: EpisodeRecord, note: str) -> None:
+        result.episodes.append(ep)
+        entry = {"episode": len(result.episodes) - 1, **ep.summary(), "note": note}
+        result.log.append(entry)
+        if log is not None:
+            log(entry)
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix(scale=ep.scale, fell=ep.fell, gyro=round(ep.gyro_rms, 3))
+        if not ep.fell and ep.scale >= result.max_stable_scale:
+            result.max_stable_scale = ep.scale
+            result.best_episode = len(result.episodes) - 1
+
+    # steps 1-3: scale the human pattern down until it is stable
+    scale = cfg.start_scale
+    emb_ref, scale_ref = gait.embedding, 1.0  # g at scale s is (s / scale_ref) * emb_ref.g
+    while True:
+        ep = run_episode(sim, gait, NominalController(_scaled_g(emb_ref, scale), step), scale, cfg.episode_s, cfg.ramp_s)
+        record(ep, "unoptimised pattern")
+        if not ep.fell or scale - cfg.scale_step < cfg.min_scale - 1e-9 or len(result.episodes) >= cfg.max_episodes:
+            break
+        scale = round(scale - cfg.scale_step, 6)
+    if ep.fell:
+        stable_scale = None
+    else:
+        stable_scale = scale
+    target = scale if stable_scale is None else min(cfg.max_scale, round(scale + cfg.scale_step, 6))
+    fails = 0
+    stable_here = 0
+    # steps 4-7 with scale-up
+    while len(result.episodes) < cfg.max_episodes:
+        train = [(e.gyro, e.actions) for e in result.episodes[-cfg.history :] if len(e.gyro) > 3]
+        if not train:
+            break
+        predictor = NARXPredictor(n_kernels=cfg.n_kernels, rng=rng).fit_episodes(train)
+        result.predictor = predictor
+        ctrl = PredictiveController(predictor, _scaled_g(emb_ref, target / scale_ref), space, step, rng, cfg.mode)
+        ep = run_episode(sim, gait, ctrl, target, cfg.episode_s, cfg.ramp_s)
+        record(ep, f"optimised ({cfg.mode}), {ctrl.n_extrapolated} extrapolating steps")
+        if not ep.fell:
+            fails = 0
+            stable_scale = target
+            stable_here += 1
+            if stable_here < cfg.optimise_episodes:
+                continue
+            stable_here = 0
+            # refit g to the executed, optimised actions after the ramp; that result is what gets scaled up
+            after = ep.actions[int(round(cfg.ramp_s / sim.control_dt)) :]
+            if not space.phase_only and len(after) > 4 * emb_ref.n_harmonics + 4:
+                emb_ref, scale_ref = emb_ref.refit(after), target
+            if target >= cfg.max_scale - 1e-9:
+                break
+            target = min(cfg.max_scale, round(target + cfg.scale_step, 6))
+        else:
+            fails += 1
+            if fails >= cfg.retries_per_scale:
+                if stable_scale is not None and target - stable_scale > cfg.scale_step / 4 + 1e-9:
+                    target = round(stable_scale + (target - stable_scale) / 2, 6)  # try half the step
+                    fails = 0
+                else:
+                    break
+    if bar is not None:
+        bar.close()
+    result.embedding = emb_ref.with_coefficients(emb_ref.coef_ * (1.0 / scale_ref))
+    return result
+
+
+def build_gait(angles: np.ndarray, period_s: float, n_components: int = 3, n_harmonics: int = 4, reducer: str | Any = "pca") -> GaitModel:
+    """Steps 1-2: eigenposes and the cylindrical embedding of a joint-angle cycle (T, J)."""
+    eig = Eigenposes(n_components=n_components, reducer=reducer).fit(angles)
+    Y = eig.transform(angles)
+    emb = CylindricalEmbedding(n_harmonics=n_harmonics).fit(Y)
+    return GaitModel(eig, emb, float(period_s))
+
+
+__all__ += ["build_gait", "default_space"]

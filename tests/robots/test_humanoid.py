@@ -1,0 +1,82 @@
+import time
+import warnings
+
+import mujoco
+import numpy as np
+import pytest
+
+from lfdkit.datasets.mocap import load_deepmimic_clip
+from lfdkit.robots.humanoid import JOINT_NAMES, HumanoidSim, humanoid_mjcf, level_ankles, retarget_deepmimic
+
+
+@pytest.fixture(scope="module")
+def sim():
+    return HumanoidSim()
+
+
+@pytest.fixture(scope="module")
+def walk():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return retarget_deepmimic(load_deepmimic_clip("walk"))
+
+
+def test_model_is_hoap2_sized(sim):
+    m = sim.model
+    assert 6.5 < mujoco.mj_getTotalmass(m) < 8.0
+    assert m.nu == 20 and len(JOINT_NAMES) == 20
+    head_top = sim.data.geom_xpos[m.geom("head").id][2] + m.geom_size[m.geom("head").id][0]
+    assert 0.45 < head_top < 0.6
+    for name in ("gyro", "left_touch", "right_touch"):
+        assert m.sensor(name).id >= 0
+    assert np.all(m.actuator_forcerange[:, 1] <= 10.0)  # torque-limited servos
+
+
+def test_robot_stands_and_is_fast(sim):
+    sim.reset()
+    t0 = time.perf_counter()
+    for _ in range(100):  # 2 s
+        gyro = sim.step(np.zeros(20))
+    wall = time.perf_counter() - t0
+    assert not sim.is_fallen()
+    assert abs(sim.torso_height() - sim.standing_height) < 0.01
+    assert np.all(np.abs(gyro) < 0.05)
+    assert np.all(sim.foot_contacts() > 5.0)  # both soles carry weight
+    assert 2.0 / wall > 10.0  # faster than 10x real time
+
+
+def test_bad_posture_raises(sim):
+    with pytest.raises(ValueError, match=r"shape \(20,\)"):
+        sim.step(np.zeros(3))
+
+
+def test_retarget_reports_missing_joints():
+    with pytest.warns(UserWarning, match="chest"):
+        motion = retarget_deepmimic(load_deepmimic_clip("walk"))
+    assert set(motion.unmapped) == {"chest", "neck"}
+
+
+def test_retargeted_walk_is_plausible(walk, sim):
+    assert walk.angles.shape == (38, 20) and np.all(np.isfinite(walk.angles))
+    assert np.all(walk.angles >= sim.joint_lower - 1e-9) and np.all(walk.angles <= sim.joint_upper + 1e-9)
+    knee = walk.angles[:, JOINT_NAMES.index("left_knee")]
+    assert np.deg2rad(50) < knee.max() - knee.min() < np.deg2rad(90)  # human knee swing
+    # left and right legs are half a cycle apart
+    r = walk.angles[:, JOINT_NAMES.index("right_knee")]
+    assert np.allclose(np.roll(knee, 19), r, atol=np.deg2rad(8))
+
+
+def test_level_ankles_keeps_soles_level(walk, sim):
+    m, d = sim.model, sim.data
+    Q = level_ankles(walk.angles + 0.1)
+    for q in Q[::7]:
+        d.qpos[:] = m.qpos0
+        d.qpos[sim._qadr] = q
+        mujoco.mj_kinematics(m, d)
+        for side in ("left", "right"):
+            normal = d.geom_xmat[m.geom(f"{side}_foot").id].reshape(3, 3)[:, 2]
+            np.testing.assert_allclose(normal, [0, 0, 1], atol=1e-9)
+
+
+def test_mjcf_is_deterministic():
+    assert humanoid_mjcf() == humanoid_mjcf()
