@@ -1,0 +1,41 @@
+"""``lfdkit bench dmp-convergence``: Fig. 5.4 -- diverged rollouts of 1000 random starts vs training-set size."""
+
+from __future__ import annotations
+
+import numpy as np
+
+HELP = "Fig. 5.4: diverged closed-loop DMP rollouts (1000 random starts, >5 cm after 1.5 s) vs training size"
+
+
+def add_arguments(parser) -> None:
+    from lfdkit.dmp.experiments import add_selection_arguments
+
+    parser.add_argument("--sizes", default="15,45,75,105,135", help="training-set sizes")
+    parser.add_argument("--actions", default="R,D,L")
+    parser.add_argument("--n-starts", type=int, default=1000)
+    add_selection_arguments(parser)
+
+
+def run(args) -> dict:
+    from lfdkit.datasets.reaching import random_starts, reaching_training_set
+    from lfdkit.dmp.experiments import fit_reaching_cldmp
+
+    rng = np.random.default_rng(args.seed)
+    records = []
+    starts = random_starts(args.n_starts, rng)
+    for a in args.actions.split(","):
+        full = reaching_training_set(a, rng=args.seed)
+        order = rng.permutation(len(full))
+        for size in [int(s) for s in args.sizes.split(",")]:
+            idx = np.sort(order[:size])
+            train = full.select(idx).replace(meta={**full.meta, "objects": full.meta["objects"][idx]})
+            sel = fit_reaching_cldmp(train, args, progress=False)
+            model = sel.model
+            res = model.rollout(starts, model.goal_for(np.zeros(3)), dt=0.01, duration=1.5)
+            d = res.final_distance()
+            diverged = int(np.sum(~np.isfinite(d) | (d > 0.05)))
+            records.append({"action": a, "train_size": size, "diverged": diverged,
+                            "hidden": int(model.n_hidden), "K": float(model.K_[0])})
+            print(f"action {a} train {size:4d}: diverged {diverged:4d} / {args.n_starts}  (hidden {model.n_hidden})",
+                  flush=True)
+    return {"records": records, "n_starts": args.n_starts, "threshold_m": 0.05, "horizon_s": 1.5}

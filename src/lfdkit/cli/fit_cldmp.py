@@ -1,0 +1,43 @@
+"""``lfdkit fit cldmp DATA --out MODEL``: a closed-loop (modified) DMP (seed 003 §3.3)."""
+
+from __future__ import annotations
+
+import argparse
+
+HELP = "closed-loop DMP: network forcing term of [g - x, xdot], Levenberg-Marquardt, Algorithm 2"
+
+
+def _sizes(text: str) -> list[int]:
+    try:
+        if "-" in text:
+            lo, hi = text.split("-")
+            return list(range(int(lo), int(hi) + 1))
+        return [int(s) for s in text.split(",") if s]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected sizes like 5-15 or 5,10,15, got {text!r}") from None
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--hidden", type=_sizes, default=[10],
+                        help="hidden sizes; several (e.g. 5-15) run Algorithm 2 (default 10)")
+    parser.add_argument("--restarts", type=int, default=1, help="restarts per hidden size (Algorithm 2 uses 5)")
+    parser.add_argument("--K", type=float, default=None, help="stiffness; default chosen by Algorithm 1")
+    parser.add_argument("--dead-zone", type=float, default=0.0, help="forcing off within this distance of the goal")
+    parser.add_argument("--cutoff-hz", type=float, default=10.0, help="low-pass cut-off for targets (default 10)")
+    parser.add_argument("--max-iter", type=int, default=100, help="Levenberg-Marquardt iterations (default 100)")
+    parser.add_argument("--train-subsample", type=int, default=1, help="train on every n-th sample")
+    parser.add_argument("--jobs", type=int, default=-1, help="parallel jobs for Algorithm 2 (default all cores)")
+
+
+def fit(demos, args):
+    from lfdkit.dmp import ClosedLoopDMP, select_network
+
+    kw = dict(dead_zone=args.dead_zone, cutoff_hz=args.cutoff_hz, max_iter=args.max_iter,
+              subsample=args.train_subsample)
+    if len(args.hidden) == 1 and args.restarts == 1:
+        return ClosedLoopDMP(n_hidden=args.hidden[0], K=args.K, rng=args.seed, **kw).fit(demos)
+    sel = select_network(demos, hidden_sizes=args.hidden, n_restarts=args.restarts, K=args.K,
+                         n_jobs=args.jobs, rng=args.seed, **kw)
+    i, j = sel.best
+    print(f"Algorithm 2: best hidden size {sel.hidden_sizes[i]} (restart {j}), training error {sel.errors[i, j]:.4g}")
+    return sel.model

@@ -1,0 +1,342 @@
+"""The modified (closed-loop) DMP of seed 003 §3.3 (eq. 3.1-3.2) with a neural forcing term.
+
+``xddot = K (g - x) - D xdot + K f(z, W)``,  ``z = [g_1 - x_1 .. g_N - x_N, xdot_1 .. xdot_N]``
+
+``f`` is a one-hidden-layer tanh network (:mod:`lfdkit.dmp.network`) trained on
+every demonstration at once by Levenberg-Marquardt (§5.3): targets are the
+forcing values of eq. 2.16 on low-pass filtered data, inputs the state vector z
+of the unfiltered data (§5.1).  Inputs and targets are standardised (mean 0,
+std 1) with the statistics of the first training set.  The forcing term can be
+switched off within ``dead_zone`` of the goal (§5.4 footnote).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from lfdkit.core.demonstration import DemoSet
+from lfdkit.core.serialization import register_model
+from lfdkit.core.validation import check_array, check_is_fitted, check_positive, check_rng
+
+from . import _kernels
+from ._rollout import DMPRollout, check_obstacles, check_starts, goal_schedule, hold_mask, mean_path_error
+from .forcing import Kinematics, forcing_targets, kinematics_of
+from .lm import levenberg_marquardt
+from .network import MLPParams, mlp_forward, mlp_init, mlp_pack, mlp_residuals_jacobian, mlp_unpack, n_params
+
+__all__ = ["ClosedLoopDMP", "training_pairs"]
+
+FORMAT_VERSION = 1
+
+
+def training_pairs(kins: Sequence[Kinematics], K: np.ndarray, D: np.ndarray, subsample: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """Network inputs Z = [g - x, xdot] (eq. 3.2, unfiltered) and targets F (eq. 2.16, filtered).
+
+    Returns
+    -------
+    Z : ndarray (n, 2D); F : ndarray (n, D), every ``subsample``-th sample of every demonstration.
+    """
+    Zs, Fs = [], []
+    for kin in kins:
+        sl = slice(None, None, subsample)
+        Zs.append(np.hstack([kin.goal - kin.x, kin.xdot])[sl])
+        Fs.append(forcing_targets(kin.x_f, kin.xdot_f, kin.xddot_f, kin.goal, K, D)[sl])
+    Z, F = np.vstack(Zs), np.vstack(Fs)
+    if not np.all(np.isfinite(F)):
+        raise ValueError("forcing targets (eq. 2.16) contain NaN/inf after filtering; check the demonstrations")
+    return Z, F
+
+
+def _std(a: np.ndarray) -> np.ndarray:
+    s = a.std(axis=0)
+    return np.where(s > 1e-12, s, 1.0)
+
+
+@register_model("ClosedLoopDMP")
+class ClosedLoopDMP:
+    """Modified DMP (eq. 3.1) for D DOFs with a network forcing term of z = [g - x, xdot].
+
+    Parameters
+    ----------
+    n_hidden : int, default 10
+        Hidden units of the network (Algorithm 2 chooses among 5-15:
+        :func:`lfdkit.dmp.select_network`).
+    K : float, optional
+        Stiffness (K I); default chosen by Algorithm 1 (:func:`lfdkit.dmp.select_stiffness`).
+    D : float, optional
+        Damping; default ``2 sqrt(K)``.
+    dead_zone : float, default 0.0
+        Radius around the goal inside which the forcing term is 0 (§5.4 footnote).
+    cutoff_hz : float or None, default 10.0
+        Low-pass cut-off for the targets (§5.1).
+    max_iter : int, default 100
+        Levenberg-Marquardt iterations.
+    subsample : int, default 1
+        Use every n-th sample for training (speed).
+    rng : int or Generator, optional
+        Seeds the network initialisation.
+
+    Attributes
+    ----------
+    net_ : MLPParams; K_, D_ : (D,); z_mean_, z_scale_ : (2D,); f_mean_, f_scale_ : (D,);
+    goal_offset_ : (D,) mean of goal - object over the training set (0 without objects);
+    dt_ : float; duration_ : mean demonstration duration (s); loss_history_ : (n,) LM losses;
+    n_dims_ : int.
+    """
+
+    def __init__(
+        self,
+        n_hidden: int = 10,
+        K: float | None = None,
+        D: float | None = None,
+        dead_zone: float = 0.0,
+        cutoff_hz: float | None = 10.0,
+        max_iter: int = 100,
+        subsample: int = 1,
+        rng: Any = None,
+    ) -> None:
+        self.n_hidden = n_hidden
+        self.K = K
+        self.D = D
+        self.dead_zone = dead_zone
+        self.cutoff_hz = cutoff_hz
+        self.max_iter = max_iter
+        self.subsample = subsample
+        self.rng = rng
+
+    # ------------------------------------------------------------------ fit
+    def _check_params(self) -> None:
+        if int(self.n_hidden) != self.n_hidden or self.n_hidden < 1:
+            raise ValueError(f"n_hidden must be an integer >= 1, got {self.n_hidden!r}")
+        if int(self.subsample) != self.subsample or self.subsample < 1:
+            raise ValueError(f"subsample must be an integer >= 1, got {self.subsample!r}")
+        check_positive(self.dead_zone, "dead_zone", strict=False)
+
+    def fit(self, demos: DemoSet, goals: Any = None, objects: Any = None) -> ClosedLoopDMP:
+        """Train the network on every demonstration at once (§3.3, §5.3).
+
+        Parameters
+        ----------
+        demos : DemoSet
+        goals : array_like (n_demos, D), optional
+            Goal of each demonstration; default each one's last position.
+        objects : array_like (n_demos, D), optional
+            Object position of each demonstration; sets ``goal_offset_`` (§5.1).
+        """
+        if not isinstance(demos, DemoSet):
+            raise ValueError(f"demos must be a DemoSet, got {type(demos).__name__}")
+        self._check_params()
+        kins = kinematics_of(demos, self.cutoff_hz, goals)
+        d = demos.n_dims
+        if self.K is None:
+            from .selection import select_stiffness
+
+            K = select_stiffness(demos, cutoff_hz=self.cutoff_hz, goals=goals).K
+        else:
+            K = check_positive(self.K, "K")
+        D = 2.0 * np.sqrt(K) if self.D is None else check_positive(self.D, "D", strict=False)
+        self.K_, self.D_ = np.full(d, K), np.full(d, D)
+        Z, F = training_pairs(kins, self.K_, self.D_, int(self.subsample))
+        P = n_params(2 * d, int(self.n_hidden), d)
+        if F.size < P:
+            raise ValueError(
+                f"too few demonstrations for a network with {self.n_hidden} hidden units: it has {P} weights "
+                f"but the {len(demos)} demonstration(s) give only {F.size} target values; add demonstrations "
+                "or use fewer hidden units"
+            )
+        self.z_mean_, self.z_scale_ = Z.mean(axis=0), _std(Z)
+        self.f_mean_, self.f_scale_ = F.mean(axis=0), _std(F)
+        rng = check_rng(self.rng)
+        net0 = mlp_init(2 * d, int(self.n_hidden), d, rng)
+        self.n_dims_ = d
+        self.dt_ = float(demos.dt)
+        self.duration_ = float(np.mean([k.t[-1] for k in kins]))
+        self.goal_offset_ = np.zeros(d)
+        if objects is not None:
+            obj = check_array(objects, "objects", shape=(len(demos), d))
+            self.goal_offset_ = np.mean(np.stack([k.goal for k in kins]) - obj, axis=0)
+        self._Z, self._F = Z, F
+        self.loss_history_ = None
+        self.net_ = self._train(net0, Z, F, int(self.max_iter))
+        return self
+
+    def partial_fit(self, demos: DemoSet, goals: Any = None, max_iter: int = 30) -> ClosedLoopDMP:
+        """Incremental training (§3.3): add new demonstrations and continue LM from the current weights.
+
+        The new samples are appended to the samples seen so far (kept in memory and in
+        the model file), so the network does not forget the earlier demonstrations.
+        K, D and the normalisation stay those of the first :meth:`fit`.
+        """
+        check_is_fitted(self, "net_")
+        if not isinstance(demos, DemoSet):
+            raise ValueError(f"demos must be a DemoSet, got {type(demos).__name__}")
+        if demos.n_dims != self.n_dims_:
+            raise ValueError(f"demos must have dimension {self.n_dims_} like the training data, got {demos.n_dims}")
+        kins = kinematics_of(demos, self.cutoff_hz, goals)
+        Z, F = training_pairs(kins, self.K_, self.D_, int(self.subsample))
+        self._Z, self._F = np.vstack([self._Z, Z]), np.vstack([self._F, F])
+        self.net_ = self._train(self.net_, self._Z, self._F, int(max_iter))
+        return self
+
+    def _normalised(self, Z: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return (Z - self.z_mean_) / self.z_scale_, (F - self.f_mean_) / self.f_scale_
+
+    def _train(self, net0: MLPParams, Z: np.ndarray, F: np.ndarray, max_iter: int) -> MLPParams:
+        U, Y = self._normalised(Z, F)
+        n_in, H, n_out = net0.shape
+        buf = np.empty((U.shape[0] * n_out, n_params(n_in, H, n_out)))
+
+        def rj(theta):
+            return mlp_residuals_jacobian(theta, U, Y, H, out=buf)
+
+        def r_only(theta):
+            return (mlp_forward(mlp_unpack(theta, n_in, H, n_out), U)[0] - Y).ravel()
+
+        res = levenberg_marquardt(rj, mlp_pack(net0), max_iter=max_iter, residuals=r_only)
+        prev = getattr(self, "loss_history_", None)
+        self.loss_history_ = res.loss_history if prev is None else np.concatenate([prev, res.loss_history])
+        self.lm_status_ = res.status
+        return mlp_unpack(res.theta, n_in, H, n_out)
+
+    # ------------------------------------------------------------ evaluation
+    def forcing(self, Z: Any) -> np.ndarray:
+        """Network forcing term f(z) (eq. 3.1) for states Z (n, 2D), shape (n, D); no dead zone."""
+        check_is_fitted(self, "net_")
+        Z = check_array(Z, "Z", shape=(None, 2 * self.n_dims_))
+        Y, _ = mlp_forward(self.net_, (Z - self.z_mean_) / self.z_scale_)
+        return Y * self.f_scale_ + self.f_mean_
+
+    def acceleration(self, X: Any, Xdot: Any, goal: Any) -> np.ndarray:
+        """``xddot`` of eq. 3.1 (with the dead zone) at states X, Xdot (n, D) for goal (D,) or (n, D)."""
+        check_is_fitted(self, "net_")
+        d = self.n_dims_
+        X = check_array(X, "X", shape=(None, d))
+        Xdot = check_array(Xdot, "Xdot", shape=X.shape)
+        g = np.broadcast_to(check_array(goal, "goal"), X.shape)
+        F = self.forcing(np.hstack([g - X, Xdot]))
+        F[np.linalg.norm(g - X, axis=1) < self.dead_zone] = 0.0
+        return self.K_ * (g - X) - self.D_ * Xdot + self.K_ * F
+
+    def goal_for(self, objects: Any) -> np.ndarray:
+        """Goal for object position(s): ``object + goal_offset_`` (§5.1)."""
+        check_is_fitted(self, "net_")
+        return np.asarray(objects, dtype=float) + self.goal_offset_
+
+    def rollout(
+        self,
+        x0: Any,
+        goal: Any,
+        xdot0: Any = None,
+        dt: float | None = None,
+        n_steps: int | None = None,
+        duration: float | None = None,
+        goal_changes: Sequence = (),
+        hold: Sequence = (),
+        obstacles: Any = None,
+        dead_zone: float | None = None,
+        obstacle_gain: float = 1000.0,
+        obstacle_beta: float = 20.0 / np.pi,
+    ) -> DMPRollout:
+        """Generate trajectories from one or many starts (vectorised over starts).
+
+        Parameters
+        ----------
+        x0 : array_like (D,) or (n, D)
+        goal : array_like (D,) or (n, D)
+        xdot0 : array_like, optional (default zero velocity)
+        dt : float, optional (default the training sampling period)
+        n_steps : int, optional
+            Integration steps (T = n_steps + 1 samples); default ``duration / dt``.
+        duration : float, optional
+            Seconds to integrate when ``n_steps`` is not given; default 1.5 x the mean
+            demonstration duration.
+        goal_changes, hold, obstacles, obstacle_gain, obstacle_beta
+            As in :meth:`lfdkit.dmp.DMP.rollout`.
+        dead_zone : float, optional
+            Overrides the model's dead-zone radius.
+        """
+        check_is_fitted(self, "net_")
+        d = self.n_dims_
+        x0, v0 = check_starts(x0, d, xdot0)
+        n = x0.shape[0]
+        dt = self.dt_ if dt is None else check_positive(dt, "dt")
+        if n_steps is None:
+            dur = 1.5 * self.duration_ if duration is None else check_positive(duration, "duration")
+            n_steps = max(1, int(round(dur / dt)))
+        if int(n_steps) != n_steps or n_steps < 1:
+            raise ValueError(f"n_steps must be an integer >= 1, got {n_steps!r}")
+        T = int(n_steps) + 1
+        goals = goal_schedule(goal, n, d, T, dt, goal_changes)
+        dz = self.dead_zone if dead_zone is None else check_positive(dead_zone, "dead_zone", strict=False)
+        X, V, A = _kernels.integrate_network_dmp(
+            x0, v0, goals, hold_mask(T, dt, hold), float(dt), self.K_, self.D_,
+            np.ascontiguousarray(self.net_.W1), self.net_.b1, np.ascontiguousarray(self.net_.W2), self.net_.b2,
+            self.z_mean_, self.z_scale_, self.f_mean_, self.f_scale_, float(dz),
+            check_obstacles(obstacles, d), float(obstacle_gain), float(obstacle_beta),
+        )
+        return DMPRollout(t=np.arange(T) * dt, x=X, xdot=V, xddot=A, goals=goals)
+
+    def training_error(self, demos: DemoSet, goals: Any = None) -> float:
+        """Algorithm 2's error: sum over demonstrations of mean |x_demo(t) - x_gen(t)| from the demo's start."""
+        kins = kinematics_of(demos, None, goals)
+        return float(sum(self.path_errors_kin(kins)))
+
+    def path_errors_kin(self, kins: Sequence[Kinematics]) -> list[float]:
+        """Mean path error of a rollout from each demonstration's first state (position and velocity)."""
+        T = max(len(k.t) for k in kins)
+        res = self.rollout(np.stack([k.x[0] for k in kins]), np.stack([k.goal for k in kins]),
+                           xdot0=np.stack([k.xdot[0] for k in kins]), n_steps=T - 1)
+        return [mean_path_error(res.x[i], k.x) for i, k in enumerate(kins)]
+
+    def rollout_demos(self, demos: DemoSet, plot: str | None = None) -> dict:
+        """Roll out from every demo start to its goal; summary for ``lfdkit rollout``."""
+        kins = kinematics_of(demos, None, None)
+        errs = self.path_errors_kin(kins)
+        res = self.rollout(np.stack([k.x[0] for k in kins]), np.stack([k.goal for k in kins]))
+        out = {"model": "ClosedLoopDMP", "n_rollouts": len(demos),
+               f"mean_path_error[{demos.units}]": float(np.mean(errs)),
+               f"max_final_distance[{demos.units}]": float(res.final_distance().max())}
+        if plot:
+            from lfdkit.viz import plot_rollouts, save_figure
+
+            out["figure"] = str(save_figure(plot_rollouts(res.trajectories(), demos), plot))
+        return out
+
+    # --------------------------------------------------------- serialization
+    def to_dict(self) -> tuple[dict, dict[str, np.ndarray]]:
+        check_is_fitted(self, "net_")
+        params = {
+            "version": FORMAT_VERSION, "n_hidden": int(self.n_hidden), "dead_zone": float(self.dead_zone),
+            "cutoff_hz": None if self.cutoff_hz is None else float(self.cutoff_hz), "max_iter": int(self.max_iter),
+            "subsample": int(self.subsample), "dt": self.dt_, "duration": self.duration_,
+            "training_data": getattr(self, "training_data_", None),
+        }
+        arrays = {
+            "W1": self.net_.W1, "b1": self.net_.b1, "W2": self.net_.W2, "b2": self.net_.b2,
+            "K": self.K_, "D": self.D_, "z_mean": self.z_mean_, "z_scale": self.z_scale_,
+            "f_mean": self.f_mean_, "f_scale": self.f_scale_, "goal_offset": self.goal_offset_,
+            "loss_history": self.loss_history_, "train_Z": self._Z, "train_F": self._F,
+        }
+        return params, arrays
+
+    @classmethod
+    def from_dict(cls, params: dict, arrays: dict[str, np.ndarray]) -> ClosedLoopDMP:
+        if params.get("version") != FORMAT_VERSION:
+            raise ValueError(f"ClosedLoopDMP format version {params.get('version')!r} is not supported")
+        m = cls(n_hidden=params["n_hidden"], K=float(arrays["K"][0]), D=float(arrays["D"][0]),
+                dead_zone=params["dead_zone"], cutoff_hz=params["cutoff_hz"], max_iter=params["max_iter"],
+                subsample=params["subsample"])
+        f = {k: np.asarray(v, dtype=float) for k, v in arrays.items()}
+        m.net_ = MLPParams(f["W1"], f["b1"], f["W2"], f["b2"])
+        m.K_, m.D_ = f["K"], f["D"]
+        m.z_mean_, m.z_scale_, m.f_mean_, m.f_scale_ = f["z_mean"], f["z_scale"], f["f_mean"], f["f_scale"]
+        m.goal_offset_, m.loss_history_ = f["goal_offset"], f["loss_history"]
+        m._Z, m._F = f["train_Z"], f["train_F"]
+        m.n_dims_ = int(f["K"].shape[0])
+        m.dt_, m.duration_ = float(params["dt"]), float(params["duration"])
+        if params.get("training_data") is not None:
+            m.training_data_ = params["training_data"]
+        return m

@@ -1,0 +1,117 @@
+"""Levenberg-Marquardt least squares (Marquardt 1963; the trainer of §5.3, as Matlab's ``trainlm``).
+
+Minimises ``L(theta) = 1/2 |r(theta)|^2`` by solving, at every iteration,
+``(J^T J + mu I) delta = -J^T r``: a step is accepted when it lowers the loss
+(then ``mu <- mu * mu_dec``), otherwise ``mu <- mu * mu_inc`` and the step is
+retried.  ``mu`` blends Gauss-Newton (small mu) and gradient descent (large mu).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+__all__ = ["LMResult", "levenberg_marquardt"]
+
+
+@dataclass(frozen=True, eq=False)
+class LMResult:
+    """Outcome of :func:`levenberg_marquardt`.
+
+    Attributes
+    ----------
+    theta : (P,) final parameters; loss : final ``1/2 |r|^2``;
+    loss_history : (n_iter + 1,) loss after every accepted iteration (first = initial);
+    n_iter : iterations run; mu : final damping; status : why it stopped.
+    """
+
+    theta: np.ndarray
+    loss: float
+    loss_history: np.ndarray
+    n_iter: int
+    mu: float
+    status: str
+
+
+def levenberg_marquardt(
+    residuals_jacobian: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+    theta0: np.ndarray,
+    max_iter: int = 100,
+    mu: float = 1e-3,
+    mu_dec: float = 0.1,
+    mu_inc: float = 10.0,
+    mu_max: float = 1e10,
+    grad_tol: float = 1e-10,
+    rel_tol: float = 1e-9,
+    residuals: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> LMResult:
+    """Minimise ``1/2 |r(theta)|^2`` by Levenberg-Marquardt.
+
+    Parameters
+    ----------
+    residuals_jacobian : callable
+        ``theta -> (r (m,), J (m, P))``.
+    theta0 : ndarray (P,)
+    max_iter : int
+        Maximum accepted iterations.
+    mu, mu_dec, mu_inc, mu_max : float
+        Initial damping, its decrease and increase factors, and the largest value
+        before giving up (Matlab's defaults).
+    grad_tol : float
+        Stop when ``max |J^T r| < grad_tol``.
+    rel_tol : float
+        Stop when an accepted step lowers the loss by less than ``rel_tol`` relatively.
+    residuals : callable, optional
+        ``theta -> r`` (cheaper than the Jacobian) for evaluating trial steps.
+
+    Returns
+    -------
+    LMResult
+    """
+    theta = np.array(theta0, dtype=float)
+    resid = residuals if residuals is not None else (lambda th: residuals_jacobian(th)[0])
+    r, J = residuals_jacobian(theta)
+    loss = 0.5 * float(r @ r)
+    history = [loss]
+    status = "max_iter"
+    it = 0
+    P = theta.shape[0]
+    while it < max_iter:
+        g = J.T @ r
+        if float(np.max(np.abs(g))) < grad_tol:
+            status = "grad_tol"
+            break
+        JtJ = J.T @ J
+        accepted = False
+        while mu <= mu_max:
+            A = JtJ.copy()
+            A[np.diag_indices(P)] += mu
+            try:
+                step = scipy.linalg.solve(A, -g, assume_a="pos")
+            except (np.linalg.LinAlgError, scipy.linalg.LinAlgError):
+                mu *= mu_inc
+                continue
+            trial = theta + step
+            r_trial = resid(trial)
+            loss_trial = 0.5 * float(r_trial @ r_trial)
+            if np.isfinite(loss_trial) and loss_trial < loss:
+                accepted = True
+                break
+            mu *= mu_inc
+        if not accepted:
+            status = "mu_max"
+            break
+        it += 1
+        rel = (loss - loss_trial) / max(loss, 1e-300)
+        theta = trial
+        loss = loss_trial
+        history.append(loss)
+        mu = max(mu * mu_dec, 1e-20)
+        if rel < rel_tol:
+            status = "rel_tol"
+            break
+        r, J = residuals_jacobian(theta)
+    return LMResult(theta=theta, loss=loss, loss_history=np.asarray(history), n_iter=it, mu=mu, status=status)
