@@ -69,3 +69,20 @@ def test_resample_keeps_samples_at_original_times():
     np.testing.assert_allclose(half.joints["right_knee"][::2], clip.joints["right_knee"], atol=1e-12)
     np.testing.assert_allclose(np.abs(np.einsum("ij,ij->i", half.joints["left_hip"][::2], clip.joints["left_hip"])), 1.0, atol=1e-9)
     np.testing.assert_allclose(half.root_pos[::2], clip.root_pos, atol=1e-12)
+
+
+def test_human_leg_kinematics_and_lateral_sway():
+    from lfdkit.datasets.mocap import deepmimic_leg_positions, lateral_sway
+
+    clip = load_deepmimic_clip("walk")
+    legs = deepmimic_leg_positions(clip)
+    for side in ("left", "right"):
+        thigh = np.linalg.norm(legs[side]["knee"] - legs[side]["hip"], axis=1)
+        np.testing.assert_allclose(thigh, 0.4215, atol=1e-9)
+        assert 0.03 < legs[side]["ankle"][:, 2].min() < 0.08  # ankles just above the floor
+    assert np.all(legs["left"]["hip"][:, 1] > legs["right"]["hip"][:, 1])  # left is +y
+    u, left_stance, w = lateral_sway(clip)
+    assert 0.03 < w < 0.045  # the clip's feet tread ~7.5 cm apart
+    assert u.shape == (38,) and np.all(np.abs(u) < 1.0)
+    # the pelvis leans towards the stance foot: u < 0 on the right foot, u > 0 on the left, on average
+    assert u[~left_stance].mean() < -0.2 and u[left_stance].mean() > 0.2

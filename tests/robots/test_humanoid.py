@@ -80,3 +80,47 @@ def test_level_ankles_keeps_soles_level(walk, sim):
 
 def test_mjcf_is_deterministic():
     assert humanoid_mjcf() == humanoid_mjcf()
+
+
+def test_frontal_hip_roll_places_the_ankles(walk, sim):
+    from lfdkit.robots.humanoid import frontal_hip_roll
+
+    m, d = sim.model, sim.data
+    rng = np.random.default_rng(0)
+    target = np.column_stack([0.045 + 0.02 * rng.uniform(-1, 1, 38), -0.045 + 0.02 * rng.uniform(-1, 1, 38)])
+    Q = frontal_hip_roll(walk.angles, target)
+    for t in range(0, 38, 5):
+        d.qpos[:] = m.qpos0
+        d.qpos[sim._qadr] = Q[t]
+        mujoco.mj_kinematics(m, d)
+        torso = d.xpos[sim._torso]
+        for k, side in enumerate(("left", "right")):
+            ankle = d.xpos[m.body(f"{side}_ankle").id]
+            assert ankle[1] - torso[1] == pytest.approx(target[t, k], abs=1e-9)
+
+
+def test_sway_retargeting_shifts_the_pelvis_over_the_stance_foot(sim):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        clip = load_deepmimic_clip("walk")
+        sway = retarget_deepmimic(clip, lateral="sway")
+        flat = retarget_deepmimic(clip, lateral="clip")
+    m, d = sim.model, sim.data
+
+    def stance_offset(angles):
+        """Mean |lateral distance| pelvis -> lower sole over the cycle."""
+        out = []
+        for q in angles:
+            d.qpos[:] = m.qpos0
+            d.qpos[sim._qadr] = q
+            mujoco.mj_kinematics(m, d)
+            feet = [d.geom_xpos[m.geom(f"{s}_foot").id] for s in ("left", "right")]
+            low = min(feet, key=lambda p: p[2])
+            out.append(abs(low[1] - d.xpos[sim._torso][1]))
+        return np.mean(out)
+
+    # the clip's hip rolls, widened to the hip width, keep the pelvis ~ at the hip width from the stance sole;
+    # the retargeted sway brings it clearly closer
+    assert stance_offset(sway.angles) < stance_offset(flat.angles) - 0.01
+    with pytest.raises(ValueError, match="lateral must be"):
+        retarget_deepmimic(clip, lateral="nope", warn=False)

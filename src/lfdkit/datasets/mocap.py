@@ -37,6 +37,9 @@ __all__ = [
     "load_deepmimic_clip",
     "parse_deepmimic_frames",
     "resample_clip",
+    "DEEPMIMIC_LEG_SEGMENTS",
+    "deepmimic_leg_positions",
+    "lateral_sway",
 ]
 
 DEEPMIMIC_JOINTS: tuple[tuple[str, int], ...] = (
@@ -286,3 +289,133 @@ def resample_clip(clip: MocapClip, dt: float) -> MocapClip:
     else:
         root_new = lin(root)
     return MocapClip(clip.name, dt, root_new, quat(clip.root_rot), joints, clip.loop, clip.up_axis, clip.dropped_frames)
+
+
+# --- human leg kinematics ------------------------------------------------------------------
+DEEPMIMIC_LEG_SEGMENTS = {"hip_lateral": 0.0849, "thigh": 0.4215, "shin": 0.4099}
+"""Leg geometry of the DeepMimic ``humanoid3d`` character (metres; ``pybullet_data/humanoid/humanoid.urdf``
+at the clips' global scale 0.25): hip joints at +/- ``hip_lateral`` along the pelvis's z (right = +z),
+knee ``thigh`` and ankle ``shin`` below along the segment's -y."""
+
+
+def deepmimic_leg_positions(clip: MocapClip) -> dict[str, dict[str, np.ndarray]]:
+    """Forward kinematics of the human legs: hip, knee and ankle positions in the z-up frame.
+
+    ``p_hip = p_root + R_root o_hip``, ``p_knee = p_hip + R_root R_hip (0, -l_thigh, 0)``,
+    ``p_ankle = p_knee + R_root R_hip R_z(knee) (0, -l_shin, 0)`` in the clip's y-up frame, then
+    rotated by :data:`DEEPMIMIC_TO_Z_UP`.
+
+    Parameters
+    ----------
+    clip : MocapClip
+
+    Returns
+    -------
+    positions : dict
+        ``positions[side][joint]`` with side in ``("left", "right")`` and joint in
+        ``("hip", "knee", "ankle")``: arrays of shape (T, 3), metres, x forward, y left, z up.
+    """
+    from scipy.spatial.transform import Rotation
+
+    seg = DEEPMIMIC_LEG_SEGMENTS
+    root_R = Rotation.from_quat(clip.root_rot, scalar_first=True)
+    out: dict[str, dict[str, np.ndarray]] = {}
+    for side, z in (("right", seg["hip_lateral"]), ("left", -seg["hip_lateral"])):
+        R_hip = root_R * Rotation.from_quat(clip.joints[f"{side}_hip"], scalar_first=True)
+        hip = clip.root_pos + root_R.apply([0.0, 0.0, z])
+        knee = hip + R_hip.apply([0.0, -seg["thigh"], 0.0])
+        R_knee = R_hip * Rotation.from_rotvec(np.outer(clip.joints[f"{side}_knee"], [0.0, 0.0, 1.0]))
+        ankle = knee + R_knee.apply([0.0, -seg["shin"], 0.0])
+        out[side] = {k: v @ DEEPMIMIC_TO_Z_UP.T for k, v in (("hip", hip), ("knee", knee), ("ankle", ankle))}
+    return out
+
+
+def _smooth_periodic(x: np.ndarray, n_harmonics: int) -> np.ndarray:
+    """Keep the first ``n_harmonics`` Fourier harmonics of a periodic sequence (T,)."""
+    X = np.fft.rfft(x)
+    X[n_harmonics + 1 :] = 0.0
+    return np.fft.irfft(X, n=len(x))
+
+
+def lateral_sway(clip: MocapClip, n_harmonics: int = 4) -> tuple[np.ndarray, np.ndarray, float]:
+    """The human's frontal-plane weight shift: pelvis position between the feet, normalised.
+
+    In the frame of the smoothed walking heading (the direction of the root's chord over
+    the clip, turning at the clip's mean yaw rate: the root's yaw wobble removed), let ``w`` be half the lateral distance between the
+    consecutive footholds (a foothold = the median position of the lower ankle over one
+    stance interval).  With ``e`` the pelvis's lateral position relative to the current
+    foothold, the normalised sway is
+
+        u = (e - w) / w   (right stance, u in [-1, 0] when the pelvis is over the right foot)
+        u = (e + w) / w   (left stance, u in [0, 1] when it is over the left foot)
+
+    i.e. the pelvis's lateral offset from the midline between the feet in units of the
+    half stance width (+1 = over the left foot, -1 = over the right foot).  A looping clip
+    is low-passed to ``n_harmonics`` harmonics of its cycle.
+
+    Parameters
+    ----------
+    clip : MocapClip
+    n_harmonics : int, default 4
+
+    Returns
+    -------
+    u : ndarray, shape (T,)
+    left_stance : ndarray of bool, shape (T,)
+        True where the left ankle is the lower one.
+    half_width : float
+        ``w`` (m), the human's half stance width.
+    """
+    from scipy.spatial.transform import Rotation
+
+    legs = deepmimic_leg_positions(clip)
+    root = clip.root_pos @ DEEPMIMIC_TO_Z_UP.T
+    R = Rotation.from_quat(clip.root_rot, scalar_first=True).as_matrix()
+    fwd = np.einsum("ij,tjk->tik", DEEPMIMIC_TO_Z_UP, R)[:, :, 0]  # the pelvis's forward axis, z-up
+    yaw = np.unwrap(np.arctan2(fwd[:, 1], fwd[:, 0]))
+    T = clip.n_frames
+    ankles = {s: legs[s]["ankle"] for s in ("left", "right")}
+    n_rep = 3 if clip.loop else 1
+    if clip.loop:
+        # unroll three cycles: cycle k+1 is cycle k moved by the rigid planar motion over one cycle
+        d_yaw = (yaw[-1] - yaw[-2]) + (yaw[-1] - yaw[0])
+        root_next = root[-1] + (root[-1] - root[-2])
+        c, sn = np.cos(d_yaw), np.sin(d_yaw)
+        Rz = np.array([[c, -sn, 0.0], [sn, c, 0.0], [0.0, 0.0, 1.0]])
+
+        # successive cycle origins: o_0 = root[0], o_{k+1} = o_k + Rz^k (root_next - root[0])
+        step = root_next - root[0]
+        origins = [root[0], root[0] + step, root[0] + step + step @ Rz.T]
+        rots = [np.eye(3), Rz, Rz @ Rz]
+
+        def unroll(p: np.ndarray) -> np.ndarray:
+            return np.concatenate([(p - root[0]) @ Rk.T + o for Rk, o in zip(rots, origins)])
+
+        root_x, ankles = unroll(root), {s: unroll(v) for s, v in ankles.items()}
+        yaw_x = np.concatenate([yaw + k * d_yaw for k in range(3)])
+    else:
+        root_x, yaw_x = root, yaw
+    N = root_x.shape[0]
+    # smoothed heading: the direction of the root's chord, turning at the clip's mean yaw rate
+    chord = root_x[-1, :2] - root_x[0, :2]
+    rate = (yaw_x[-1] - yaw_x[0]) / (N - 1)
+    heading = np.arctan2(chord[1], chord[0]) + rate * (np.arange(N) - 0.5 * (N - 1))
+    left_dir = np.column_stack([-np.sin(heading), np.cos(heading)])
+    left_stance = ankles["left"][:, 2] <= ankles["right"][:, 2]
+    # stance intervals (runs of the same lower ankle); the foothold of a run is its ankle's median xy,
+    # which ignores the odd frame where a clip snaps a landing foot into place
+    starts = np.r_[0, np.flatnonzero(np.diff(left_stance)) + 1]
+    ends = np.r_[starts[1:], N]
+    foot = np.zeros((N, 2))
+    for a, b in zip(starts, ends):
+        foot[a:b] = np.median(ankles["left" if left_stance[a] else "right"][a:b, :2], axis=0)
+    widths = [abs(float((foot[b] - foot[a]) @ left_dir[b])) for a, b in zip(starts[:-1], starts[1:])]
+    if clip.loop:  # only switches whose both runs are whole
+        widths = widths[1:-1] or widths
+    w = max(0.5 * float(np.median(widths)) if widths else 0.05, 1e-3)
+    e = np.einsum("ti,ti->t", root_x[:, :2] - foot, left_dir)
+    u = np.where(left_stance, (e + w) / w, (e - w) / w)
+    u, left_stance = u[(n_rep // 2) * T : (n_rep // 2 + 1) * T], left_stance[(n_rep // 2) * T : (n_rep // 2 + 1) * T]
+    if clip.loop and clip.n_frames > 2 * n_harmonics + 2:
+        u = _smooth_periodic(u, n_harmonics)
+    return u, left_stance, w

@@ -33,6 +33,7 @@ __all__ = [
     "RetargetedMotion",
     "retarget_deepmimic",
     "level_ankles",
+    "frontal_hip_roll",
 ]
 
 _SIDES = ("left", "right")
@@ -85,7 +86,10 @@ class HumanoidSpec:
 
     Defaults give a 0.53 m tall, 7.0 kg robot whose legs are 0.24 m from hip
     to ankle.  Servo torque limits follow the size of HOAP-2's geared DC
-    servos (a few newton-metres).
+    servos (a few newton-metres).  ``leg_kv`` / ``arm_kv`` add a velocity term
+    to the (torque-limited) servo; ``foot_condim = 4`` adds torsional sole
+    friction (``torsional_friction``, m).  Both default off: with them on the
+    measured nominal walk was no more stable (see the bench notes).
     """
 
     torso_size: tuple[float, float, float] = (0.09, 0.14, 0.15)
@@ -112,8 +116,12 @@ class HumanoidSpec:
     arm_torque: float = 2.0
     leg_damping: float = 3.0
     arm_damping: float = 0.5
+    leg_kv: float = 0.0
+    arm_kv: float = 0.0
     armature: float = 0.004
     friction: float = 1.0
+    foot_condim: int = 3
+    torsional_friction: float = 0.02
     timestep: float = 0.002
 
 
@@ -165,7 +173,7 @@ def humanoid_mjcf(spec: HumanoidSpec | None = None) -> str:
                 {joint(p + "_ankle_pitch")}
                 <body name="{p}_foot" pos="0 0 0">
                   {joint(p + "_ankle_roll")}
-                  <geom name="{p}_foot" type="box" pos="0.012 0 {-s.ankle_height + fz / 2:.4f}" size="{fx / 2:.4f} {fy / 2:.4f} {fz / 2:.4f}" mass="{s.foot_mass}" friction="{s.friction} 0.02 0.001"/>
+                  <geom name="{p}_foot" type="box" pos="0.012 0 {-s.ankle_height + fz / 2:.4f}" size="{fx / 2:.4f} {fy / 2:.4f} {fz / 2:.4f}" mass="{s.foot_mass}" condim="{s.foot_condim}" friction="{s.friction} {s.torsional_friction} 0.001"/>
                   <site name="{p}_sole" type="box" pos="0.012 0 {-s.ankle_height:.4f}" size="{fx / 2 + 0.005:.4f} {fy / 2 + 0.005:.4f} 0.006" rgba="1 0 0 0.3"/>
                 </body>
               </body>
@@ -200,9 +208,10 @@ def humanoid_mjcf(spec: HumanoidSpec | None = None) -> str:
         is_leg = name.split("_", 1)[1] in LEG_JOINTS
         kp = s.leg_kp if is_leg else s.arm_kp
         tau = s.leg_torque if is_leg else s.arm_torque
+        kv = s.leg_kv if is_leg else s.arm_kv
         lo, hi = _joint_range(name)
         actuators.append(
-            f'<position name="{name}" joint="{name}" kp="{kp}" forcerange="{-tau} {tau}" ctrlrange="{lo:.4f} {hi:.4f}"/>'
+            f'<position name="{name}" joint="{name}" kp="{kp}" kv="{kv}" forcerange="{-tau} {tau}" ctrlrange="{lo:.4f} {hi:.4f}"/>'
         )
     act = "\n    ".join(actuators)
     return f"""<mujoco model="hoap2_like">
@@ -446,6 +455,10 @@ def retarget_deepmimic(
     fold_pelvis_tilt: bool = True,
     flat_feet: bool = True,
     warn: bool = True,
+    lateral: str = "sway",
+    sway_gain: float = 2.0,
+    stance_half_width: float | None = None,
+    sway_lag: float = 0.0,
 ) -> RetargetedMotion:
     """Map a DeepMimic clip (y-up) onto the robot's hinge joints.
 
@@ -481,6 +494,24 @@ def retarget_deepmimic(
         leave it standing on a sole edge, also in the mean posture.  The
         human ankles' RMS deviation from level is reported in ``residual_deg``.
     warn : bool, default True
+    lateral : {"sway", "clip"}, default "sway"
+        How the frontal plane (hip roll) is retargeted.  ``"clip"``: the hip
+        rolls of the clip, widened by constant offsets to the robot's hip
+        width (this drops most of the human's weight shift).  ``"sway"``: the
+        human's lateral weight shift is kept, normalised by stance width: with
+        ``u(t)`` the pelvis's position between the feet in units of the human
+        half stance width (:func:`lfdkit.datasets.mocap.lateral_sway`, its
+        cycle mean removed), the robot's pelvis is put at
+        ``y_p = sway_gain * u * w_r`` between feet that tread on two lines
+        ``+/- w_r`` apart, and the hip rolls that place the ankles there are
+        solved (:func:`frontal_hip_roll`).  The clip's own swing-leg abduction
+        (and its landing snaps) is replaced by the straight lateral foot lines.
+    sway_gain : float, default 2.0
+        Multiplies the normalised sway (1 = the human's fraction of the stance width).
+    stance_half_width : float, optional
+        ``w_r`` (m); default the hip's lateral offset + 6 mm (soles 12 mm apart).
+    sway_lag : float, default 0.0
+        Delay of the sway (fraction of the cycle) for a looping clip.
 
     Returns
     -------
@@ -525,9 +556,21 @@ def retarget_deepmimic(
         elif kind in _HINGE_MAP:
             angles[:, index[f"{side}_{_HINGE_MAP[kind]}"]] = -np.asarray(values)
             used.add(cname)
+    if lateral not in ("sway", "clip"):
+        raise ValueError(f"lateral must be 'sway' or 'clip', got {lateral!r}")
+    if lateral == "sway":
+        from lfdkit.datasets.mocap import lateral_sway
+
+        u, _, _ = lateral_sway(clip)
+        if sway_lag and clip.loop:  # delay the sway by a fraction of the cycle (periodic shift)
+            k = np.arange(len(u) // 2 + 1)
+            u = np.fft.irfft(np.fft.rfft(u) * np.exp(-2j * np.pi * k * float(sway_lag)), n=len(u))
+        w_r = float(stance_half_width) if stance_half_width is not None else spec.hip_offset[0] + 0.006
+        y_p = float(sway_gain) * (u - u.mean()) * w_r
+        angles = frontal_hip_roll(angles, np.column_stack([w_r - y_p, -w_r - y_p]), spec)
     offsets: dict[str, float] = {}
     if level_torso:
-        off = _calibrate_posture(angles, spec, flat_feet)
+        off = _calibrate_posture(angles, spec, flat_feet, widen=lateral == "clip")
         angles += off
         offsets = {n: float(v) for n, v in zip(JOINT_NAMES, off) if v != 0.0}
     if flat_feet:
@@ -547,6 +590,47 @@ def retarget_deepmimic(
     scale = (spec.thigh_length + spec.shin_length + spec.ankle_height) / _HUMAN_LEG_LENGTH
     root = (clip.root_pos @ C.T) * scale
     return RetargetedMotion(clip.t, clipped, JOINT_NAMES, clip.frame_dt, clip.loop, root, unmapped, residual, frac, offsets)
+
+
+def frontal_hip_roll(angles: np.ndarray, foot_y: np.ndarray, spec: HumanoidSpec | None = None) -> np.ndarray:
+    """Hip rolls that put each ankle at a given lateral offset from the pelvis (upright trunk).
+
+    The ankle relative to the hip is ``R_z(yaw) R_x(roll) v`` with the sagittal leg
+    vector ``v = R_y(pitch) [(0, 0, -l_1) + R_y(knee) (0, 0, -l_2)] = (v_x, 0, v_z)``, so
+    its lateral component is ``sin(yaw) v_x - cos(yaw) sin(roll) v_z``; solving for
+    the roll gives ``sin(roll) = (d - sin(yaw) v_x) / (-cos(yaw) v_z)`` with ``d`` the
+    wanted ankle offset from the hip.
+
+    Parameters
+    ----------
+    angles : ndarray, shape (T, J)
+        Joint angles in :data:`JOINT_NAMES` order; yaw, pitch and knee are kept.
+    foot_y : ndarray, shape (T, 2)
+        Wanted lateral ankle positions relative to the pelvis origin (m, +y = left),
+        columns (left, right).
+    spec : HumanoidSpec, optional
+
+    Returns
+    -------
+    angles : ndarray, shape (T, J)
+        A copy with the two hip rolls replaced (ankles not yet levelled: see :func:`level_ankles`).
+    """
+    spec = spec or HumanoidSpec()
+    out = np.array(angles, dtype=np.float64, copy=True)
+    foot_y = np.asarray(foot_y, dtype=np.float64)
+    if foot_y.shape != (out.shape[0], 2):
+        raise ValueError(f"foot_y must have shape ({out.shape[0]}, 2), got {foot_y.shape}")
+    index = {n: i for i, n in enumerate(JOINT_NAMES)}
+    l1, l2 = spec.thigh_length, spec.shin_length
+    for k, side in enumerate(_SIDES):
+        yaw, p, kn = (out[:, index[f"{side}_{j}"]] for j in ("hip_yaw", "hip_pitch", "knee"))
+        # R_y(a) (0, 0, -l) = (-l sin a, 0, -l cos a)
+        vx = -l1 * np.sin(p) - l2 * np.sin(p + kn)
+        vz = -l1 * np.cos(p) - l2 * np.cos(p + kn)
+        d = foot_y[:, k] - (spec.hip_offset[0] if side == "left" else -spec.hip_offset[0])
+        s_roll = (d - np.sin(yaw) * vx) / (-np.cos(yaw) * vz)
+        out[:, index[f"{side}_hip_roll"]] = np.arcsin(np.clip(s_roll, -1.0, 1.0))
+    return out
 
 
 def level_ankles(angles: np.ndarray) -> np.ndarray:
@@ -578,14 +662,14 @@ def level_ankles(angles: np.ndarray) -> np.ndarray:
     return out
 
 
-def _calibrate_posture(angles: np.ndarray, spec: HumanoidSpec, flat_feet: bool = True) -> np.ndarray:
+def _calibrate_posture(angles: np.ndarray, spec: HumanoidSpec, flat_feet: bool = True, widen: bool = True) -> np.ndarray:
     """Constant hip offsets (J,) that let the retargeted motion stand on the robot's soles.
 
     With the trunk upright (the robot's pelvis is its root) and, for
     ``flat_feet``, the ankles recomputed by :func:`level_ankles`:
 
     1. the *stance* frames of each leg are those where its sole is the lower one;
-    2. per leg, a hip-roll offset puts the stance foot at the robot's hip width
+    2. (``widen``) per leg, a hip-roll offset puts the stance foot at the robot's hip width
        (human feet tread nearly on a line; the robot's wider soles would collide);
     3. one hip-pitch offset of both legs (a lean about the ankles, which follow)
        puts the centre of mass of the mean posture above the middle of the soles.
@@ -614,7 +698,7 @@ def _calibrate_posture(angles: np.ndarray, spec: HumanoidSpec, flat_feet: bool =
     base = fix(angles)
     pos = soles(base)
     off = np.zeros(J)
-    for k, side in enumerate(_SIDES):
+    for k, side in enumerate(_SIDES if widen else ()):
         frames = np.flatnonzero(pos[:, k, 2] <= pos[:, 1 - k, 2])
         frames = frames if frames.size else np.arange(angles.shape[0])
         target = spec.hip_offset[0] * (1.0 if k == 0 else -1.0)

@@ -289,7 +289,7 @@ class LearningResult:
         return None if self.best_episode is None else self.episodes[self.best_episode]
 
 
-def default_space(gait: GaitModel, control_dt: float, n_samples: int = 64, lambdas=(1.0, 1.0, 1.0)) -> SearchSpace:
+def default_space(gait: GaitModel, control_dt: float, n_samples: int = 64, lambdas=(1.0, 1.0, 0.25)) -> SearchSpace:
     step = gait.phase_rate * control_dt
     return SearchSpace(eps_phi=2.0 * step, min_phase_step=0.5 * step, n_samples=n_samples, lambdas=tuple(lambdas))
 
