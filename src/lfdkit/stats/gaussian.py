@@ -72,7 +72,6 @@ def cholesky_covariances(covs: np.ndarray, name: str = "cov") -> np.ndarray:
                 where += "[" + ", ".join(str(int(j)) for j in idx) + "]"
             raise ValueError(
                 f"{where} must be symmetric positive definite, got smallest eigenvalue {w[0]:.3g}"
-                " (increase the covariance regularisation)"
             ) from None
     raise ValueError(f"{name} must be symmetric positive definite")  # pragma: no cover
 
