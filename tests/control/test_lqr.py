@@ -148,3 +148,114 @@ def test_scipy_riccati_consistency_small():
     P = scipy.linalg.solve_discrete_are(A, B, Q, R)
     sol = finite_horizon_lqr(A, B, Q[None], R, P_final=P)
     assert np.allclose(sol.P[0], P, atol=1e-10)
+
+
+# --------------------------------------------------------------------------- tracking a moving reference
+def _batch_tracking_optimum(A, B, Q, R, s_ref, s0):
+    """Oracle: minimise eq. (5) by least squares over the stacked commands (states are affine in u)."""
+    T = Q.shape[0]
+    n, m = B.shape
+    # s_t = A^t s0 + sum_{k<t} A^{t-1-k} B u_k  for t = 0..T-1
+    G = np.zeros((T, n, T * m))
+    c = np.zeros((T, n))
+    powers = [np.eye(n)]
+    for _ in range(T):
+        powers.append(A @ powers[-1])
+    for t in range(T):
+        c[t] = powers[t] @ s0
+        for k in range(t):
+            G[t, :, k * m:(k + 1) * m] = powers[t - 1 - k] @ B
+    Lq = np.linalg.cholesky(Q + 1e-12 * np.eye(n))
+    Lr = np.linalg.cholesky(R)
+    rows = [Lq[t].T @ G[t] for t in range(T)]
+    rhs = [Lq[t].T @ (s_ref[t] - c[t]) for t in range(T)]
+    M = np.vstack(rows + [np.kron(np.eye(T), Lr.T)])
+    y = np.concatenate(rhs + [np.zeros(T * m)])
+    u = np.linalg.lstsq(M, y, rcond=None)[0]
+    return u.reshape(T, m)
+
+
+def test_tracking_lqr_is_the_exact_optimum_of_eq5_for_a_moving_reference():
+    from lfdkit.control import double_integrator_tracking_lqr, finite_horizon_tracking_lqr
+
+    rng = np.random.default_rng(10)
+    d, dt, T = 2, 0.05, 40
+    A, B = double_integrator(d, dt)
+    Qp = np.stack([_spd(rng, d, 30.0) for _ in range(T)])
+    Q = position_cost(Qp)
+    R = _spd(rng, d, 0.2)
+    x_ref = np.column_stack([np.sin(np.linspace(0, 3, T)), np.linspace(0, 1, T) ** 2])
+    s_ref = np.hstack([x_ref, np.zeros_like(x_ref)])
+    s0 = np.array([0.1, -0.2, 0.0, 0.3])
+    sol = finite_horizon_tracking_lqr(A, B, Q, R, s_ref)
+    s = s0.copy()
+    u = np.empty((T, d))
+    for n in range(T):
+        u[n] = -sol.K[n] @ s + sol.k[n]
+        s = A @ s + B @ u[n]
+    u_opt = _batch_tracking_optimum(A, B, Q, R, s_ref, s0)
+    assert np.allclose(u, u_opt, atol=1e-8)
+    # the compiled double-integrator recursion gives the same gains and feed-forward
+    KP, KV, k = double_integrator_tracking_lqr(Qp, R, dt, x_ref=x_ref)
+    assert np.allclose(KP, sol.K[:, :, :d], atol=1e-10)
+    assert np.allclose(KV, sol.K[:, :, d:], atol=1e-10)
+    assert np.allclose(k, sol.k, atol=1e-10)
+    # with the gains only it is the plain Riccati recursion
+    KP0, KV0, k0 = double_integrator_tracking_lqr(Qp, R, dt)
+    ref = finite_horizon_lqr(A, B, Q, R)
+    assert np.allclose(KP0, ref.K[:, :, :d], atol=1e-10) and np.allclose(KV0, ref.K[:, :, d:], atol=1e-10)
+    assert np.all(k0 == 0)
+
+
+def test_closed_form_dare_gains_over_a_wide_range_of_precisions():
+    dt = 0.025
+    A, B = double_integrator(1, dt)
+    # q * dt^4 / 4 spans both branches of the closed form (c < 16 complex poles, c >= 16 real poles)
+    for q in (1e-8, 1e-3, 1.0, 1e3, 1e6, 1e9, 2e12):
+        K, _ = infinite_horizon_gain(A, B, position_cost(np.eye(1) * q), np.eye(1))
+        kp, kv = double_integrator_dare_gain(np.eye(1) * q, np.eye(1), dt)
+        assert np.allclose([kp[0, 0], kv[0, 0]], K[0], rtol=1e-7), q
+
+
+def test_feedforward_tracks_a_moving_reference_without_lag():
+    from lfdkit.control import cumulated_acceleration_jerk, simulate_law, tracking_law
+
+    dt, T = 0.01, 400
+    t = np.arange(T) * dt
+    x_ref = np.column_stack([0.2 * np.sin(2 * t), 0.1 * np.cos(3 * t)])
+    cov = np.tile(np.eye(2) * 1e-6, (T, 1, 1))  # (1 mm)^2
+    x0 = x_ref[0]
+    xdot0 = np.array([0.4, 0.0])  # start on the reference state
+    errs = {}
+    for c in ("lqr-finite", "lqr-infinite", "pd"):
+        for ref in ("velocity", "position"):
+            law = tracking_law(x_ref, dt, cov=None if c == "pd" else cov, controller=c, R=1.0, reference=ref)
+            sim = simulate_law(law, dt, x0=x0, xdot0=xdot0)
+            errs[c, ref] = np.linalg.norm(sim.x[:-1] - x_ref, axis=1)[: T - 20].max()
+    # the exact feed-forward of eq. (5) follows the moving reference (no lag), eq. (4) literally lags
+    assert errs["lqr-finite", "velocity"] < 1e-4
+    assert errs["lqr-finite", "position"] > 10 * errs["lqr-finite", "velocity"]
+    # reference velocity removes most of the lag of the constant-gain law too (error ~ xddot / K^P)
+    assert errs["pd", "velocity"] < 0.25 * errs["pd", "position"]
+    xddot = np.gradient(np.gradient(x_ref, dt, axis=0), dt, axis=0)
+    assert errs["pd", "velocity"] < 1.1 * np.linalg.norm(xddot, axis=1).max() / 100.0
+    acc, jerk = cumulated_acceleration_jerk(np.array([[3.0, 4.0], [0.0, 0.0], [0.0, 1.0]]), 0.5)
+    assert acc == pytest.approx((5.0 + 0.0 + 1.0) * 0.5)
+    assert jerk == pytest.approx((5.0 + 1.0))
+
+
+def test_tracking_law_bad_input():
+    from lfdkit.control import tracking_law
+
+    x = np.zeros((5, 2))
+    cov = np.tile(np.eye(2), (5, 1, 1))
+    with pytest.raises(ValueError, match="exactly one of cov"):
+        tracking_law(x, 0.01, controller="lqr-finite")
+    with pytest.raises(ValueError, match="exactly one of cov"):
+        tracking_law(x, 0.01, cov=cov, Q=cov, controller="lqr-infinite")
+    with pytest.raises(ValueError, match="reference"):
+        tracking_law(x, 0.01, cov=cov, reference="accel")
+    with pytest.raises(ValueError, match="controller"):
+        tracking_law(x, 0.01, cov=cov, controller="mpc")
+    with pytest.raises(ValueError, match="cov"):
+        tracking_law(x, 0.01, cov=cov[:3])

@@ -222,3 +222,25 @@ def test_tensor_dataset_and_lifting():
     assert X.shape == (10, 1, 3)
     assert np.allclose(X[:, 0, 0], t)  # time not transformed (eq. 7)
     assert np.allclose(X[:, 0, 1:] @ rotation_2d(0.3).T + [1.0, 2.0], x)
+
+
+def test_lqr_reproduction_passes_the_frames_in_training_situations():
+    from lfdkit.tpgmm import frame_passing_distances, minimal_intervention_rollout
+
+    task = peg_transport_task(rng=0)
+    model = TPGMM(7, rng=0).fit(task.train)
+    cones = task.meta["cones"]
+    spread = [frame_passing_distances(task.demos[i].x[:, :3], *cones[i]) for i in task.train_idx]
+    tol = {k: max(s[k] for s in spread) for k in spread[0]}  # the recordings' own spread, ~4-7 mm
+    assert max(tol.values()) < 0.01
+    for i in task.train_idx:
+        res = minimal_intervention_rollout(model, task.frames(i), "lqr-finite", R=1.0)
+        dist = frame_passing_distances(res.x[:-1, :3], *cones[i])
+        for k, v in dist.items():
+            assert v <= tol[k], (i, k, v, tol[k])
+        # the executed path deviates from x_hat only inside the flow tube (minimal intervention)
+        e = res.x[:-1] - res.x_ref
+        maha = np.einsum("ni,nij,nj->n", e, np.linalg.inv(res.cov), e)
+        assert maha.max() < 4.0  # within 2 standard deviations of Sigma_hat at every step
+    res_inf = minimal_intervention_rollout(model, task.frames(0), "lqr-infinite", R=1.0)
+    assert np.all(np.isfinite(res_inf.u)) and np.all(res_inf.u_ff == 0)

@@ -1,24 +1,41 @@
 """``lfdkit bench tpgmm-mic``: minimal intervention control in the WAM's joint space (seed 002 §III-A).
 
 On the synthetic peg-transport task (recordings 1-6 for training, 7-10 as the
-test situations), a TP-GMM (K = 3 as in the seed) gives the flow tube
-``N(x_hat_n, Sigma_hat_n)`` over ``[x, y, z, pan, tilt]`` of the peg.  The
+test situations; metres and radians, as the seed), a TP-GMM gives the flow
+tube ``N(x_hat_n, Sigma_hat_n)`` over ``[x, y, z, pan, tilt]`` of the peg.  The
 reference is mapped to joint space by damped least-squares IK on the Barrett
-WAM chain, and the task precision is pulled back through the task Jacobian,
+WAM chain (damped pseudo-inverse, :func:`lfdkit.control.track_task_reference`),
+and the task precision is pulled back through the task Jacobian,
 ``Q_q,n = J_n^T Sigma_hat_n^-1 J_n + reg I``.  A joint-space double integrator
-then tracks the joint reference with
+then tracks the joint reference state ``[q_hat; qdot_hat]`` (``qdot_hat`` by
+central differences of ``q_hat``) with
 
-* finite-horizon LQR (eq. 5, zero final feedback), R = I,
-* infinite-horizon LQR per step (eq. 6), R = I,
-* the constant-gain baseline K^P = 100 I, damping ratio 1/sqrt(2).
+* finite-horizon LQR (eq. 5, zero final feedback) and its exact feed-forward, R = r I,
+* infinite-horizon LQR per step (eq. 6, error coordinates), R = r I,
+* the constant-gain baseline K^P = 100 I, damping ratio 1/sqrt(2),
 
-Reported per controller: cumulated joint accelerations ``sum_n |qddot_n| dt``
-and jerks ``sum_n |dqddot_n/dt| dt`` (means over the 4 situations and over
-the generator seeds), the distance of the reproduction (forward kinematics of
-the simulated joints) from the held-out recording, and its distances from the
-frames at the task's key points (start in cone 1, exit from cone 1 and entry
-into cone 2 measured from the cone axes, end in cone 2), next to the same
-distances of the training recordings (their own spread).
+all as :func:`lfdkit.control.tracking_law`; ``--reference position`` gives
+eq. (4) read literally (no reference velocity, no feed-forward).  With
+``r = 1`` in these units the LQR stiffness equals the baseline's 100 where the
+task precision is ``(1 cm)^-2`` (continuous-time limit ``K^P = (Q / r)^(1/2)``):
+stiffer at the cones, softer in the transport phase.
+
+Reported per controller (means over the 4 test situations and the generator
+seeds):
+
+* cumulated joint acceleration ``sum_n ||qddot_n|| dt`` and jerk
+  ``sum_n ||(qddot_{n+1} - qddot_n) / dt|| dt`` of the commanded accelerations
+  (:func:`lfdkit.control.cumulated_acceleration_jerk`);
+* frame-passing distances of the executed peg path (forward kinematics of the
+  simulated joints), all geometric (independent of timing): ``start`` = first
+  point to cone 1's origin, ``exit`` = closest approach of the path to cone 1's
+  exit point ``p_1 + l a_1`` (``l`` = the generator's exit length, on the cone
+  axis), ``entry`` = the same for cone 2, ``end`` = last point to cone 2's origin;
+  next to the same distances of the recordings themselves (their own spread);
+* the mean distance to the held-out recording (time-indexed).
+
+The same distances are also reported for the training situations (the model
+must pass the frames there at least as well as the recordings do).
 """
 
 from __future__ import annotations
@@ -31,13 +48,20 @@ import numpy as np
 HELP = "TP-GMM minimal intervention control on the WAM: accelerations/jerks vs the constant-gain baseline"
 
 CONTROLLER_NAMES = ("lqr-finite", "lqr-infinite", "pd")
+KEY_NAMES = ("start", "exit", "entry", "end")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--components", type=int, default=3, help="TP-GMM components K (default 3, as in the seed)")
+    parser.add_argument("--components", type=int, default=7,
+                        help="TP-GMM components K (default 7; the seed's K = 3 cannot represent the rest phases "
+                             "of the synthetic recordings, see the report)")
     parser.add_argument("--seeds", default="0,1,2", help="generator seeds of the synthetic peg task (default 0,1,2)")
-    parser.add_argument("--R", type=float, default=1.0, help="command weight R = r I (default 1)")
+    parser.add_argument("--R", type=float, default=1.0, help="command weight R = r I in rad/s^2 units (default 1, as the seed)")
     parser.add_argument("--null-reg", type=float, default=1e-2, help="joint-space precision added on the diagonal")
+    parser.add_argument("--reference", choices=("velocity", "position"), default="velocity",
+                        help="track [q_hat; qdot_hat] with feed-forward (default) or eq. (4) literally")
+    parser.add_argument("--cone1-turn", type=float, default=0.25,
+                        help="pan/tilt range (rad) of cone 1's moves in recordings 9-10 (default 0.25)")
     parser.add_argument("--plot", default=None, help="PNG: Fig. 4-style summary for the first seed")
 
 
@@ -58,58 +82,45 @@ def wam_peg_task_fn(chain):
     return fn
 
 
-def _gains(controller, Qq, dt, R):
-    from lfdkit.control import double_integrator, finite_horizon_lqr, infinite_horizon_gains, pd_gains, position_cost, split_gains
-
-    T, n, _ = Qq.shape
-    if controller == "pd":
-        kp, kv = pd_gains(n)
-        return np.broadcast_to(kp, (T, n, n)), np.broadcast_to(kv, (T, n, n))
-    if controller == "lqr-infinite":
-        return infinite_horizon_gains(Qq, R, dt)
-    A, B = double_integrator(n, dt)
-    return split_gains(finite_horizon_lqr(A, B, position_cost(Qq), R, check=False).K)
-
-
-def _axis_distance(p, cone):
-    a = cone.axis
-    r = p - np.asarray(cone.position)
-    return float(np.linalg.norm(r - (r @ a) * a))
-
-
-def _key_distances(P, keys, c1, c2):
-    """Distances (m) of positions P (N, 3) from the frames at the key points."""
-    return {
-        "start": float(np.linalg.norm(P[0] - np.asarray(c1.position))),
-        "exit_axis": _axis_distance(P[keys["exit"]], c1),
-        "entry_axis": _axis_distance(P[keys["entry"]], c2),
-        "end": float(np.linalg.norm(P[-1] - np.asarray(c2.position))),
-    }
-
-
-def run_seed(seed: int, components: int, r: float, null_reg: float, keep: bool = False) -> dict:
-    """One synthetic task: fit, reproduce the 4 test situations, track with the 3 controllers in joint space."""
-    from lfdkit.control import precision_from_covariance, pullback_precision, simulate_tracking, track_task_reference
+def run_seed(
+    seed: int,
+    components: int,
+    r: float,
+    null_reg: float,
+    reference: str = "velocity",
+    cone1_turn: float = 0.25,
+    keep: bool = False,
+    situations: str = "test",
+) -> dict:
+    """One synthetic task: fit, reproduce the situations, track with the 3 controllers in joint space."""
+    from lfdkit.control import (
+        cumulated_acceleration_jerk,
+        precision_from_covariance,
+        pullback_precision,
+        simulate_law,
+        track_task_reference,
+        tracking_law,
+    )
     from lfdkit.robots import wam
-    from lfdkit.tpgmm import TPGMM, peg_transport_task
+    from lfdkit.tpgmm import TPGMM, frame_passing_distances, peg_transport_task
 
-    task = peg_transport_task(rng=seed)
+    exit_length = 0.08
+    task = peg_transport_task(rng=seed, exit_length=exit_length, cone1_turn=cone1_turn)
     model = TPGMM(components, rng=seed).fit(task.train)
     chain = wam()
     fn = wam_peg_task_fn(chain)
     dt = float(task.demos.dt)
     R = r * np.eye(chain.n_joints)
     q_guess = np.array([0.0, 0.9, 0.0, 1.8, 0.0, 0.45, 0.0])
+    idx = task.test_idx if situations == "test" else task.train_idx
     out = {c: {"acc": [], "jerk": [], "dist_demo": [], "keys": []} for c in CONTROLLER_NAMES}
     out["reference"] = {"dist_demo": [], "keys": []}
-    spread = [
-        _key_distances(task.demos[i].x[:, :3], task.meta["keys"][i], *task.meta["cones"][i]) for i in task.train_idx
-    ]
+    out["spread"] = [frame_passing_distances(task.demos[i].x[:, :3], *task.meta["cones"][i], exit_length)
+                     for i in task.train_idx]
     kept = []
-    for i in task.test_idx:
+    for i in idx:
         rep = model.reproduce(task.frames(i))
         demo = task.demos[i].x
-        keys = task.meta["keys"][i]
         c1, c2 = task.meta["cones"][i]
         q_ref = track_task_reference(fn, rep.mean, q_guess, damping=1e-3, n_iter=4, null_gain=0.02)
         Qx = precision_from_covariance(rep.cov, 1e8, "reference covariance")
@@ -117,74 +128,101 @@ def run_seed(seed: int, components: int, r: float, null_reg: float, keep: bool =
         Qq = pullback_precision(J, Qx, null_reg)
         y_ref = np.stack([fn(q)[0] for q in q_ref])
         out["reference"]["dist_demo"].append(float(np.linalg.norm(y_ref[:, :3] - demo[:, :3], axis=1).mean()))
-        out["reference"]["keys"].append(_key_distances(y_ref[:, :3], keys, c1, c2))
+        out["reference"]["keys"].append(frame_passing_distances(y_ref[:, :3], c1, c2, exit_length))
         for c in CONTROLLER_NAMES:
-            KP, KV = _gains(c, Qq, dt, R)
-            sim = simulate_tracking(q_ref, KP, KV, dt)
-            u = sim.u
-            out[c]["acc"].append(float(np.linalg.norm(u, axis=1).sum() * dt))
-            out[c]["jerk"].append(float(np.linalg.norm(np.diff(u, axis=0) / dt, axis=1).sum() * dt))
+            law = tracking_law(q_ref, dt, Q=None if c == "pd" else Qq, controller=c, R=R, reference=reference)
+            sim = simulate_law(law, dt)
+            acc, jerk = cumulated_acceleration_jerk(sim.u, dt)
+            out[c]["acc"].append(acc)
+            out[c]["jerk"].append(jerk)
             P = chain.forward_kinematics(sim.x[:-1])[:, :3, 3]
             out[c]["dist_demo"].append(float(np.linalg.norm(P - demo[:, :3], axis=1).mean()))
-            out[c]["keys"].append(_key_distances(P, keys, c1, c2))
-            if keep and i == task.test_idx[0]:
-                kept.append((c, sim, KP))
-    out["spread"] = spread
+            out[c]["keys"].append(frame_passing_distances(P, c1, c2, exit_length))
+            if keep and i == idx[0]:
+                kept.append((c, sim, law.KP))
     out["n_components"] = model.n_components_
     if keep:
         out["_kept"] = (task, model, kept, dt)
     return out
 
 
-def run(args: argparse.Namespace) -> dict:
-    seeds = [int(s) for s in str(args.seeds).split(",") if s.strip()]
-    if not seeds:
-        raise ValueError("--seeds must list at least one integer")
-    t0 = time.perf_counter()
-    results = [run_seed(s, args.components, args.R, args.null_reg, keep=(k == 0 and bool(args.plot))) for k, s in enumerate(seeds)]
+def _summary(results: list[dict]) -> dict:
     agg = {c: {m: float(np.mean([v for r in results for v in r[c][m]])) for m in ("acc", "jerk")} for c in CONTROLLER_NAMES}
-    rec = {
-        "task": "synthetic peg transport (seed 002 §III set-up), test recordings 7-10",
-        "seeds": seeds,
-        "n_components": args.components,
-        "R": args.R,
-    }
+    spread = {k: float(np.max([s[k] for r in results for s in r["spread"]])) for k in KEY_NAMES}
+    rec = {"demo_spread_m": spread}
     for kind in ("finite", "infinite"):
         c = f"lqr-{kind}"
         rec[f"acc_reduction_{kind}"] = 1.0 - agg[c]["acc"] / agg["pd"]["acc"]
         rec[f"jerk_reduction_{kind}"] = 1.0 - agg[c]["jerk"] / agg["pd"]["jerk"]
-    key_names = ("start", "exit_axis", "entry_axis", "end")
-    spread = {k: float(np.max([s[k] for r in results for s in r["spread"]])) for k in key_names}
-    rec["demo_spread_m"] = spread
-    rows = []
     for c in CONTROLLER_NAMES + ("reference",):
-        keys = {k: float(np.mean([d[k] for r in results for d in r[c]["keys"]])) for k in key_names}
-        worst = {k: float(np.max([d[k] for r in results for d in r[c]["keys"]])) for k in key_names}
-        dist = float(np.mean([v for r in results for v in r[c]["dist_demo"]]))
-        entry = {"dist_to_heldout_demo_m": dist, "key_distance_mean_m": keys, "key_distance_max_m": worst}
+        keys = {k: float(np.mean([d[k] for r in results for d in r[c]["keys"]])) for k in KEY_NAMES}
+        worst = {k: float(np.max([d[k] for r in results for d in r[c]["keys"]])) for k in KEY_NAMES}
+        entry = {
+            "dist_to_heldout_demo_m": float(np.mean([v for r in results for v in r[c]["dist_demo"]])),
+            "key_distance_mean_m": keys,
+            "key_distance_max_m": worst,
+            "within_demo_spread_fraction": float(
+                np.mean([d[k] <= spread[k] for r in results for d in r[c]["keys"] for k in KEY_NAMES])
+            ),
+        }
         if c != "reference":
             entry.update({"cum_acc": agg[c]["acc"], "cum_jerk": agg[c]["jerk"]})
-            entry["within_demo_spread_fraction"] = float(
-                np.mean([d[k] <= spread[k] for r in results for d in r[c]["keys"] for k in key_names])
-            )
         rec[c] = entry
-        rows.append((c, entry))
-    rec["wall_s"] = time.perf_counter() - t0
-    print(f"TP-GMM (K={args.components}) minimal intervention on the WAM, synthetic peg task, seeds {seeds}")
-    print(f"{'controller':<13} {'cum acc':>9} {'cum jerk':>10} {'d(demo) mm':>11}  key distances mm (start/exit/entry/end, mean)")
-    for c, e in rows:
-        k = e["key_distance_mean_m"]
+    return rec
+
+
+def _print_table(title: str, rec: dict) -> None:
+    print(title)
+    print(f"{'controller':<13} {'cum acc':>9} {'cum jerk':>10} {'d(demo) mm':>11}  "
+          "frame distances mm, mean (start/exit/entry/end) | max | within spread")
+    for c in CONTROLLER_NAMES + ("reference",):
+        e = rec[c]
+        k, w = e["key_distance_mean_m"], e["key_distance_max_m"]
         acc = f"{e['cum_acc']:9.2f}" if "cum_acc" in e else " " * 9
         jerk = f"{e['cum_jerk']:10.1f}" if "cum_jerk" in e else " " * 10
         print(f"{c:<13} {acc} {jerk} {1e3 * e['dist_to_heldout_demo_m']:11.1f}  "
-              + "/".join(f"{1e3 * k[n]:.1f}" for n in key_names))
-    print("demo spread mm (max over training recordings): " + "/".join(f"{1e3 * spread[n]:.1f}" for n in key_names))
+              + "/".join(f"{1e3 * k[n]:.1f}" for n in KEY_NAMES) + " | "
+              + "/".join(f"{1e3 * w[n]:.1f}" for n in KEY_NAMES)
+              + f" | {100 * e['within_demo_spread_fraction']:.0f} %")
+    sp = rec["demo_spread_m"]
+    print("recordings' own spread mm (max over training recordings): " + "/".join(f"{1e3 * sp[n]:.1f}" for n in KEY_NAMES))
     for kind in ("finite", "infinite"):
         print(f"LQR {kind:>8}: accelerations {100 * rec[f'acc_reduction_{kind}']:.0f} % lower, "
               f"jerks {100 * rec[f'jerk_reduction_{kind}']:.0f} % lower (seed: 36/37 %, 55/49 %)")
+
+
+def run(args: argparse.Namespace) -> dict:
+    seeds = [int(s) for s in str(args.seeds).split(",") if s.strip()]
+    if not seeds:
+        raise ValueError("--seeds must list at least one integer")
+    if not args.R > 0:
+        raise ValueError(f"--R must be positive, got {args.R}")
+    t0 = time.perf_counter()
+    common = (args.components, args.R, args.null_reg, args.reference, args.cone1_turn)
+    results = [run_seed(s, *common, keep=(k == 0 and bool(args.plot))) for k, s in enumerate(seeds)]
+    train = [run_seed(s, *common, situations="train") for s in seeds]
+    rec = {
+        "task": "synthetic peg transport (seed 002 §III set-up), test recordings 7-10; metres, radians",
+        "seeds": seeds,
+        "n_components": args.components,
+        "R": args.R,
+        "reference": args.reference,
+        "cone1_turn": args.cone1_turn,
+        "distances": "geometric frame passing: start/end to the cone origins, exit/entry = closest approach "
+                     "to the point exit_length along each cone axis",
+    }
+    rec.update(_summary(results))
+    rec["training_situations"] = _summary(train)
+    rec["wall_s"] = time.perf_counter() - t0
+    _print_table(f"TP-GMM (K={args.components}) minimal intervention on the WAM, synthetic peg task, seeds {seeds}, "
+                 f"R = {args.R:g} I, reference = {args.reference}: TEST situations 7-10", rec)
+    tr = rec["training_situations"]
+    print("training situations 1-6: frame distances mm, max (start/exit/entry/end): "
+          + "; ".join(f"{c} " + "/".join(f"{1e3 * tr[c]['key_distance_max_m'][n]:.1f}" for n in KEY_NAMES)
+                      for c in CONTROLLER_NAMES))
     if args.plot:
-        from lfdkit.viz.tpgmm import plot_mic_summary
         from lfdkit.viz import save_figure
+        from lfdkit.viz.tpgmm import plot_mic_summary
 
         task, model, kept, dt = results[0]["_kept"]
         fig = plot_mic_summary(results[0], kept, dt)

@@ -24,6 +24,31 @@ Conventions of the finite-horizon problem: ``T`` steps, states ``s_0..s_T``,
 commands ``u_0..u_{T-1}``, cost
 ``sum_{n<T} s_n^T Q_n s_n + u_n^T R u_n + s_T^T P_T s_T`` whose optimum from
 step ``n`` is ``s_n^T P_n s_n``.
+
+**Tracking a moving reference** (the choice made for the minimal intervention
+controller, documented here once).  Eq. (5) penalises ``x_hat_n - x_n`` for a
+reference that moves; regulating the error state ``[x - x_hat_n, xdot]`` as if
+``x_hat`` were still (eq. 4 read literally) makes the tracked system lag and cut
+corners.  The library therefore tracks the full reference state
+``s*_n = [x_hat_n; xdot_hat_n]`` (``xdot_hat`` by differentiating ``x_hat``):
+
+* finite horizon (:func:`finite_horizon_tracking_lqr`,
+  :func:`double_integrator_tracking_lqr`): the exact minimiser of eq. (5) for
+  the time-varying ``x_hat``, by the standard affine backward recursion
+  ``V_n(s) = s^T P_n s - 2 s^T p_n + c_n``,
+  ``p_n = Q_n s*_n + (A - B K_n)^T p_{n+1}``, ``k_n = S_n^-1 B^T p_{n+1}``; the
+  command ``u_n = -K_n s_n + k_n`` is written in the form of eq. (4),
+  ``u = K^P (x_hat - x) + K^V (xdot_hat - xdot) + u_ff`` with the feed-forward
+  ``u_ff = k - K s*``;
+* infinite horizon (eq. 6): the stationary gains of ``Q_n`` act on the error to
+  the reference state, ``u = K^P (x_hat - x) + K^V (xdot_hat - xdot)``, i.e.
+  eq. (6) solved in error coordinates for a target point moving at the
+  reference velocity (no feed-forward: the controller does not know how the
+  reference will change, as the seed describes);
+* the constant-gain baseline uses the same law with ``K^P = 100 I``.
+
+``reference="position"`` in :func:`tracking_law` gives eq. (4) read literally
+(``xdot_hat = 0``, no feed-forward) for comparison.
 """
 
 from __future__ import annotations
@@ -44,6 +69,9 @@ __all__ = [
     "position_cost",
     "LQRSolution",
     "finite_horizon_lqr",
+    "TrackingLQRSolution",
+    "finite_horizon_tracking_lqr",
+    "double_integrator_tracking_lqr",
     "infinite_horizon_gain",
     "infinite_horizon_gains",
     "double_integrator_care_gain",
@@ -51,8 +79,13 @@ __all__ = [
     "pd_gains",
     "split_gains",
     "tracking_gains",
+    "TrackingLaw",
+    "tracking_law",
+    "reference_velocity",
     "TrackingResult",
     "simulate_tracking",
+    "simulate_law",
+    "cumulated_acceleration_jerk",
     "quadratic_cost",
 ]
 
@@ -217,6 +250,153 @@ def finite_horizon_lqr(
     return LQRSolution(K, P)
 
 
+@dataclass(frozen=True, eq=False)
+class TrackingLQRSolution:
+    """Finite-horizon LQR tracking a time-varying reference: ``u_n = -K_n s_n + k_n``.
+
+    Attributes
+    ----------
+    K : ndarray, shape (T, m, n)
+        Feedback gains.
+    k : ndarray, shape (T, m)
+        Feed-forward terms of the affine recursion.
+    P : ndarray, shape (T + 1, n, n)
+        Quadratic value terms.
+    p : ndarray, shape (T + 1, n)
+        Linear value terms, ``V_n(s) = s^T P_n s - 2 s^T p_n + c_n``.
+    """
+
+    K: np.ndarray
+    k: np.ndarray
+    P: np.ndarray
+    p: np.ndarray
+
+
+def finite_horizon_tracking_lqr(
+    A: np.ndarray, B: np.ndarray, Q: Any, R: Any, s_ref: Any, P_final: Any | None = None, check: bool = True
+) -> TrackingLQRSolution:
+    """Exact minimiser of eq. (5) for a moving reference: Riccati plus the affine recursion (reference code).
+
+    Minimises ``sum_{n<T} (s_n - s*_n)^T Q_n (s_n - s*_n) + u_n^T R u_n
+    + (s_T - s*_T)^T P_final (s_T - s*_T)`` on ``s_{n+1} = A s_n + B u_n``:
+    ``P_T = P_final``, ``p_T = P_final s*_T`` and for ``n = T-1 .. 0``
+
+        S_n = R + B^T P_{n+1} B,   K_n = S_n^-1 B^T P_{n+1} A,   k_n = S_n^-1 B^T p_{n+1},
+        P_n = Q_n + A^T P_{n+1} (A - B K_n),   p_n = Q_n s*_n + (A - B K_n)^T p_{n+1}.
+
+    The optimal command is ``u_n = -K_n s_n + k_n``.  Generic and plain numpy
+    (the oracle of :func:`double_integrator_tracking_lqr`).
+
+    Parameters
+    ----------
+    A : ndarray, shape (n, n)
+    B : ndarray, shape (n, m)
+    Q : array_like, shape (T, n, n)
+    R : array_like, shape (m, m) or float
+    s_ref : array_like, shape (T + 1, n) or (T, n)
+        Reference states ``s*_0..s*_T`` (with T rows the last one is repeated for ``s*_T``).
+    P_final : array_like, shape (n, n), optional
+        Zero by default (zero final feedback, the robot becomes compliant).
+    check : bool
+
+    Returns
+    -------
+    TrackingLQRSolution
+    """
+    n, m = B.shape
+    if check:
+        A = check_array(A, "A", shape=(n, n))
+        Q = check_array(Q, "Q", shape=(None, n, n))
+        R = check_weight_matrix(R, m, "R")
+        P_final = np.zeros((n, n)) if P_final is None else check_weight_matrix(P_final, n, "P_final", strict=False)
+        s_ref = check_array(s_ref, "s_ref", shape=(None, n))
+    elif P_final is None:
+        P_final = np.zeros((n, n))
+    T = Q.shape[0]
+    if s_ref.shape[0] == T:
+        s_ref = np.vstack([s_ref, s_ref[-1:]])
+    if s_ref.shape[0] != T + 1:
+        raise ValueError(f"s_ref must have {T} or {T + 1} rows (one per step), got {s_ref.shape[0]}")
+    K = np.empty((T, m, n))
+    k = np.empty((T, m))
+    P = np.empty((T + 1, n, n))
+    p = np.empty((T + 1, n))
+    P[T] = P_final
+    p[T] = P_final @ s_ref[T]
+    for t in range(T - 1, -1, -1):
+        Pn = P[t + 1]
+        S = R + B.T @ Pn @ B
+        K[t] = np.linalg.solve(S, B.T @ Pn @ A)
+        k[t] = np.linalg.solve(S, B.T @ p[t + 1])
+        Acl = A - B @ K[t]
+        Pt = Q[t] + A.T @ Pn @ Acl
+        P[t] = 0.5 * (Pt + Pt.T)
+        p[t] = Q[t] @ s_ref[t] + Acl.T @ p[t + 1]
+    return TrackingLQRSolution(K, k, P, p)
+
+
+def double_integrator_tracking_lqr(
+    Q_pos: Any,
+    R: Any,
+    dt: float,
+    x_ref: Any | None = None,
+    Q_vel: Any | None = None,
+    xdot_ref: Any | None = None,
+    check: bool = True,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Finite-horizon LQR of the double integrator (eq. 5), fast: gains and, with a reference, feed-forward.
+
+    The recursion of :func:`finite_horizon_tracking_lqr` for
+    ``A = [[I, dt I], [0, I]]``, ``B = [[dt^2/2 I], [dt I]]``,
+    ``Q_n = blockdiag(Q_pos_n, Q_vel_n)``, zero final value, written on
+    ``d x d`` blocks with one Cholesky factorisation per step (compiled).
+
+    Parameters
+    ----------
+    Q_pos : array_like, shape (T, d, d)
+        ``Q_n = Sigma_hat_n^-1`` (eq. 5).
+    R : array_like, shape (d, d) or float
+    dt : float
+    x_ref : array_like, shape (T, d), optional
+        Reference positions ``x_hat_n``; without it only the gains are computed
+        (``k = 0``: regulation to the origin).
+    Q_vel : array_like, shape (T, d, d), optional
+        Velocity weight (zero by default, as in eq. 5).
+    xdot_ref : array_like, shape (T, d), optional
+        Reference velocities (only matter when ``Q_vel`` is given).
+    check : bool
+
+    Returns
+    -------
+    KP, KV : ndarray, shape (T, d, d)
+    k : ndarray, shape (T, d)
+        ``u_n = -KP_n x_n - KV_n xdot_n + k_n``.
+    """
+    from ._lqr_kernels import di_tracking_riccati
+
+    if check:
+        Q_pos = check_array(Q_pos, "Q_pos", ndim=3)
+    T, d, _ = Q_pos.shape
+    if check:
+        R = check_weight_matrix(R, d, "R")
+        dt = check_positive(dt, "dt")
+    Qv = np.zeros((T, d, d)) if Q_vel is None else np.ascontiguousarray(np.broadcast_to(np.asarray(Q_vel, float), (T, d, d)))
+    qr = np.zeros((T, 2 * d))
+    affine = x_ref is not None
+    if affine:
+        x_ref = check_array(x_ref, "x_ref", shape=(T, d)) if check else x_ref
+        qr[:, :d] = np.einsum("tij,tj->ti", Q_pos, x_ref)
+        if Q_vel is not None and xdot_ref is not None:
+            v = check_array(xdot_ref, "xdot_ref", shape=(T, d)) if check else xdot_ref
+            qr[:, d:] = np.einsum("tij,tj->ti", Qv, v)
+    z = np.zeros((d, d))
+    zv = np.zeros(d)
+    return di_tracking_riccati(
+        np.ascontiguousarray(Q_pos, dtype=float), Qv, qr, np.ascontiguousarray(R, dtype=float), float(dt),
+        z, z, z, zv, zv, affine,
+    )
+
+
 def infinite_horizon_gain(
     A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, discrete: bool = True
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -285,9 +465,9 @@ def double_integrator_dare_gain(Q_pos: np.ndarray, R: np.ndarray, dt: float) -> 
 
     In the coordinates ``z = V^T R^{1/2} x``, with ``V`` the eigenvectors of
     ``W = R^{-1/2} Q R^{-1/2}`` (eigenvalues ``w_i``), the discrete ARE splits
-    into ``d`` scalar double integrators with cost ``w_i z_i^2 + v_i^2``.  Each
-    2-state ARE is solved through the stable eigenspace ``[U1; U2]`` of its
-    4 x 4 symplectic matrix (``P_i = U2 U1^-1``), all ``d`` at once.  Equals
+    into ``d`` scalar double integrators with cost ``w_i z_i^2 + v_i^2``; each
+    2-state ARE is solved in closed form from its optimal closed-loop poles
+    (compiled, :func:`lfdkit.control._lqr_kernels.scalar_di_dare`).  Equals
     ``scipy.linalg.solve_discrete_are`` on the full ``2d``-state system.
 
     Parameters
@@ -303,50 +483,18 @@ def double_integrator_dare_gain(Q_pos: np.ndarray, R: np.ndarray, dt: float) -> 
     KP, KV : ndarray, shape (d, d)
         ``u = -KP x - KV xdot``.
     """
-    r_half, r_mhalf = _sqrt_factors(R)
-    return _dare_gain_kernel(Q_pos, r_half, r_mhalf, _scalar_di_symplectic(float(dt)))
+    from ._lqr_kernels import di_dare_gains_batch
+
+    Q_pos = np.asarray(Q_pos, dtype=float)
+    r_half, r_mhalf = _sqrt_factors(np.asarray(R, dtype=float))
+    KP, KV = di_dare_gains_batch(np.ascontiguousarray(Q_pos[None]), r_half, r_mhalf, float(dt))
+    return KP[0], KV[0]
 
 
 def _sqrt_factors(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``R^{1/2}`` and ``R^{-1/2}`` of a symmetric positive definite matrix."""
     wr, vr = np.linalg.eigh(R)
-    return (vr * np.sqrt(wr)) @ vr.T, (vr / np.sqrt(wr)) @ vr.T
-
-
-def _dare_gain_kernel(Q_pos, r_half, r_mhalf, consts) -> tuple[np.ndarray, np.ndarray]:
-    """Body of :func:`double_integrator_dare_gain` with the R factors and symplectic constants precomputed."""
-    z_const, z_lin, a1, b1 = consts
-    W = r_mhalf @ Q_pos @ r_mhalf
-    ww, V = np.linalg.eigh(W)
-    wmax = ww[-1]
-    if wmax <= 0:
-        z = np.zeros_like(Q_pos)
-        return z, z.copy()
-    q = np.maximum(ww, 1e-14 * wmax)
-    Z = z_const + q[:, None, None] * z_lin  # (d, 4, 4)
-    lam, U = np.linalg.eig(Z)
-    order = np.argsort(np.abs(lam), axis=1)[:, :2]  # the two stable eigenvalues of each block
-    Us = np.take_along_axis(U, order[:, None, :], axis=2)  # (d, 4, 2)
-    # P = U2 U1^-1, solved transposed: U1^T P^T = U2^T
-    P = np.real(np.linalg.solve(np.swapaxes(Us[:, :2, :], 1, 2), np.swapaxes(Us[:, 2:, :], 1, 2)))
-    pb = P @ b1  # (d, 2)  (P is symmetric)
-    gain = (pb @ a1) / (1.0 + pb @ b1)[:, None]
-    gain[ww <= 1e-14 * wmax] = 0.0
-    left = r_mhalf @ V
-    right = V.T @ r_half
-    return (left * gain[:, 0]) @ right, (left * gain[:, 1]) @ right
-
-
-def _scalar_di_symplectic(dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Symplectic matrix ``Z(q) = Z0 + q Z1`` of the scalar double integrator's DARE (R = 1, Q = diag(q, 0))."""
-    a1 = np.array([[1.0, dt], [0.0, 1.0]])
-    b1 = np.array([0.5 * dt * dt, dt])
-    a_it = np.array([[1.0, 0.0], [-dt, 1.0]])  # A^-T
-    G = np.outer(b1, b1)
-    e11 = np.array([[1.0, 0.0], [0.0, 0.0]])
-    z0 = np.block([[a1, -G @ a_it], [np.zeros((2, 2)), a_it]])
-    z1 = np.block([[G @ a_it @ e11, np.zeros((2, 2))], [-a_it @ e11, np.zeros((2, 2))]])
-    return z0, z1, a1, b1
+    return np.ascontiguousarray((vr * np.sqrt(wr)) @ vr.T), np.ascontiguousarray((vr / np.sqrt(wr)) @ vr.T)
 
 
 def infinite_horizon_gains(
@@ -363,7 +511,7 @@ def infinite_horizon_gains(
         Control period (for the discrete ARE).
     method : {"discrete", "scipy", "continuous"}
         Discrete ARE of the zero-order-hold system, solved by the decoupled
-        fast solver :func:`double_integrator_dare_gain` (default) or by
+        compiled solver (default, see :func:`double_integrator_dare_gain`) or by
         ``scipy.linalg.solve_discrete_are`` on the full system (slow), or the
         closed-form continuous-time gains (:func:`double_integrator_care_gain`).
 
@@ -374,14 +522,14 @@ def infinite_horizon_gains(
     Q_pos = check_array(Q_pos, "Q", ndim=3)
     T, d, _ = Q_pos.shape
     R = check_weight_matrix(R, d, "R")
+    if method == "discrete":
+        from ._lqr_kernels import di_dare_gains_batch
+
+        r_half, r_mhalf = _sqrt_factors(R)
+        return di_dare_gains_batch(np.ascontiguousarray(Q_pos), r_half, r_mhalf, float(check_positive(dt, "dt")))
     KP = np.empty((T, d, d))
     KV = np.empty((T, d, d))
-    if method == "discrete":
-        r_half, r_mhalf = _sqrt_factors(R)
-        consts = _scalar_di_symplectic(float(dt))
-        for n in range(T):
-            KP[n], KV[n] = _dare_gain_kernel(Q_pos[n], r_half, r_mhalf, consts)
-    elif method == "scipy":
+    if method == "scipy":
         A, B = double_integrator(d, dt)
         for n in range(T):
             K, _ = infinite_horizon_gain(A, B, position_cost(Q_pos[n]), R)
@@ -449,9 +597,123 @@ def tracking_gains(
     Q = precision_from_covariance(cov, max_condition, "reference covariance")
     if controller == "lqr-infinite":
         return infinite_horizon_gains(Q, R, dt, infinite_method)
-    A, B = double_integrator(d, dt)
-    sol = finite_horizon_lqr(A, B, position_cost(Q), R, check=False)
-    return split_gains(sol.K)
+    KP, KV, _ = double_integrator_tracking_lqr(Q, R, check_positive(dt, "dt"), check=False)
+    return KP, KV
+
+
+def reference_velocity(x_ref: Any, dt: float) -> np.ndarray:
+    """``xdot_hat_n`` of a sampled reference by central differences (one-sided at the ends), shape (T, d)."""
+    x_ref = check_array(x_ref, "x_ref", ndim=2)
+    if x_ref.shape[0] < 2:
+        return np.zeros_like(x_ref)
+    return np.gradient(x_ref, float(dt), axis=0)
+
+
+@dataclass(frozen=True, eq=False)
+class TrackingLaw:
+    """The control law of eq. (4) with a reference state and feed-forward, along ``T`` steps.
+
+    ``u_n = KP_n (x_ref_n - x_n) + KV_n (xdot_ref_n - xdot_n) + u_ff_n``.
+
+    Attributes
+    ----------
+    KP, KV : ndarray, shape (T, d, d)
+        Stiffness and damping.
+    x_ref, xdot_ref : ndarray, shape (T, d)
+        Reference state (``xdot_ref = 0`` for eq. 4 read literally).
+    u_ff : ndarray, shape (T, d)
+        Feed-forward acceleration (non-zero only for the finite-horizon LQR).
+    controller : str
+    """
+
+    KP: np.ndarray
+    KV: np.ndarray
+    x_ref: np.ndarray
+    xdot_ref: np.ndarray
+    u_ff: np.ndarray
+    controller: str
+
+    def command(self, n: int, x: np.ndarray, xdot: np.ndarray) -> np.ndarray:
+        """Acceleration command (d,) at step ``n`` for the state ``(x, xdot)``."""
+        return self.KP[n] @ (self.x_ref[n] - x) + self.KV[n] @ (self.xdot_ref[n] - xdot) + self.u_ff[n]
+
+
+def tracking_law(
+    x_ref: Any,
+    dt: float,
+    cov: Any | None = None,
+    Q: Any | None = None,
+    controller: str = "lqr-finite",
+    R: Any = 1.0,
+    stiffness: float = 100.0,
+    damping_ratio: float = 1.0 / np.sqrt(2.0),
+    max_condition: float = 1e8,
+    reference: str = "velocity",
+    xdot_ref: Any | None = None,
+) -> TrackingLaw:
+    """Controller tracking a flow tube ``N(x_hat_n, Sigma_hat_n)`` (eqs. 4-6; see the module doc).
+
+    Parameters
+    ----------
+    x_ref : array_like, shape (T, d)
+        ``x_hat_n``.
+    dt : float
+        Control period.
+    cov : array_like, shape (T, d, d), optional
+        ``Sigma_hat_n``; ``Q_n = Sigma_hat_n^-1`` (regularised when singular).
+    Q : array_like, shape (T, d, d), optional
+        The precision weights directly (e.g. pulled back to joint space); give
+        exactly one of ``cov`` and ``Q`` for the LQRs (neither is needed for "pd").
+    controller : {"lqr-finite", "lqr-infinite", "pd"}
+    R : array_like or float
+        Command weight, positive definite.
+    stiffness, damping_ratio : float
+        Of the constant-gain baseline (seed 002 §III: 100, 1/sqrt(2)).
+    max_condition : float
+    reference : {"velocity", "position"}
+        ``"velocity"`` (default): track ``[x_hat; xdot_hat]``, with the exact
+        feed-forward of eq. (5) for the finite-horizon LQR; ``"position"``:
+        eq. (4) literally, ``xdot_hat = 0`` and no feed-forward.
+    xdot_ref : array_like, shape (T, d), optional
+        Reference velocity (default: :func:`reference_velocity` of ``x_ref``).
+
+    Returns
+    -------
+    TrackingLaw
+    """
+    x_ref = check_array(x_ref, "x_ref", ndim=2)
+    T, d = x_ref.shape
+    dt = check_positive(dt, "dt")
+    if controller not in ("lqr-finite", "lqr-infinite", "pd"):
+        raise ValueError(f"controller must be 'lqr-finite', 'lqr-infinite' or 'pd', got {controller!r}")
+    if reference not in ("velocity", "position"):
+        raise ValueError(f"reference must be 'velocity' or 'position', got {reference!r}")
+    if reference == "position":
+        v_ref = np.zeros_like(x_ref)
+    else:
+        v_ref = reference_velocity(x_ref, dt) if xdot_ref is None else check_array(xdot_ref, "xdot_ref", shape=(T, d))
+    u_ff = np.zeros_like(x_ref)
+    if controller == "pd":
+        kp, kv = pd_gains(d, stiffness, damping_ratio)
+        KP, KV = np.broadcast_to(kp, (T, d, d)).copy(), np.broadcast_to(kv, (T, d, d)).copy()
+        return TrackingLaw(KP, KV, x_ref, v_ref, u_ff, controller)
+    if (cov is None) == (Q is None):
+        raise ValueError("give exactly one of cov (reference covariances) and Q (precision weights) for an LQR")
+    if Q is None:
+        Q = precision_from_covariance(check_array(cov, "cov", shape=(T, d, d)), max_condition, "reference covariance")
+    else:
+        Q = check_array(Q, "Q", shape=(T, d, d))
+    R = check_weight_matrix(R, d, "R")
+    if controller == "lqr-infinite":
+        KP, KV = infinite_horizon_gains(Q, R, dt)
+        return TrackingLaw(KP, KV, x_ref, v_ref, u_ff, controller)
+    if reference == "position":
+        KP, KV, _ = double_integrator_tracking_lqr(Q, R, dt, check=False)
+        return TrackingLaw(KP, KV, x_ref, v_ref, u_ff, controller)
+    KP, KV, k = double_integrator_tracking_lqr(Q, R, dt, x_ref=x_ref, check=False)
+    # u = -KP x - KV xdot + k = KP (x_hat - x) + KV (xdot_hat - xdot) + (k - KP x_hat - KV xdot_hat)
+    u_ff = k - np.einsum("tij,tj->ti", KP, x_ref) - np.einsum("tij,tj->ti", KV, v_ref)
+    return TrackingLaw(KP, KV, x_ref, v_ref, u_ff, controller)
 
 
 @dataclass(frozen=True, eq=False)
@@ -472,9 +734,19 @@ class TrackingResult:
 
 
 def simulate_tracking(
-    x_ref: Any, KP: Any, KV: Any, dt: float, x0: Any | None = None, xdot0: Any | None = None
+    x_ref: Any,
+    KP: Any,
+    KV: Any,
+    dt: float,
+    x0: Any | None = None,
+    xdot0: Any | None = None,
+    xdot_ref: Any | None = None,
+    u_ff: Any | None = None,
 ) -> TrackingResult:
-    """Simulate ``u_n = K^P_n (x_hat_n - x_n) - K^V_n xdot_n`` (eq. 4) on the exact double integrator.
+    """Simulate ``u_n = K^P_n (x_hat_n - x_n) + K^V_n (xdot_hat_n - xdot_n) + u_ff_n`` on the exact double integrator.
+
+    With ``xdot_ref`` and ``u_ff`` left out this is eq. (4) as written,
+    ``u_n = K^P_n (x_hat_n - x_n) - K^V_n xdot_n``.
 
     Parameters
     ----------
@@ -483,6 +755,10 @@ def simulate_tracking(
     dt : float
     x0, xdot0 : array_like, shape (d,), optional
         Initial state (default: ``x_ref[0]`` at rest).
+    xdot_ref : array_like, shape (T, d), optional
+        Reference velocities (zero by default).
+    u_ff : array_like, shape (T, d), optional
+        Feed-forward accelerations (zero by default).
 
     Returns
     -------
@@ -493,17 +769,44 @@ def simulate_tracking(
     KP = np.broadcast_to(check_array(KP, "KP"), (T, d, d))
     KV = np.broadcast_to(check_array(KV, "KV"), (T, d, d))
     dt = check_positive(dt, "dt")
+    v_ref = np.zeros((T, d)) if xdot_ref is None else check_array(xdot_ref, "xdot_ref", shape=(T, d))
+    ff = np.zeros((T, d)) if u_ff is None else check_array(u_ff, "u_ff", shape=(T, d))
     x = np.empty((T + 1, d))
     v = np.empty((T + 1, d))
     u = np.empty((T, d))
     x[0] = x_ref[0] if x0 is None else check_array(x0, "x0", shape=(d,))
     v[0] = 0.0 if xdot0 is None else check_array(xdot0, "xdot0", shape=(d,))
     for n in range(T):
-        un = KP[n] @ (x_ref[n] - x[n]) - KV[n] @ v[n]
+        un = KP[n] @ (x_ref[n] - x[n]) + KV[n] @ (v_ref[n] - v[n]) + ff[n]
         u[n] = un
         x[n + 1] = x[n] + dt * v[n] + 0.5 * dt * dt * un
         v[n + 1] = v[n] + dt * un
     return TrackingResult(x, v, u)
+
+
+def simulate_law(law: TrackingLaw, dt: float, x0: Any | None = None, xdot0: Any | None = None) -> TrackingResult:
+    """:func:`simulate_tracking` of a :class:`TrackingLaw`."""
+    return simulate_tracking(law.x_ref, law.KP, law.KV, dt, x0, xdot0, law.xdot_ref, law.u_ff)
+
+
+def cumulated_acceleration_jerk(u: Any, dt: float) -> tuple[float, float]:
+    """Cumulated acceleration ``sum_n ||u_n|| dt`` and jerk ``sum_n ||(u_{n+1} - u_n) / dt|| dt`` (seed 002 Fig. 4).
+
+    Parameters
+    ----------
+    u : array_like, shape (T, d)
+        Accelerations (commands) at the control steps.
+    dt : float
+
+    Returns
+    -------
+    acc, jerk : float
+    """
+    u = check_array(u, "u", ndim=2)
+    dt = check_positive(dt, "dt")
+    acc = float(np.linalg.norm(u, axis=1).sum() * dt)
+    jerk = float(np.linalg.norm(np.diff(u, axis=0), axis=1).sum()) if u.shape[0] > 1 else 0.0
+    return acc, jerk
 
 
 def quadratic_cost(s: np.ndarray, u: np.ndarray, Q: np.ndarray, R: np.ndarray, P_final: np.ndarray | None = None) -> float:

@@ -27,7 +27,7 @@ from .frames import (
 from .model import TPGMM, TPGMMParams, tpgmm_bic, tpgmm_e_step, tpgmm_em, tpgmm_m_step
 from .mic import CONTROLLERS, MICResult, minimal_intervention_rollout
 from .reproduction import OnlineReproducer, Reproduction, gmr_per_step, product_of_transformed_gaussians, reproduce
-from .tasks import ConePose, FrameTask, lasa_frame_task, moved_start_frames, peg_transport_task
+from .tasks import ConePose, FrameTask, frame_passing_distances, lasa_frame_task, moved_start_frames, peg_transport_task
 
 __all__ = [
     "demo_tpgmm",
@@ -57,6 +57,7 @@ __all__ = [
     "reproduce",
     "ConePose",
     "FrameTask",
+    "frame_passing_distances",
     "lasa_frame_task",
     "moved_start_frames",
     "peg_transport_task",

@@ -1,12 +1,16 @@
 """Minimal intervention control along a TP-GMM flow tube (seed 002 §II-C, eqs. 4-6).
 
 The reference ``N(x_hat_n, Sigma_hat_n)`` of a reproduction is tracked by the
-double-integrator law ``u = K^P_n (x_hat_n - x_n) - K^V_n xdot_n`` (eq. 4) with
-gains from :mod:`lfdkit.control.lqr`: finite-horizon LQR with
-``Q_n = Sigma_hat_n^-1`` (eq. 5), infinite-horizon LQR per step (eq. 6), or the
-constant-gain baseline.  With moving frames the reproduction is recomputed at
-every step from the frames as currently seen (held fixed over the remaining
-horizon), and so are the finite-horizon gains.
+double-integrator law
+``u = K^P_n (x_hat_n - x_n) + K^V_n (xdot_hat_n - xdot_n) + u_ff_n`` (eq. 4
+with the reference velocity, see :mod:`lfdkit.control.lqr` for the choice)
+with gains from :mod:`lfdkit.control.lqr`: finite-horizon LQR with
+``Q_n = Sigma_hat_n^-1`` and its exact feed-forward (eq. 5), infinite-horizon
+LQR per step (eq. 6), or the constant-gain baseline.  ``reference="position"``
+gives eq. (4) read literally (no reference velocity, no feed-forward).  With
+moving frames the reproduction is recomputed at every step from the frames as
+currently seen (held fixed over the remaining horizon), and so are the
+finite-horizon gains and feed-forward.
 """
 
 from __future__ import annotations
@@ -18,11 +22,11 @@ import numpy as np
 
 from ..control.lqr import (
     check_weight_matrix,
-    double_integrator,
-    finite_horizon_lqr,
-    position_cost,
+    double_integrator_tracking_lqr,
     precision_from_covariance,
-    tracking_gains,
+    reference_velocity,
+    simulate_tracking,
+    tracking_law,
 )
 from ..core.validation import check_array
 from .frames import FrameSet
@@ -48,6 +52,10 @@ class MICResult:
     KP, KV : ndarray, shape (T, d, d)
         Stiffness and damping used at each step.
     controller : str
+    xdot_ref : ndarray, shape (T, d)
+        Reference velocity tracked (zero with ``reference="position"``).
+    u_ff : ndarray, shape (T, d)
+        Feed-forward accelerations (finite-horizon LQR only).
     """
 
     t: np.ndarray
@@ -59,6 +67,8 @@ class MICResult:
     KP: np.ndarray
     KV: np.ndarray
     controller: str
+    xdot_ref: np.ndarray | None = None
+    u_ff: np.ndarray | None = None
 
 
 def minimal_intervention_rollout(
@@ -72,6 +82,7 @@ def minimal_intervention_rollout(
     stiffness: float = 100.0,
     damping_ratio: float = 1.0 / np.sqrt(2.0),
     max_condition: float = 1e8,
+    reference: str = "velocity",
 ) -> MICResult:
     """Reproduce with a fitted :class:`~lfdkit.tpgmm.TPGMM` and track the flow tube.
 
@@ -82,7 +93,8 @@ def minimal_intervention_rollout(
         Fixed, or moving with one step per query time.
     controller : {"lqr-finite", "lqr-infinite", "pd"}
     R : array_like or float
-        Command weight of eqs. (5)-(6), positive definite.
+        Command weight of eqs. (5)-(6), positive definite (in the units of the
+        data: ``Q = Sigma^-1`` scales with 1 / length^2).
     t : array_like, shape (T,), optional
         Time grid (default: the model's training grid); the control period is its step.
     x0, xdot0 : array_like, shape (d,), optional
@@ -91,6 +103,9 @@ def minimal_intervention_rollout(
         Of the constant-gain baseline.
     max_condition : float
         Regularisation of singular reference covariances (warned).
+    reference : {"velocity", "position"}
+        Track ``[x_hat; xdot_hat]`` (with the exact feed-forward of eq. 5 for the
+        finite horizon; default), or eq. (4) literally.
 
     Returns
     -------
@@ -98,6 +113,8 @@ def minimal_intervention_rollout(
     """
     if controller not in CONTROLLERS:
         raise ValueError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
+    if reference not in ("velocity", "position"):
+        raise ValueError(f"reference must be 'velocity' or 'position', got {reference!r}")
     frames = model.check_frames(frames)
     t = model.t_ref_ if t is None else check_array(t, "t", ndim=1)
     if t is None or t.shape[0] < 2:
@@ -108,28 +125,39 @@ def minimal_intervention_rollout(
     R = check_weight_matrix(R, d, "R")
     if not frames.is_moving:
         rep = model.reproduce(frames, t)
-        KP, KV = tracking_gains(rep.cov, dt, controller, R, stiffness, damping_ratio, max_condition)
+        law = tracking_law(rep.mean, dt, cov=rep.cov, controller=controller, R=R, stiffness=stiffness,
+                           damping_ratio=damping_ratio, max_condition=max_condition, reference=reference)
         x_ref, cov = rep.mean, rep.cov
+        KP, KV, v_ref, u_ff = law.KP, law.KV, law.xdot_ref, law.u_ff
     else:
         frames = frames.expand(T)
         x_ref = np.empty((T, d))
+        v_ref = np.zeros((T, d))
+        u_ff = np.zeros((T, d))
         cov = np.empty((T, d, d))
         KP = np.empty((T, d, d))
         KV = np.empty((T, d, d))
-        A, B = double_integrator(d, dt)
         for n in range(T):
             held = frames.hold(n)
             if controller == "lqr-finite":
                 rep = model.reproduce(held, t[n:])
                 Q = precision_from_covariance(rep.cov, max_condition, "reference covariance")
-                K = finite_horizon_lqr(A, B, position_cost(Q), R, check=False).K[0]
-                KP[n], KV[n] = K[:, :d], K[:, d:]
-            else:
-                rep = model.reproduce(held, t[n : n + 1])
-                kp, kv = tracking_gains(rep.cov, dt, controller, R, stiffness, damping_ratio, max_condition)
+                if reference == "velocity":
+                    kp, kv, k = double_integrator_tracking_lqr(Q, R, dt, x_ref=rep.mean, check=False)
+                    v = reference_velocity(rep.mean, dt)[0] if rep.mean.shape[0] > 1 else np.zeros(d)
+                    v_ref[n] = v
+                    u_ff[n] = k[0] - kp[0] @ rep.mean[0] - kv[0] @ v
+                else:
+                    kp, kv, _ = double_integrator_tracking_lqr(Q, R, dt, check=False)
                 KP[n], KV[n] = kp[0], kv[0]
+            else:
+                rep = model.reproduce(held, t[n : min(n + 2, T)])
+                law = tracking_law(rep.mean, dt, cov=rep.cov if controller != "pd" else None, controller=controller,
+                                   R=R, stiffness=stiffness, damping_ratio=damping_ratio,
+                                   max_condition=max_condition, reference=reference)
+                KP[n], KV[n] = law.KP[0], law.KV[0]
+                if reference == "velocity" and rep.mean.shape[0] > 1:
+                    v_ref[n] = (rep.mean[1] - rep.mean[0]) / dt
             x_ref[n], cov[n] = rep.mean[0], rep.cov[0]
-    from ..control.lqr import simulate_tracking
-
-    sim = simulate_tracking(x_ref, KP, KV, dt, x0, xdot0)
-    return MICResult(t, sim.x, sim.xdot, sim.u, x_ref, cov, KP, KV, controller)
+    sim = simulate_tracking(x_ref, KP, KV, dt, x0, xdot0, v_ref, u_ff)
+    return MICResult(t, sim.x, sim.xdot, sim.u, x_ref, cov, KP, KV, controller, v_ref, u_ff)

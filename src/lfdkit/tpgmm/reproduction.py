@@ -187,10 +187,12 @@ def reproduce(
 class OnlineReproducer:
     """One reproduction step at a time (frames possibly moving): eq. (2) + eq. (3), time input.
 
-    The local precisions ``Sigma_i^(j)^-1`` are computed once, so a step costs a
-    few small batched products: the transformed precisions
-    ``A^-T Sigma^-1 A^-1`` are summed over frames, inverted per component and
-    conditioned on the scalar input.
+    The local precisions ``Sigma_i^(j)^-1`` and their products with the
+    centers are computed once; a step inverts the ``P`` frame matrices, sums
+    the transformed precisions per component, inverts one ``D x D`` matrix per
+    component (Cholesky) and conditions on the scalar input, all in one
+    compiled kernel (:func:`lfdkit.tpgmm._kernels.online_step`; the numpy
+    :func:`reproduce` is its reference).
 
     Parameters
     ----------
@@ -202,28 +204,14 @@ class OnlineReproducer:
         self.params = params
         d = params.n_dims
         eye = np.broadcast_to(np.eye(d), params.covs.shape)
-        self._prec = np.linalg.solve(params.covs, eye)  # (P, K, D, D)
-        self._means = params.means[..., None]  # (P, K, D, 1)
+        prec = np.linalg.solve(params.covs, eye)  # (P, K, D, D)
+        self._prec = np.ascontiguousarray(0.5 * (prec + np.swapaxes(prec, -1, -2)))
+        self._prec_mu = np.ascontiguousarray(np.einsum("pkde,pke->pkd", self._prec, params.means))
         self._log_priors = np.log(np.maximum(params.priors, 1e-300))
-        self._eye_p = np.broadcast_to(np.eye(d), (params.n_frames, d, d))
 
     def step(self, x_in: float, A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Reference mean (d,) and covariance (d, d) at input ``x_in`` for frames ``A (P, D, D)``, ``b (P, D)``."""
-        a_inv = np.linalg.solve(A, self._eye_p)  # (P, D, D)
-        a_inv_t = np.swapaxes(a_inv, -1, -2)[:, None]
-        lam = a_inv_t @ self._prec @ a_inv[:, None]  # (P, K, D, D)
-        shift = a_inv @ b[..., None]  # (P, D, 1)
-        eta = (a_inv_t @ (self._prec @ (self._means + shift[:, None]))).sum(axis=0)  # (K, D, 1)
-        cov = np.linalg.inv(lam.sum(axis=0))  # (K, D, D); D x D SPD, well conditioned after regularisation
-        mu = (cov @ eta)[..., 0]  # (K, D)
-        s = cov[:, 0, 0]
-        dx = x_in - mu[:, 0]
-        logp = self._log_priors - 0.5 * (dx * dx / s + np.log(s))
-        w = np.exp(logp - logp.max())
-        w /= w.sum()
-        c = cov[:, 1:, 0]  # (K, d)
-        m = mu[:, 1:] + c * (dx / s)[:, None]
-        mean = w @ m
-        s_cond = cov[:, 1:, 1:] - c[:, :, None] * (c / s[:, None])[:, None, :]
-        out_cov = np.tensordot(w * w, s_cond, axes=1)
-        return mean, out_cov
+        from ._kernels import online_step
+
+        return online_step(float(x_in), np.ascontiguousarray(A, dtype=float), np.ascontiguousarray(b, dtype=float),
+                           self._prec, self._prec_mu, self._log_priors)

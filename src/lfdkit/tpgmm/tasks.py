@@ -32,7 +32,7 @@ from ..core.demonstration import Demonstration, DemoSet, TaskFrame
 from ..core.validation import check_rng
 from .frames import FrameSet, block_frame, pan_tilt_from_direction, rotation_2d, rotation_from_pan_tilt
 
-__all__ = ["FrameTask", "ConePose", "peg_transport_task", "lasa_frame_task", "moved_start_frames"]
+__all__ = ["FrameTask", "ConePose", "peg_transport_task", "frame_passing_distances", "lasa_frame_task", "moved_start_frames"]
 
 
 @dataclass(frozen=True)
@@ -95,16 +95,25 @@ class FrameTask:
 
 
 # ----------------------------------------------------------------------------- peg transport
-def _default_cones(rng: np.random.Generator) -> list[tuple[ConePose, ConePose]]:
+def _default_cones(
+    rng: np.random.Generator, cone1_turn: float = 0.25, cone1_shift: tuple[float, float, float] = (0.05, 0.05, 0.04)
+) -> list[tuple[ConePose, ConePose]]:
+    """The 10 situations: cone 1 at its nominal pose for recordings 1-8, moved around it in 9-10.
+
+    Cone 2 is drawn around ``(0.50, 0.30, -0.25)`` (+-8 / 8 / 5 cm) with pan
+    and tilt in +-0.45 rad.  The moved cone 1 is drawn *around its nominal
+    pose*: position +- ``cone1_shift`` (m), pan and tilt +- ``cone1_turn`` (rad).
+    """
     cone1 = ConePose((0.45, -0.30, -0.25), 0.25, 0.10)
+    shift = np.asarray(cone1_shift, dtype=float)
     out = []
     for i in range(10):
         p2 = (0.50 + rng.uniform(-0.08, 0.08), 0.30 + rng.uniform(-0.08, 0.08), -0.25 + rng.uniform(-0.05, 0.05))
         c2 = ConePose(p2, rng.uniform(-0.45, 0.45), rng.uniform(-0.45, 0.45))
         c1 = cone1
         if i >= 8:  # the last two recordings also move cone 1
-            p1 = (0.38 + rng.uniform(-0.05, 0.05), -0.20 + rng.uniform(-0.05, 0.05), -0.20 + rng.uniform(-0.04, 0.04))
-            c1 = ConePose(p1, rng.uniform(-0.4, 0.4), rng.uniform(-0.4, 0.4))
+            p1 = tuple(float(v) for v in np.asarray(cone1.position) + rng.uniform(-1.0, 1.0, 3) * shift)
+            c1 = ConePose(p1, cone1.pan + cone1_turn * rng.uniform(-1.0, 1.0), cone1.tilt + cone1_turn * rng.uniform(-1.0, 1.0))
         out.append((c1, c2))
     return out
 
@@ -127,6 +136,7 @@ def _peg_recording(
     clearance: float,
     tremor: float,
     rest: float,
+    timing_warp: float = 0.25,
 ) -> tuple[np.ndarray, dict]:
     """One human-like recording: returns x (N, 5) = [p, pan, tilt] and key indices."""
     a1, a2 = c1.axis, c2.axis
@@ -159,7 +169,7 @@ def _peg_recording(
     arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
     # minimum-jerk progress along the arc with a per-recording timing warp
     tau = np.clip((t - t[0] - rest) / (t[-1] - t[0] - 2 * rest), 0.0, 1.0)
-    warp = rng.uniform(-0.25, 0.25)
+    warp = rng.uniform(-timing_warp, timing_warp)
     tau_w = tau + warp * np.sin(2 * np.pi * tau) / (2 * np.pi)
     s = arc[-1] * (10 * tau_w**3 - 15 * tau_w**4 + 6 * tau_w**5)
     pos = np.column_stack([np.interp(s, arc, path[:, k]) for k in range(3)])
@@ -186,6 +196,9 @@ def peg_transport_task(
     tremor: float = 0.004,
     cones: Sequence[tuple[ConePose, ConePose]] | None = None,
     rest: float = 0.5,
+    timing_warp: float = 0.25,
+    cone1_turn: float = 0.25,
+    cone1_shift: tuple[float, float, float] = (0.05, 0.05, 0.04),
 ) -> FrameTask:
     """Synthetic peg transport between two cones (seed 002 §III; **synthetic**, see the module doc).
 
@@ -207,28 +220,71 @@ def peg_transport_task(
         Seconds at rest in the cones at the start and at the end of a recording.
     cones : sequence of (ConePose, ConePose), optional
         The 10 situations (default: cone 1 fixed for recordings 1-8, both moved in 9-10).
+    timing_warp : float
+        Amplitude of the per-recording timing warp of the progress along the
+        path (``tau + w sin(2 pi tau) / (2 pi)``, ``w`` uniform in +-timing_warp).
+    cone1_turn, cone1_shift : float, (3,) floats
+        How far cone 1 is moved in recordings 9-10, around its nominal pose:
+        pan and tilt +- ``cone1_turn`` rad, position +- ``cone1_shift`` m.
+        (An earlier version drew cone 1 around another centre, 7-17 cm and
+        up to 0.65 rad away from the only pose seen in training.)
 
     Returns
     -------
     FrameTask
-        ``train_idx = (0..5)``, ``test_idx = (6..9)``; ``meta`` holds ``cones``
-        and per-recording key sample indices ``keys`` (``exit``, ``entry``).
+        ``train_idx = (0..5)``, ``test_idx = (6..9)``; ``meta`` holds ``cones``,
+        per-recording key sample indices ``keys`` (``exit``, ``entry``) and ``exit_length``.
     """
     if int(n_samples) < 10:
         raise ValueError(f"n_samples must be >= 10, got {n_samples}")
     rng = check_rng(rng)
-    situations = list(cones) if cones is not None else _default_cones(rng)
+    situations = list(cones) if cones is not None else _default_cones(rng, float(cone1_turn), cone1_shift)
     t = np.linspace(0.0, float(duration), int(n_samples))
     demos, keys = [], []
     for c1, c2 in situations:
-        x, k = _peg_recording(c1, c2, t, rng, exit_length, clearance, tremor, rest)
+        x, k = _peg_recording(c1, c2, t, rng, exit_length, clearance, tremor, rest, timing_warp)
         demos.append(Demonstration(t=t.copy(), x=x, frames=(c1.frame("cone1"), c2.frame("cone2"))))
         keys.append(k)
     ds = DemoSet(tuple(demos), name="synthetic:peg-transport", units="m, rad", dt=float(t[1] - t[0]))
     n = len(demos)
     train = tuple(range(min(6, n)))
     test = tuple(range(min(6, n), n))
-    return FrameTask("peg-transport", ds, train, test, {"cones": situations, "keys": keys})
+    return FrameTask("peg-transport", ds, train, test, {"cones": situations, "keys": keys, "exit_length": float(exit_length)})
+
+
+def frame_passing_distances(P: np.ndarray, cone1: ConePose, cone2: ConePose, exit_length: float = 0.08) -> dict:
+    """How closely a peg path passes the frames: geometric distances in m, independent of timing.
+
+    ``start``: first point to cone 1's origin; ``exit``: closest approach of the
+    path to cone 1's exit point ``p_1 + l a_1`` on its axis; ``entry``: the same
+    for cone 2; ``end``: last point to cone 2's origin.  A recording passes at
+    its clearance (a few mm); a path cutting the corner into a cone misses its
+    entry point.
+
+    Parameters
+    ----------
+    P : ndarray, shape (N, 3)
+        Peg positions.
+    cone1, cone2 : ConePose
+    exit_length : float
+        ``l``, the distance along the axes (the generator's ``exit_length``).
+
+    Returns
+    -------
+    dict with keys ``start``, ``exit``, ``entry``, ``end``
+    """
+    P = np.asarray(P, dtype=float)
+    if P.ndim != 2 or P.shape[1] != 3 or P.shape[0] < 1:
+        raise ValueError(f"P must have shape (N, 3) with N >= 1, got {P.shape}")
+    p1, p2 = np.asarray(cone1.position), np.asarray(cone2.position)
+    e1 = p1 + exit_length * cone1.axis
+    e2 = p2 + exit_length * cone2.axis
+    return {
+        "start": float(np.linalg.norm(P[0] - p1)),
+        "exit": float(np.min(np.linalg.norm(P - e1, axis=1))),
+        "entry": float(np.min(np.linalg.norm(P - e2, axis=1))),
+        "end": float(np.linalg.norm(P[-1] - p2)),
+    }
 
 
 # ----------------------------------------------------------------------------- LASA
