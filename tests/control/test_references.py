@@ -1,0 +1,132 @@
+"""Cartesian-to-joint references (seed 000 eq. 5.1-5.10): pseudo-inverse derivatives, null space, ramp-up."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+from lfdkit.control._kernels import references_single
+from lfdkit.control.references import (
+    NullSpaceGains,
+    SingularJacobianWarning,
+    cartesian_to_joint_references,
+    joint_references,
+    null_space_projection,
+    pseudo_inverse,
+    pseudo_inverse_derivatives,
+    ramp_up,
+)
+from lfdkit.robots.chains import reduce_chain
+from lfdkit.robots.dh import wam
+
+TASK = reduce_chain(wam(0.1), active=[0, 1, 2, 3, 4], rows="position")
+
+
+def _traj(rng):
+    a, b, w = rng.normal(size=(3, 5))
+    q = lambda t: a + 0.5 * np.sin(w * t + b)  # noqa: E731
+    qd = lambda t: 0.5 * w * np.cos(w * t + b)  # noqa: E731
+    qdd = lambda t: -0.5 * w**2 * np.sin(w * t + b)  # noqa: E731
+    return q, qd, qdd
+
+
+def test_pseudo_inverse_and_damping():
+    J = np.random.default_rng(0).normal(size=(3, 5))
+    np.testing.assert_allclose(pseudo_inverse(J, 0.0), np.linalg.pinv(J), atol=1e-12)
+    np.testing.assert_allclose(J @ pseudo_inverse(J), np.eye(3), atol=1e-3)
+    np.testing.assert_allclose(pseudo_inverse(J, 0.1), J.T @ np.linalg.inv(J @ J.T + 0.1 * np.eye(3)), atol=1e-12)
+
+
+def test_singular_jacobian_warns_and_damps():
+    J = np.zeros((3, 5))
+    J[0, 0] = J[1, 1] = 1.0  # rank 2
+    with pytest.warns(SingularJacobianWarning, match="damped"):
+        Jp = pseudo_inverse(J, 0.0)
+    assert np.isfinite(Jp).all()
+    with pytest.raises(ValueError, match="at most as many rows"):
+        pseudo_inverse(np.zeros((5, 3)))
+
+
+@pytest.mark.parametrize("damping", [0.0, 1e-4])
+def test_pseudo_inverse_derivatives_match_finite_differences(damping):
+    rng = np.random.default_rng(1)
+    h = 1e-5
+    for _ in range(3):
+        q, qd, qdd = _traj(rng)
+        t = rng.uniform(0, 2)
+        k = TASK.kinematics(q(t), qd(t), qdd(t))
+        Jp, Jpd, Jpdd = pseudo_inverse_derivatives(k.J, k.J_dot, k.J_ddot, damping)
+        P = lambda s: pseudo_inverse(TASK.jacobian(q(s)), damping)  # noqa: E731
+        np.testing.assert_allclose(Jpd, (P(t + h) - P(t - h)) / (2 * h), rtol=1e-5, atol=1e-6)
+        fd2 = (pseudo_inverse_derivatives(TASK.jacobian(q(t + h)), TASK.kinematics(q(t + h), qd(t + h)).J_dot, None, damping)[1] - pseudo_inverse_derivatives(TASK.jacobian(q(t - h)), TASK.kinematics(q(t - h), qd(t - h)).J_dot, None, damping)[1]) / (2 * h)
+        np.testing.assert_allclose(Jpdd, fd2, rtol=1e-4, atol=1e-5)
+
+
+def test_joint_references_reproduce_cartesian_signals():
+    """Along a joint trajectory, x-derivatives mapped back through eq. 5.1 give the trajectory's q-derivatives
+    up to a null-space component: J qdot_d = xdot and the Cartesian acceleration / jerk are reproduced."""
+    rng = np.random.default_rng(2)
+    q, qd, qdd = _traj(rng)
+    t = 0.3
+    k = TASK.kinematics(q(t), qd(t), qdd(t))
+    xdot, xddot = k.J @ qd(t), k.J_dot @ qd(t) + k.J @ qdd(t)
+    Jp, _, _ = pseudo_inverse_derivatives(k.J, k.J_dot, k.J_ddot, 0.0)
+    v, _, _ = joint_references(Jp, None, None, xdot)
+    np.testing.assert_allclose(k.J @ v, xdot, atol=1e-12)
+    # with J_dot evaluated at (q, qdot_d), the joint acceleration reference reproduces xddot (eq. 5.1b)
+    kd = TASK.kinematics(q(t), v)
+    _, a, _ = joint_references(Jp, kd.J_dot, None, xdot, xddot)
+    np.testing.assert_allclose(kd.J_dot @ v + k.J @ a, xddot, atol=1e-12)
+
+
+def test_null_space_term_leaves_end_effector_velocity_unchanged():
+    rng = np.random.default_rng(3)
+    gains = NullSpaceGains()
+    q, qd, qdd = _traj(rng)
+    t = 0.7
+    k = TASK.kinematics(q(t), qd(t), qdd(t))
+    xdot = np.array([0.1, -0.2, 0.3])
+    with_null = cartesian_to_joint_references(k.J, k.J_dot, k.J_ddot, xdot, q=q(t), qdot=qd(t), gains=gains, damping=0.0)
+    without = cartesian_to_joint_references(k.J, k.J_dot, k.J_ddot, xdot, damping=0.0)
+    assert np.linalg.norm(with_null.qdot - without.qdot) > 1e-2  # the null-space term does something
+    np.testing.assert_allclose(k.J @ with_null.qdot, xdot, atol=1e-12)
+
+
+def test_null_space_projection_derivatives():
+    rng = np.random.default_rng(4)
+    q, qd, qdd = _traj(rng)
+    t, h = 0.2, 1e-5
+
+    def N_at(s):
+        k = TASK.kinematics(q(s), qd(s), qdd(s))
+        Jp, Jpd, Jpdd = pseudo_inverse_derivatives(k.J, k.J_dot, k.J_ddot)
+        return null_space_projection(k.J, k.J_dot, k.J_ddot, Jp, Jpd, Jpdd)
+
+    N, Nd, Ndd = N_at(t)
+    np.testing.assert_allclose(Nd, (N_at(t + h)[0] - N_at(t - h)[0]) / (2 * h), atol=1e-6)
+    np.testing.assert_allclose(Ndd, (N_at(t + h)[1] - N_at(t - h)[1]) / (2 * h), atol=1e-5)
+
+
+def test_seed_gains_and_ramp():
+    g = NullSpaceGains()
+    np.testing.assert_allclose(g.K, [5, 5, 5, 5, 2])
+    np.testing.assert_allclose(g.D, [1, 1, 1, 1, 0.1])
+    np.testing.assert_allclose(np.rad2deg(g.q_nominal), [0, 30, 0, 30, 0])
+    np.testing.assert_allclose(NullSpaceGains.for_joints(7).K, [5, 5, 5, 5, 2, 2, 2])
+    np.testing.assert_allclose(ramp_up([0.0, 0.1, 1 / 6, 1.0], 6.0), [0.0, 0.6, 1.0, 1.0])
+    with pytest.raises(ValueError, match="D must have shape"):
+        NullSpaceGains(K=[1.0, 2.0], D=[1.0], q_nominal=[0.0, 0.0])
+
+
+def test_numba_kernel_equals_numpy_references():
+    rng = np.random.default_rng(5)
+    q, qd, qdd = _traj(rng)
+    t = 0.05
+    k = TASK.kinematics(q(t), qd(t), qdd(t))
+    v, a, j = rng.normal(size=(3, 3))
+    g = NullSpaceGains()
+    ref = cartesian_to_joint_references(k.J, k.J_dot, k.J_ddot, v, a, j, q(t), qd(t), gains=g, t=t)
+    out = references_single(k.J, k.J_dot, k.J_ddot, v, a, j, 3, q(t), qd(t), g.K, g.D, g.q_nominal, True, 1e-4,
+                            *[min(1.0, kap * t) for kap in (6.0, 20.0, 50.0)])
+    for x, y in zip(out, (ref.qdot, ref.qddot, ref.q3)):
+        np.testing.assert_allclose(x, y, atol=1e-10)
