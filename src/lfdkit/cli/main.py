@@ -26,6 +26,8 @@ FIT_PLUGINS: dict[str, str] = {
     "dmp": "lfdkit.cli.fit_dmp",
     "cldmp": "lfdkit.cli.fit_cldmp",
     "tpgmm": "lfdkit.cli.fit_tpgmm",
+    "lpvds": "lfdkit.cli.fit_lpvds",
+    "quat-ds": "lfdkit.cli.fit_quat_ds",
 }
 
 COMMAND_PLUGINS: dict[str, str] = {
@@ -47,9 +49,15 @@ BENCH_PLUGINS: dict[str, str] = {
     "dmp-robustness": "lfdkit.bench.dmp_robustness",
     "recognition": "lfdkit.bench.recognition",
     "dmp-speed": "lfdkit.bench.dmp_speed",
+    "sim-overshoot": "lfdkit.bench.sim_overshoot",
+    "sim-target-perturbation": "lfdkit.bench.sim_target_perturbation",
+    "sim-push": "lfdkit.bench.sim_push",
+    "sim-icub": "lfdkit.bench.sim_icub",
+    "robot-speed": "lfdkit.bench.robot_speed",
     "tpgmm-mic": "lfdkit.bench.tpgmm_mic",
     "tpgmm-speed": "lfdkit.bench.tpgmm_speed",
     "walk": "lfdkit.bench.walk",
+    "quat-ds": "lfdkit.bench.quat_ds",
 }
 
 

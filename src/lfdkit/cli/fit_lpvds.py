@@ -1,0 +1,33 @@
+"""``lfdkit fit lpvds``: LPV-DS with a QLF, P-QLF or polynomial Lyapunov function."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..core.demonstration import DemoSet
+
+HELP = "LPV-DS xdot = sum_k gamma_k(x) A_k (x - x*), globally stable (QLF / P-QLF SDPs, or 'auto' selection)"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--components", type=int, default=12, help="number of local linear systems K (default 12)")
+    p.add_argument("--lyapunov", default="pqlf", choices=["qlf", "pqlf", "poly", "auto"],
+                   help="Lyapunov function: qlf, pqlf (default), poly (learned polynomial + projection), "
+                        "or auto (the candidate with the smallest training DTWD, as in the LASA benchmark)")
+    p.add_argument("--clustering", default="phase", choices=["phase", "directional", "em"],
+                   help="clustering of the mixing weights (default phase)")
+    p.add_argument("--eps", type=float, default=1e-3, help="guaranteed exponential rate of V (default 1e-3)")
+    p.add_argument("--poly-degree", type=int, default=2, help="monomial degree of the polynomial V (default 2)")
+
+
+def fit(demos: DemoSet, args: argparse.Namespace):
+    from ..core.preprocessing import differentiate
+    from ..lpvds import LPVDS
+    from ..lpvds.selection import fit_select_by_training_dtw
+
+    if not demos.has_velocities:
+        demos = differentiate(demos)
+    if args.lyapunov == "auto":
+        return fit_select_by_training_dtw(demos, rng=args.seed)
+    return LPVDS(n_components=args.components, lyapunov=args.lyapunov, clustering=args.clustering, eps=args.eps,
+                 poly_degree=args.poly_degree, rng=args.seed).fit(demos)

@@ -1,0 +1,27 @@
+"""``lfdkit fit quat-ds``: orientation DS on unit quaternions (seed 000 §4.5).
+
+DATA must carry quaternions (a CSV/NPZ recording with ``qw,qx,qy,qz`` /
+``demo_i_q``).  The DeepMimic motion-capture sets are reached through
+``lfdkit bench quat-ds`` (and :func:`lfdkit.lpvds.mocap.mocap_orientation_demos`).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from ..core.demonstration import DemoSet
+
+HELP = "orientation DS on unit quaternions: sphere GMM + A_k, P under the Lyapunov LMIs (4.43)"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--components", type=int, default=3, help="number of Gaussians K (default 3)")
+    p.add_argument("--eps", type=float, default=0.01, help="required relative decrease of V per step (default 0.01)")
+    p.add_argument("--shift", action="store_true", help="shift the demonstrations to a common end orientation")
+
+
+def fit(demos: DemoSet, args: argparse.Namespace):
+    from ..lpvds import QuaternionDS
+
+    return QuaternionDS(n_components=args.components, eps=args.eps, shift_to_attractor=args.shift,
+                        rng=args.seed).fit(demos)
