@@ -124,3 +124,65 @@ def test_sway_retargeting_shifts_the_pelvis_over_the_stance_foot(sim):
     assert stance_offset(sway.angles) < stance_offset(flat.angles) - 0.01
     with pytest.raises(ValueError, match="lateral must be"):
         retarget_deepmimic(clip, lateral="nope", warn=False)
+
+
+def test_lipm_sway_solves_the_pendulum_equation():
+    from lfdkit.robots.humanoid import lipm_sway
+
+    T, period, zc = 200, 1.2, 0.28
+    t = np.arange(T) * period / T
+    Omega, w2 = 2 * np.pi / period, 9.81 / zc
+    zmp = np.sign(np.sin(Omega * t)) * 0.045  # square wave: feet at +/- 4.5 cm
+    y = lipm_sway(zmp, period, zc)
+    # first harmonic: closed form gain w^2 / (w^2 + Omega^2) of the square wave's 4/pi amplitude
+    a1 = 2.0 / T * np.sum(y * np.sin(Omega * t))
+    assert a1 == pytest.approx(0.045 * 4 / np.pi * w2 / (w2 + Omega**2), rel=1e-3)
+    # a smooth ZMP: y'' = w^2 (y - p) checked by periodic finite differences
+    p = 0.03 * np.sin(Omega * t) + 0.01 * np.cos(3 * Omega * t)
+    y = lipm_sway(p, period, zc)
+    h = period / T
+    ydd = (np.roll(y, -1) - 2 * y + np.roll(y, 1)) / h**2
+    np.testing.assert_allclose(ydd, w2 * (y - p), atol=2e-3 * np.abs(w2 * (y - p)).max())
+
+
+def test_leg_ik_reaches_the_ankle_targets(sim):
+    from lfdkit.robots.humanoid import leg_ik
+
+    m, d = sim.model, sim.data
+    rng = np.random.default_rng(1)
+    spec = sim.spec
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        target = np.column_stack([rng.uniform(-0.06, 0.06, 6), rng.uniform(-0.03, 0.03, 6), rng.uniform(-0.23, -0.18, 6)])
+        yaw = rng.uniform(-0.2, 0.2, 6)
+        sol = leg_ik(yaw, target, spec)
+        for k in range(6):
+            q = np.zeros(20)
+            for name, v in zip(("hip_yaw", "hip_roll", "hip_pitch", "knee"), (yaw[k], *sol[k])):
+                q[JOINT_NAMES.index(f"{side}_{name}")] = v
+            d.qpos[:] = m.qpos0
+            d.qpos[sim._qadr] = q
+            mujoco.mj_kinematics(m, d)
+            rel = d.xpos[m.body(f"{side}_ankle").id] - d.xpos[m.body(f"{side}_hip").id]
+            np.testing.assert_allclose(rel, target[k], atol=1e-9)
+
+
+def test_lipm_retargeting_puts_the_com_over_the_stance_sole(sim):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        motion = retarget_deepmimic(load_deepmimic_clip("walk"), lateral="lipm")
+    assert np.all(np.isfinite(motion.angles)) and motion.clipped_fraction < 0.01
+    m, d = sim.model, sim.data
+    dz, lateral = [], []
+    for q in motion.angles:
+        d.qpos[:] = m.qpos0
+        d.qpos[sim._qadr] = q
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        feet = [d.geom_xpos[m.geom(f"{s}_foot").id] for s in ("left", "right")]
+        dz.append(feet[0][2] - feet[1][2])
+        low = feet[int(feet[1][2] < feet[0][2])]
+        lateral.append(abs(d.subtree_com[sim._torso][1] - low[1]))
+    dz = np.abs(np.array(dz))
+    assert dz.max() > 0.03  # a swing foot that clears the floor
+    # in single support the CoM is over the stance sole (half width 37.5 mm)
+    assert np.max(np.array(lateral)[dz > 0.02]) < 0.0375

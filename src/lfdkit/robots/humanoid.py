@@ -34,9 +34,12 @@ __all__ = [
     "retarget_deepmimic",
     "level_ankles",
     "frontal_hip_roll",
+    "lipm_sway",
+    "leg_ik",
 ]
 
 _SIDES = ("left", "right")
+_SOLE_FORWARD = 0.012  # the sole's centre is this far ahead of the ankle axis (m)
 LEG_JOINTS = ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ankle_pitch", "ankle_roll")
 ARM_JOINTS = ("shoulder_pitch", "shoulder_roll", "shoulder_yaw", "elbow")
 JOINT_NAMES: tuple[str, ...] = tuple(f"{s}_{j}" for s in _SIDES for j in LEG_JOINTS) + tuple(
@@ -173,8 +176,8 @@ def humanoid_mjcf(spec: HumanoidSpec | None = None) -> str:
                 {joint(p + "_ankle_pitch")}
                 <body name="{p}_foot" pos="0 0 0">
                   {joint(p + "_ankle_roll")}
-                  <geom name="{p}_foot" type="box" pos="0.012 0 {-s.ankle_height + fz / 2:.4f}" size="{fx / 2:.4f} {fy / 2:.4f} {fz / 2:.4f}" mass="{s.foot_mass}" condim="{s.foot_condim}" friction="{s.friction} {s.torsional_friction} 0.001"/>
-                  <site name="{p}_sole" type="box" pos="0.012 0 {-s.ankle_height:.4f}" size="{fx / 2 + 0.005:.4f} {fy / 2 + 0.005:.4f} 0.006" rgba="1 0 0 0.3"/>
+                  <geom name="{p}_foot" type="box" pos="{_SOLE_FORWARD} 0 {-s.ankle_height + fz / 2:.4f}" size="{fx / 2:.4f} {fy / 2:.4f} {fz / 2:.4f}" mass="{s.foot_mass}" condim="{s.foot_condim}" friction="{s.friction} {s.torsional_friction} 0.001"/>
+                  <site name="{p}_sole" type="box" pos="{_SOLE_FORWARD} 0 {-s.ankle_height:.4f}" size="{fx / 2 + 0.005:.4f} {fy / 2 + 0.005:.4f} 0.006" rgba="1 0 0 0.3"/>
                 </body>
               </body>
             </body>
@@ -459,6 +462,8 @@ def retarget_deepmimic(
     sway_gain: float = 2.0,
     stance_half_width: float | None = None,
     sway_lag: float = 0.0,
+    zmp_gain: float = 1.0,
+    double_support_mm: float = 12.0,
 ) -> RetargetedMotion:
     """Map a DeepMimic clip (y-up) onto the robot's hinge joints.
 
@@ -494,7 +499,7 @@ def retarget_deepmimic(
         leave it standing on a sole edge, also in the mean posture.  The
         human ankles' RMS deviation from level is reported in ``residual_deg``.
     warn : bool, default True
-    lateral : {"sway", "clip"}, default "sway"
+    lateral : {"sway", "clip", "lipm"}, default "sway"
         How the frontal plane (hip roll) is retargeted.  ``"clip"``: the hip
         rolls of the clip, widened by constant offsets to the robot's hip
         width (this drops most of the human's weight shift).  ``"sway"``: the
@@ -512,6 +517,37 @@ def retarget_deepmimic(
         ``w_r`` (m); default the hip's lateral offset + 6 mm (soles 12 mm apart).
     sway_lag : float, default 0.0
         Delay of the sway (fraction of the cycle) for a looping clip.
+    zmp_gain : float, default 1.0
+        For ``lateral="lipm"``: the lateral ZMP reference is ``+/- zmp_gain * w_r``
+        (1 = the centre of the stance sole).
+    double_support_mm : float, default 12.0
+        For ``lateral="lipm"``: a robot sole less than this above the other is put
+        on the floor (the human's heel-off / toe-off, which a flat sole turns into
+        a hovering foot, becomes double support); higher swing heights are
+        lowered by the same amount.
+
+    Notes
+    -----
+    ``lateral="lipm"`` (experimental, not the default: measured no more stable
+    than ``"sway"`` through the eigenpose/phase pipeline, whose uniform phase
+    clock squeezes the double-support frames, and the knee stop of a straight
+    stance leg keeps the double support from being exact) derives the sway from
+    the robot's own tipping dynamics
+    instead of the human's: the stance foot of each frame is the human's lower
+    ankle; the lateral ZMP reference ``p(t)`` is a square wave at the stance
+    sole's centre (``+/- zmp_gain * w_r``), and the centre of mass follows the
+    periodic solution of the linear inverted pendulum ``y'' = w^2 (y - p)``
+    with ``w^2 = g / z_c`` (``z_c`` = the robot's CoM height),
+    which in the Fourier domain is ``Y_k = P_k w^2 / (w^2 + (k Omega)^2)``
+    (``Omega`` = the gait's angular frequency; :func:`lipm_sway`).  The stance
+    phases are the robot's own: the sole heights of the flat-footed human
+    pattern, with those within ``double_support_mm`` of the floor put on it
+    (double support, during which the ZMP reference moves linearly from one
+    sole to the other).  The legs are then solved by inverse kinematics
+    (:func:`leg_ik`): ankles at the human's fore-aft positions, at the corrected
+    heights and on the lines ``+/- w_r``, with the pelvis offset that puts the
+    robot's CoM (legs included) on the LIPM curve (a fixed-point iteration on
+    the kinematics).
 
     Returns
     -------
@@ -556,8 +592,11 @@ def retarget_deepmimic(
         elif kind in _HINGE_MAP:
             angles[:, index[f"{side}_{_HINGE_MAP[kind]}"]] = -np.asarray(values)
             used.add(cname)
-    if lateral not in ("sway", "clip"):
-        raise ValueError(f"lateral must be 'sway' or 'clip', got {lateral!r}")
+    if lateral not in ("sway", "clip", "lipm"):
+        raise ValueError(f"lateral must be 'sway', 'clip' or 'lipm', got {lateral!r}")
+    if lateral == "lipm":
+        w_r = float(stance_half_width) if stance_half_width is not None else spec.hip_offset[0] + 0.006
+        angles = _lipm_retarget(angles, w_r, clip.frame_dt * T, float(zmp_gain), float(double_support_mm) * 1e-3, spec)
     if lateral == "sway":
         from lfdkit.datasets.mocap import lateral_sway
 
@@ -569,7 +608,7 @@ def retarget_deepmimic(
         y_p = float(sway_gain) * (u - u.mean()) * w_r
         angles = frontal_hip_roll(angles, np.column_stack([w_r - y_p, -w_r - y_p]), spec)
     offsets: dict[str, float] = {}
-    if level_torso:
+    if level_torso and lateral != "lipm":  # "lipm" places the CoM itself (a lean would lift one sole)
         off = _calibrate_posture(angles, spec, flat_feet, widen=lateral == "clip")
         angles += off
         offsets = {n: float(v) for n, v in zip(JOINT_NAMES, off) if v != 0.0}
@@ -590,6 +629,180 @@ def retarget_deepmimic(
     scale = (spec.thigh_length + spec.shin_length + spec.ankle_height) / _HUMAN_LEG_LENGTH
     root = (clip.root_pos @ C.T) * scale
     return RetargetedMotion(clip.t, clipped, JOINT_NAMES, clip.frame_dt, clip.loop, root, unmapped, residual, frac, offsets)
+
+
+def lipm_sway(zmp: np.ndarray, period_s: float, com_height: float, gravity: float = 9.81) -> np.ndarray:
+    """Periodic CoM trajectory of the linear inverted pendulum for a periodic ZMP reference.
+
+    Solves ``y''(t) = w^2 (y(t) - p(t))``, ``w^2 = gravity / com_height``, for the
+    periodic ``y`` of period ``period_s``: with ``Omega = 2 pi / period_s`` each
+    Fourier coefficient is ``Y_k = P_k w^2 / (w^2 + k^2 Omega^2)`` (a low-pass).
+
+    Parameters
+    ----------
+    zmp : ndarray, shape (T,)
+        ZMP reference over one cycle, sampled uniformly.
+    period_s : float
+        Cycle duration (s).
+    com_height : float
+        Height of the centre of mass above the floor (m).
+    gravity : float, default 9.81
+
+    Returns
+    -------
+    com : ndarray, shape (T,)
+    """
+    zmp = np.asarray(zmp, dtype=np.float64)
+    w2 = gravity / float(com_height)
+    k = np.arange(zmp.size // 2 + 1)
+    return np.fft.irfft(np.fft.rfft(zmp) * w2 / (w2 + (2.0 * np.pi * k / float(period_s)) ** 2), n=zmp.size)
+
+
+def leg_ik(hip_yaw: np.ndarray, ankle: np.ndarray, spec: HumanoidSpec | None = None) -> np.ndarray:
+    """Hip roll, hip pitch and knee that put an ankle at a position relative to its hip joint.
+
+    The ankle relative to the hip is ``R_z(yaw) R_x(roll) (v_x, 0, v_z)`` with
+    ``v = R_y(pitch) [(0, 0, -l_1) + R_y(knee) (0, 0, -l_2)]``.  With
+    ``r' = R_z(-yaw) r``: ``roll = atan2(r'_y, -r'_z)``, ``v_x = r'_x``,
+    ``v_z = -hypot(r'_y, r'_z)``; ``cos(knee) = (|v|^2 - l_1^2 - l_2^2) / (2 l_1 l_2)``
+    (clipped to the reachable range) and
+    ``pitch = atan2(-v_x, -v_z) - atan2(l_2 sin(knee), l_1 + l_2 cos(knee))``.
+
+    Parameters
+    ----------
+    hip_yaw : ndarray, shape (T,)
+    ankle : ndarray, shape (T, 3)
+        Ankle-joint positions relative to the hip joint, in the pelvis frame (m).
+    spec : HumanoidSpec, optional
+
+    Returns
+    -------
+    roll_pitch_knee : ndarray, shape (T, 3)
+    """
+    spec = spec or HumanoidSpec()
+    l1, l2 = spec.thigh_length, spec.shin_length
+    yaw = np.asarray(hip_yaw, dtype=np.float64)
+    r = np.asarray(ankle, dtype=np.float64)
+    c, sn = np.cos(yaw), np.sin(yaw)
+    rx, ry, rz = c * r[:, 0] + sn * r[:, 1], -sn * r[:, 0] + c * r[:, 1], r[:, 2]
+    roll = np.arctan2(ry, -rz)
+    vx, vz = rx, -np.hypot(ry, rz)
+    ck = np.clip((vx**2 + vz**2 - l1**2 - l2**2) / (2.0 * l1 * l2), np.cos(2.3), 1.0)
+    knee = np.arccos(ck)
+    pitch = np.arctan2(-vx, -vz) - np.arctan2(l2 * np.sin(knee), l1 + l2 * np.cos(knee))
+    return np.column_stack([roll, pitch, knee])
+
+
+def _leg_fk(angles: np.ndarray, spec: HumanoidSpec) -> np.ndarray:
+    """Ankle positions relative to the pelvis, shape (T, 2 sides, 3), from hip yaw/roll/pitch and knee."""
+    index = {n: i for i, n in enumerate(JOINT_NAMES)}
+    l1, l2 = spec.thigh_length, spec.shin_length
+    out = np.empty((angles.shape[0], 2, 3))
+    for k, side in enumerate(_SIDES):
+        yaw, roll, p, kn = (angles[:, index[f"{side}_{j}"]] for j in ("hip_yaw", "hip_roll", "hip_pitch", "knee"))
+        vx = -l1 * np.sin(p) - l2 * np.sin(p + kn)
+        vz = -l1 * np.cos(p) - l2 * np.cos(p + kn)
+        x, y, z = vx, -np.sin(roll) * vz, np.cos(roll) * vz
+        hip_y = spec.hip_offset[0] if side == "left" else -spec.hip_offset[0]
+        out[:, k] = np.column_stack([np.cos(yaw) * x - np.sin(yaw) * y, np.sin(yaw) * x + np.cos(yaw) * y + hip_y, z + spec.hip_offset[1]])
+    return out
+
+
+def _with_legs(angles: np.ndarray, ankles: np.ndarray, spec: HumanoidSpec) -> np.ndarray:
+    """Angles (T, J) whose legs reach ``ankles`` (T, 2, 3) (relative to the pelvis), soles levelled."""
+    index = {n: i for i, n in enumerate(JOINT_NAMES)}
+    out = np.array(angles, dtype=np.float64, copy=True)
+    for k, side in enumerate(_SIDES):
+        hip = np.array([0.0, spec.hip_offset[0] if side == "left" else -spec.hip_offset[0], spec.hip_offset[1]])
+        sol = leg_ik(out[:, index[f"{side}_hip_yaw"]], ankles[:, k] - hip, spec)
+        for j, name in enumerate(("hip_roll", "hip_pitch", "knee")):
+            out[:, index[f"{side}_{name}"]] = sol[:, j]
+    return level_ankles(out)
+
+
+def _lipm_retarget(angles: np.ndarray, w_r: float, period_s: float, zmp_gain: float, ds_height: float, spec: HumanoidSpec, n_iter: int = 4) -> np.ndarray:
+    """Legs of the ``lateral="lipm"`` retargeting (see :func:`retarget_deepmimic`), shape (T, J)."""
+    import mujoco
+
+    ank = _leg_fk(angles, spec)  # human sagittal pattern, flat soles: ankle heights = sole heights
+    z = ank[:, :, 2]
+    low = z.min(axis=1, keepdims=True)
+    clearance = np.maximum(z - low - ds_height, 0.0)
+    ank[:, :, 2] = low + clearance
+    # ZMP reference: +w_r on the left sole, -w_r on the right, linear across double support
+    swing = clearance > 0.0
+    T = len(angles)
+    p_ref = np.full(T, np.nan)
+    p_ref[swing[:, 1] & ~swing[:, 0]] = w_r * zmp_gain  # right foot up: left stance
+    p_ref[swing[:, 0] & ~swing[:, 1]] = -w_r * zmp_gain
+    known = np.flatnonzero(np.isfinite(p_ref))
+    if known.size == 0:
+        p_ref[:] = 0.0
+    else:
+        tt = np.arange(T)
+        p_ref = np.interp(tt, np.r_[known - T, known, known + T], np.tile(p_ref[known], 3))
+    zc = _com_height(spec)
+    y_com = lipm_sway(p_ref, period_s, zc)
+    # sagittal: the pelvis's world motion implied by the stance feet, the footholds, and the LIPM CoM for them
+    sole_x = ank[:, :, 0] + _SOLE_FORWARD
+    support = np.where(clearance[:, 0] <= clearance[:, 1], 0, 1)
+    X = np.zeros(T + 1)
+    for t in range(T):
+        k = support[t]
+        X[t + 1] = X[t] - (sole_x[(t + 1) % T, k] - sole_x[t, k])
+    stride = X[T] - X[0]
+    v_t = stride * np.arange(T) / T
+    X = X[:T]
+    foot_w = X[:, None] + sole_x
+    p_x = np.full(T, np.nan)
+    ss_left, ss_right = swing[:, 1] & ~swing[:, 0], swing[:, 0] & ~swing[:, 1]
+    p_x[ss_left], p_x[ss_right] = foot_w[ss_left, 0], foot_w[ss_right, 1]
+    known = np.flatnonzero(np.isfinite(p_x))
+    rel_p = p_x - v_t
+    if known.size:
+        rel_p = np.interp(np.arange(T), np.r_[known - T, known, known + T], np.tile(rel_p[known], 3))
+    else:
+        rel_p = X - v_t
+    x_com = v_t + lipm_sway(rel_p, period_s, zc)
+    model = mujoco.MjModel.from_xml_string(humanoid_mjcf(spec))
+    data = mujoco.MjData(model)
+    qadr = np.array([model.jnt_qposadr[model.joint(n).id] for n in JOINT_NAMES])
+    torso = model.body("torso").id
+    ank_x0 = ank[:, :, 0].copy()
+    y_p, x_p = y_com.copy(), x_com.copy()
+    for _ in range(n_iter + 1):
+        ank[:, 0, 1] = w_r - y_p
+        ank[:, 1, 1] = -w_r - y_p
+        ank[:, :, 0] = ank_x0 - (x_p - X)[:, None]
+        out = _with_legs(angles, ank, spec)
+        rel = np.empty((T, 2))
+        for t, q in enumerate(out):
+            data.qpos[:] = model.qpos0
+            data.qpos[qadr] = q
+            mujoco.mj_kinematics(model, data)
+            mujoco.mj_comPos(model, data)
+            rel[t] = data.subtree_com[torso][:2] - data.xpos[torso][:2]
+        # the subspace origin (mean posture) is where a walk starts: keep its CoM over its soles
+        data.qpos[:] = model.qpos0
+        data.qpos[qadr] = out.mean(axis=0)
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        x_com = x_com - (data.subtree_com[torso][0] - np.mean([data.geom_xpos[model.geom(f"{s}_foot").id][0] for s in _SIDES]))
+        y_p = y_com - rel[:, 1]
+        x_p = x_com - rel[:, 0]
+    return out
+
+
+def _com_height(spec: HumanoidSpec) -> float:
+    """CoM height (m) of the robot standing straight."""
+    import mujoco
+
+    model = mujoco.MjModel.from_xml_string(humanoid_mjcf(spec))
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    mujoco.mj_comPos(model, data)
+    lowest = min(data.geom_xpos[model.geom(f"{s}_foot").id][2] - spec.foot_size[2] / 2 for s in _SIDES)
+    return float(data.subtree_com[model.body("torso").id][2] - lowest)
 
 
 def frontal_hip_roll(angles: np.ndarray, foot_y: np.ndarray, spec: HumanoidSpec | None = None) -> np.ndarray:
