@@ -1,0 +1,124 @@
+"""Benchmark: the LASA handwriting shapes under the ds-opt protocol.
+
+``lfdkit bench lasa --method seds [--shapes Angle,CShape] [--repetitions 1] [--json FILE]``
+
+Per shape (``/work/shared/anchors/lasa_dsopt.md``): train on demos 1-4 and
+test on demos 5-7, every 2nd sample (:func:`lfdkit.eval.lasa_protocol.dsopt_split`);
+RMSE, e_dot and DTWD on both sets (:func:`~lfdkit.eval.lasa_protocol.evaluate_dsopt`);
+``converged_fraction`` of 1000 random starts in the demonstrations' bounding
+box enlarged by 50 % (:func:`~lfdkit.eval.lasa_protocol.converged_fraction`);
+``fit_s`` the wall time of the fit.  Repetition ``r`` seeds the method with
+``r``; a shape's figures are means over repetitions and the ``summary`` holds
+their means over shapes (the published table averages 26 shapes x 10 repetitions).
+
+Methods are plug-ins: :data:`METHODS` maps a name to ``fit(train: DemoSet, args, seed) -> model``
+(a model with ``velocity``) and an optional ``K`` attribute; add one there.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+import warnings
+from collections.abc import Callable
+
+import numpy as np
+
+HELP = "LASA shapes, ds-opt protocol: test/train RMSE, e_dot, DTWD, fit time and convergence of a DS method"
+
+PUBLISHED = {"seds": {"rmse_test": 6.34, "edot_test": 0.099, "dtwd_test": 3954.0}}
+"""Means over 26 shapes x 10 repetitions from ds-opt's result files (the anchor)."""
+
+
+def _fit_seds(train, args: argparse.Namespace, seed: int):
+    from ..core.validation import ConvergenceWarning
+    from ..seds import SEDS, bic_n_components
+
+    k = bic_n_components(train, args.max_components, rng=seed) if args.components == "bic" else int(args.components)
+    opts = {"max_iter": args.max_iter} if args.max_iter else None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        return SEDS(k, n_restarts=args.restarts, solver_options=opts, rng=seed, progress=False).fit(train)
+
+
+def _fit_lpvds(train, args: argparse.Namespace, seed: int):
+    from ..lpvds import fit_lasa_lpvds
+
+    return fit_lasa_lpvds(train, rng=seed)
+
+
+METHODS: dict[str, Callable] = {"seds": _fit_seds, "lpvds": _fit_lpvds}
+"""Method name -> ``fit(train, args, seed) -> model``."""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--method", default="seds", choices=sorted(METHODS), help="DS method (default seds)")
+    parser.add_argument("--shapes", default=None, help="comma-separated LASA shape names (default: the 26 single-pattern shapes)")
+    parser.add_argument("--repetitions", type=int, default=1, help="repetitions per shape, seeds 0..R-1 (default 1; the table uses 10)")
+    parser.add_argument("--components", default="bic", help="K, or 'bic' (default; K by BIC up to --max-components)")
+    parser.add_argument("--max-components", type=int, default=15)
+    parser.add_argument("--restarts", type=int, default=1, help="SEDS restarts per fit (default 1)")
+    parser.add_argument("--max-iter", type=int, default=None, help="optimiser iterations per restart (default: the solver's)")
+    parser.add_argument("--n-starts", type=int, default=1000, help="random starts of the convergence test (default 1000)")
+    parser.add_argument("--jobs", type=int, default=1, help="shapes evaluated in parallel (default 1)")
+
+
+def single_pattern_shapes() -> list[str]:
+    from ..datasets import lasa_names
+
+    return [n for n in lasa_names() if not n.lower().startswith("multi")]
+
+
+def _one(job, args):
+    from ..datasets import load_lasa
+    from ..eval.lasa_protocol import converged_fraction, dsopt_split, evaluate_dsopt
+
+    shape, rep = job
+    demos = load_lasa(shape)
+    train, test = dsopt_split(demos)
+    t0 = time.perf_counter()
+    model = METHODS[args.method](train, args, rep)
+    fit_s = time.perf_counter() - t0
+    scores = evaluate_dsopt(model, train, test)
+    conv = converged_fraction(model, train, n_starts=args.n_starts, rng=rep, progress=False)
+    rec = {k: float(scores[k]) for k in ("rmse_test", "edot_test", "dtwd_test", "rmse_train", "edot_train", "dtwd_train")}
+    rec.update(shape=shape, repetition=rep, K=int(getattr(model, "n_components", -1)), fit_s=fit_s,
+               converged_fraction=float(conv))
+    return rec
+
+
+def run(args: argparse.Namespace) -> dict:
+    from functools import partial
+
+    from ..core.parallel import sweep
+
+    shapes = single_pattern_shapes() if not args.shapes else [s.strip() for s in args.shapes.split(",") if s.strip()]
+    if args.repetitions < 1:
+        raise ValueError(f"--repetitions must be >= 1, got {args.repetitions}")
+    jobs = [(s, r) for s in shapes for r in range(args.repetitions)]
+    runs = sweep(partial(_one, args=args), jobs, n_jobs=args.jobs, desc=f"LASA {args.method}")
+    keys = ("rmse_test", "edot_test", "dtwd_test", "rmse_train", "edot_train", "dtwd_train", "fit_s",
+            "converged_fraction", "K")
+    records = []
+    for s in shapes:
+        rs = [r for r in runs if r["shape"] == s]
+        rec = {"shape": s}
+        rec.update({k: float(np.mean([r[k] for r in rs])) for k in keys})
+        rec["repetitions"] = len(rs)
+        records.append(rec)
+    summary = {k: float(np.mean([r[k] for r in records])) for k in keys}
+    summary["n_shapes"] = len(records)
+    summary["all_converged"] = bool(all(r["converged_fraction"] == 1.0 for r in records))
+    print(f"{'shape':<14}{'K':>4}{'rmse_te':>9}{'edot_te':>9}{'dtwd_te':>9}{'rmse_tr':>9}{'fit_s':>8}{'conv':>6}")
+    for r in records:
+        print(f"{r['shape']:<14}{r['K']:>4.0f}{r['rmse_test']:>9.2f}{r['edot_test']:>9.3f}{r['dtwd_test']:>9.0f}"
+              f"{r['rmse_train']:>9.2f}{r['fit_s']:>8.1f}{r['converged_fraction']:>6.2f}")
+    print(f"{'mean':<14}{summary['K']:>4.1f}{summary['rmse_test']:>9.2f}{summary['edot_test']:>9.3f}"
+          f"{summary['dtwd_test']:>9.0f}{summary['rmse_train']:>9.2f}{summary['fit_s']:>8.1f}"
+          f"{summary['converged_fraction']:>6.2f}")
+    pub = PUBLISHED.get(args.method)
+    if pub:
+        print(f"{'published':<14}{'':>4}{pub['rmse_test']:>9.2f}{pub['edot_test']:>9.3f}{pub['dtwd_test']:>9.0f}"
+              "   (MATLAB SEDS, 26 shapes x 10 repetitions)")
+    return {"method": args.method, "protocol": "dsopt", "records": records, "summary": summary,
+            "published": pub, "runs": runs}

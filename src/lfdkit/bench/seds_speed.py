@@ -1,0 +1,89 @@
+"""Benchmark: SEDS training time and evaluation speed.
+
+``lfdkit bench seds-speed [--data dsopt:PATH] [--components 35] [--restarts 1] [--json FILE]``
+
+Training: K = 35 (``--components``) on the 3-D ``3D_Cshape_bottom`` demonstrations
+(15 demos, about 6,500 samples after :func:`~lfdkit.core.preprocessing.shift_to_origin`),
+IPOPT with the seed's settings (§5.1.4; ``--max-iter`` overrides the 2000
+iterations).  Seed 000 reports 57 min in MATLAB for K = 35.
+
+Evaluation (K = 10 on the same data, 3-D): median time of one velocity query
+``model.velocity(x)`` with ``x`` of shape (3,), of acceleration + jerk at one
+state (``model.derivatives(x, 3)``), and of 10^5 batched velocity queries.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+import warnings
+
+import numpy as np
+
+HELP = "SEDS training time (K=35, 3-D) and evaluation speed (single / batched queries, acceleration + jerk)"
+
+DEFAULT_DATA = "dsopt:/work/shared/data/dsopt/3D_Cshape_bottom.mat"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--data", default=DEFAULT_DATA, help=f"DATA (default {DEFAULT_DATA})")
+    parser.add_argument("--components", type=int, default=35, help="K of the training-time run (default 35)")
+    parser.add_argument("--restarts", type=int, default=1, help="restarts of the training run (default 1)")
+    parser.add_argument("--jobs", type=int, default=1, help="parallel restarts (default 1)")
+    parser.add_argument("--max-iter", type=int, default=None, help="IPOPT iterations (default: seed's 2000)")
+    parser.add_argument("--eig-lower", type=float, default=None, help="lower eigenvalue bound (upper = 100 x lower)")
+    parser.add_argument("--skip-training", action="store_true", help="only the evaluation speeds")
+
+
+def _median_time(fn, n: int, repeats: int = 5) -> float:
+    best = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(n):
+            fn()
+        best.append((time.perf_counter() - t0) / n)
+    return float(np.median(best))
+
+
+def run(args: argparse.Namespace) -> dict:
+    from ..core.preprocessing import shift_to_origin
+    from ..core.validation import ConvergenceWarning
+    from ..datasets import load_dataset
+    from ..seds import SEDS
+
+    demos = shift_to_origin(load_dataset(args.data))
+    out: dict = {"data": args.data, "n_samples": demos.n_samples, "n_demos": len(demos)}
+    opts = {"max_iter": args.max_iter} if args.max_iter else None
+    if not args.skip_training:
+        bounds = None if args.eig_lower is None else (args.eig_lower, 100 * args.eig_lower)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ConvergenceWarning)
+            t0 = time.perf_counter()
+            c0 = time.process_time()
+            model = SEDS(args.components, eig_bounds=bounds, n_restarts=args.restarts, n_jobs=args.jobs,
+                         solver_options=opts, rng=0).fit(demos)
+            train_s = time.perf_counter() - t0
+            train_cpu = time.process_time() - c0
+        stab = model.check_stability(100_000)
+        out["training"] = {"K": args.components, "restarts": args.restarts, "jobs": args.jobs, "seconds": train_s, "cpu_seconds_this_process": train_cpu,
+                           "status": model.solver_status_, "iterations": model.n_iter_, "cost": model.cost_,
+                           "stability_violations": stab["n_violations"], "seed_matlab_seconds": 57 * 60}
+        print(f"training K={args.components} on {demos.n_samples} samples ({args.restarts} restart(s)): "
+              f"{train_s:.1f} s wall ({train_cpu:.1f} s CPU in this process), {model.n_iter_} iterations, {model.solver_status_}; seed (MATLAB): 57 min")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        m10 = SEDS(10, n_restarts=1, solver_options={"max_iter": 30}, rng=0, progress=False).fit(demos)
+    x = demos[0].x[len(demos[0]) // 2] - 0.0
+    X = demos.stacked("x")
+    Xb = X[np.random.default_rng(0).integers(0, len(X), 100_000)] + 1e-3
+    m10.velocity(x)
+    m10.derivatives(x, 3)
+    v_us = _median_time(lambda: m10.velocity(x), 2000) * 1e6
+    aj_us = _median_time(lambda: m10.derivatives(x, 3), 1000) * 1e6
+    batch_ms = _median_time(lambda: m10.velocity(Xb), 3, repeats=5) * 1e3
+    out["evaluation"] = {"K": 10, "D": 3, "velocity_single_us": v_us, "acc_jerk_single_us": aj_us,
+                         "velocity_batch_1e5_ms": batch_ms,
+                         "targets": {"velocity_single_us": 50, "acc_jerk_single_us": 200, "velocity_batch_1e5_ms": 50}}
+    print(f"K=10, 3-D: one velocity query {v_us:.1f} us (target 50), acceleration + jerk {aj_us:.1f} us "
+          f"(target 200), 1e5 batched velocities {batch_ms:.1f} ms (target 50)")
+    return out

@@ -1,0 +1,88 @@
+"""Benchmark: reproduction of seed 000 Table 4.1 (SEDS hyper-parameters on real 3-D demos).
+
+``lfdkit bench seds-table [--data dsopt:PATH] [--components 5,10,15,25,35,45] [--restarts 4] [--json FILE]``
+
+Grid: K in ``--components`` x {no bounds, lower 1e-3, lower 1e-2} (upper = 100 x lower;
+seed §4.6.1), ``--restarts`` random restarts each (the best model is kept).
+Data: ``3D_Cshape_bottom`` shifted to end at the origin (metres).  Metrics on
+the training demonstrations (seed eq. 4.44-4.46): MSE of the velocities
+(:func:`lfdkit.eval.metrics.mse`), mean DTW distance between each
+demonstration and the Euler rollout (dt = the data's) from its first point,
+and the direction error; plus the training time.  The seed's values are
+printed beside ours (different demonstrations and units, so compare trends).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+import warnings
+
+import numpy as np
+
+HELP = "Seed 000 Table 4.1: SEDS MSE / DTW / direction error / training time over K x eigenvalue bounds"
+
+DEFAULT_DATA = "dsopt:/work/shared/data/dsopt/3D_Cshape_bottom.mat"
+
+SEED_TABLE = {  # (K, lower bound or None): (MSE, DTW, direction error), seed 000 Table 4.1
+    (5, None): (0.0688, 25.321, 0.1056), (5, 1e-3): (0.0676, 24.991, 0.1017),
+    (10, None): (0.0654, 23.479, 0.1127), (10, 1e-3): (0.0651, 24.030, 0.0989), (10, 1e-2): (0.0674, 24.017, 0.1291),
+    (15, None): (0.0700, 26.949, 0.1216), (15, 1e-3): (0.0583, 19.354, 0.0846), (15, 1e-2): (0.0709, 25.512, 0.1243),
+    (25, None): (0.0673, 26.769, 0.1025), (25, 1e-3): (0.0577, 17.2983, 0.0823), (25, 1e-2): (0.0671, 26.038, 0.1149),
+    (35, 1e-3): (0.0522, 17.0466, 0.0772), (45, 1e-3): (0.0514, 16.662, 0.0788),
+}
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--data", default=DEFAULT_DATA, help=f"DATA (default {DEFAULT_DATA})")
+    parser.add_argument("--components", default="5,10,15,25,35,45", help="comma-separated K values")
+    parser.add_argument("--bounds", default="none,1e-3,1e-2", help="comma-separated lower bounds ('none' = unbounded)")
+    parser.add_argument("--restarts", type=int, default=4, help="restarts per setting (default 4)")
+    parser.add_argument("--jobs", type=int, default=1, help="parallel restarts (default 1)")
+    parser.add_argument("--max-iter", type=int, default=None, help="IPOPT iterations (default: the seed's 2000)")
+
+
+def _metrics(model, demos) -> dict:
+    from ..eval.dtw import dtw_distance
+    from ..eval.metrics import direction_error, mse
+
+    X, V = demos.stacked("x"), demos.stacked("xdot")
+    P = model.velocity(X)
+    dtws = []
+    for d in demos:
+        res = model.rollout(d.x[0], dt=demos.dt, n_steps=len(d) - 1)
+        dtws.append(dtw_distance(res.x[0], d.x))
+    return {"mse": float(mse(P, V)), "dtw": float(np.mean(dtws)), "direction_error": float(direction_error(P, V))}
+
+
+def run(args: argparse.Namespace) -> dict:
+    from ..core.preprocessing import shift_to_origin
+    from ..core.validation import ConvergenceWarning
+    from ..datasets import load_dataset
+    from ..seds import SEDS
+
+    demos = shift_to_origin(load_dataset(args.data))
+    Ks = [int(k) for k in args.components.split(",") if k.strip()]
+    lowers = [None if b.strip().lower() == "none" else float(b) for b in args.bounds.split(",") if b.strip()]
+    opts = {"max_iter": args.max_iter} if args.max_iter else None
+    rows = []
+    for K in Ks:
+        for lo in lowers:
+            bounds = None if lo is None else (lo, 100 * lo)
+            t0 = time.perf_counter()
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", ConvergenceWarning)
+                model = SEDS(K, eig_bounds=bounds, n_restarts=args.restarts, n_jobs=args.jobs,
+                             solver_options=opts, rng=0).fit(demos)
+            row = {"K": K, "lower": lo, "upper": None if lo is None else 100 * lo,
+                   "train_s": time.perf_counter() - t0, "status": model.solver_status_}
+            row.update(_metrics(model, demos))
+            seed = SEED_TABLE.get((K, lo))
+            row["seed"] = None if seed is None else dict(zip(("mse", "dtw", "direction_error"), seed))
+            rows.append(row)
+            s = row["seed"]
+            print(f"K={K:>3} lower={str(lo):>6}: MSE {row['mse']:.4g} DTW {row['dtw']:.4g} "
+                  f"dir {row['direction_error']:.4f} time {row['train_s']:.1f} s"
+                  + ("" if s is None else f"   | seed: MSE {s['mse']} DTW {s['dtw']} dir {s['direction_error']}"),
+                  flush=True)
+    return {"data": args.data, "n_samples": demos.n_samples, "rows": rows}

@@ -1,0 +1,271 @@
+"""Compiled kernel of the SEDS mean-squared-error cost and its exact gradient.
+
+The cost is written in the *component* quantities
+
+* ``c_k`` (K,): ``log pi_k - log|B_k| - D/2 log 2 pi``,
+* ``Binv_k`` (K, D, D): inverse Cholesky factor of ``S_k``,
+* ``Bmu_k = Binv_k mu_k`` (K, D),
+* ``A_k`` (K, D, D),
+
+so that ``l_nk = c_k - |Binv_k xi_n - Bmu_k|^2 / 2``, ``h_n = softmax(l_n)``
+(eq. 4.5), ``f_n = sum_k h_nk A_k xi_n`` (eq. 4.4) and
+``J = (1/N) sum_n |f_n - xi_dot_n|^2``.  The gradient is obtained by hand
+(reverse-mode chain rule): with ``rho_n = 2 (f_n - xi_dot_n) / N``,
+``beta_nk = rho_n . A_k xi_n`` and ``gamma_nk = h_nk (beta_nk - sum_j h_nj beta_nj)``,
+
+* ``dJ/dA_k = sum_n h_nk rho_n xi_n^T``,
+* ``dJ/dc_k = sum_n gamma_nk``,
+* ``dJ/dBinv_k = -sum_n gamma_nk z_nk xi_n^T`` and ``dJ/dBmu_k = sum_n gamma_nk z_nk``
+  with ``z_nk = Binv_k xi_n - Bmu_k``.
+
+The chain rule from these to the optimisation parameters ``theta`` is done
+by CasADi's algorithmic differentiation (exact as well).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True, fastmath=False)
+def _mse_pass(X, Y, c, Binv, Bmu, A, want_grad):  # pragma: no cover - compiled
+    N, D = X.shape
+    K = c.shape[0]
+    z = np.empty((K, D))
+    g = np.empty((K, D))
+    lk = np.empty(K)
+    h = np.empty(K)
+    f = np.empty(D)
+    dc = np.zeros(K)
+    dBinv = np.zeros((K, D, D))
+    dBmu = np.zeros((K, D))
+    dA = np.zeros((K, D, D))
+    cost = 0.0
+    inv_n = 1.0 / N
+    for n in range(N):
+        m = -np.inf
+        for k in range(K):
+            q = 0.0
+            for i in range(D):
+                s = -Bmu[k, i]
+                t = 0.0
+                for j in range(D):
+                    s += Binv[k, i, j] * X[n, j]
+                    t += A[k, i, j] * X[n, j]
+                z[k, i] = s
+                g[k, i] = t
+                q += s * s
+            lk[k] = c[k] - 0.5 * q
+            if lk[k] > m:
+                m = lk[k]
+        tot = 0.0
+        for k in range(K):
+            h[k] = np.exp(lk[k] - m)
+            tot += h[k]
+        for k in range(K):
+            h[k] /= tot
+        r2 = 0.0
+        for i in range(D):
+            s = 0.0
+            for k in range(K):
+                s += h[k] * g[k, i]
+            f[i] = s - Y[n, i]
+            r2 += f[i] * f[i]
+        cost += r2
+        if want_grad:
+            for i in range(D):
+                f[i] *= 2.0 * inv_n  # rho_n
+            bbar = 0.0
+            for k in range(K):
+                s = 0.0
+                for i in range(D):
+                    s += f[i] * g[k, i]
+                lk[k] = s  # beta_nk
+                bbar += h[k] * s
+            for k in range(K):
+                gam = h[k] * (lk[k] - bbar)
+                dc[k] += gam
+                for i in range(D):
+                    gz = gam * z[k, i]
+                    hr = h[k] * f[i]
+                    dBmu[k, i] += gz
+                    for j in range(D):
+                        dBinv[k, i, j] -= gz * X[n, j]
+                        dA[k, i, j] += hr * X[n, j]
+    return cost * inv_n, dc, dBinv, dBmu, dA
+
+
+def mse_cost_grad(X, Y, c, Binv, Bmu, A, want_grad):
+    """Cost ``J`` and its gradient w.r.t. ``(c, Binv, Bmu, A)`` (see the module docstring).
+
+    Returns
+    -------
+    cost : float
+    dc : ndarray (K,), dBinv : (K, D, D), dBmu : (K, D), dA : (K, D, D)
+        ``None`` for the gradients when ``want_grad`` is False.
+    """
+    cost, dc, dBinv, dBmu, dA = _mse_pass(X, Y, c, Binv, Bmu, A, bool(want_grad))
+    if not want_grad:
+        return cost, None, None, None, None
+    return cost, dc, dBinv, dBmu, dA
+
+
+def mse_cost_grad_numpy(X, Y, c, Binv, Bmu, A):
+    """Reference implementation of :func:`mse_cost_grad` in vectorised numpy (for tests)."""
+    N, D = X.shape
+    K = c.shape[0]
+    Z = (X @ Binv.reshape(K * D, D).T - Bmu.reshape(K * D)).reshape(N, K, D)
+    L = c - 0.5 * np.einsum("nkd,nkd->nk", Z, Z)
+    L -= L.max(axis=1, keepdims=True)
+    H = np.exp(L)
+    H /= H.sum(axis=1, keepdims=True)
+    G = (X @ A.reshape(K * D, D).T).reshape(N, K, D)
+    F = np.einsum("nk,nkd->nd", H, G)
+    R = F - Y
+    cost = np.sum(R * R) / N
+    rho = 2.0 * R / N
+    beta = np.einsum("nd,nkd->nk", rho, G)
+    gam = H * (beta - np.sum(H * beta, axis=1, keepdims=True))
+    dc = gam.sum(axis=0)
+    dBmu = np.einsum("nk,nkd->kd", gam, Z)
+    dBinv = -np.einsum("nk,nki,nj->kij", gam, Z, X)
+    dA = np.einsum("nk,ni,nj->kij", H, rho, X)
+    return cost, dc, dBinv, dBmu, dA
+
+
+@njit(cache=True, fastmath=False)
+def flow_kernel(X, Linv, Lmu, log_w, A, b, order, out):  # pragma: no cover - compiled
+    """Velocity and time derivatives along the flow (eq. 4.4, 4.21, 4.25, 4.32) per state.
+
+    Same maths as :func:`lfdkit.seds.model.seds_flow_derivatives` (the numpy
+    reference), fused in one loop: ``out[o, n]`` receives the ``(o+1)``-th time
+    derivative of the position at ``X[n]``, for ``o < order``.
+    """
+    N, D = X.shape
+    K = log_w.shape[0]
+    z = np.empty((K, D))
+    g = np.empty((K, D))
+    zv = np.empty((K, D))
+    za = np.empty((K, D))
+    zj = np.empty((K, D))
+    Av = np.empty((K, D))
+    Aa = np.empty((K, D))
+    Aj = np.empty((K, D))
+    h = np.empty(K)
+    h1 = np.empty(K)
+    h2 = np.empty(K)
+    h3 = np.empty(K)
+    l1 = np.empty(K)
+    l2 = np.empty(K)
+    l3 = np.empty(K)
+    u0 = np.empty(K)
+    u1 = np.empty(K)
+    v = np.empty(D)
+    a = np.empty(D)
+    jk = np.empty(D)
+    for n in range(N):
+        m = -np.inf
+        for k in range(K):
+            q = 0.0
+            for i in range(D):
+                s = -Lmu[k, i]
+                t = b[k, i]
+                for c in range(D):
+                    s += Linv[k, i, c] * X[n, c]
+                    t += A[k, i, c] * X[n, c]
+                z[k, i] = s
+                g[k, i] = t
+                q += s * s
+            h[k] = log_w[k] - 0.5 * q
+            if h[k] > m:
+                m = h[k]
+        tot = 0.0
+        for k in range(K):
+            h[k] = np.exp(h[k] - m)
+            tot += h[k]
+        for k in range(K):
+            h[k] /= tot
+        for i in range(D):
+            s = 0.0
+            for k in range(K):
+                s += h[k] * g[k, i]
+            v[i] = s
+            out[0, n, i] = s
+        if order < 2:
+            continue
+        m1 = 0.0
+        for k in range(K):
+            s1 = 0.0
+            for i in range(D):
+                s = 0.0
+                t = 0.0
+                for c in range(D):
+                    s += Linv[k, i, c] * v[c]
+                    t += A[k, i, c] * v[c]
+                zv[k, i] = s
+                Av[k, i] = t
+                s1 += z[k, i] * s
+            l1[k] = -s1
+            m1 += h[k] * l1[k]
+        for k in range(K):
+            u0[k] = l1[k] - m1
+            h1[k] = h[k] * u0[k]
+        for i in range(D):
+            s = 0.0
+            for k in range(K):
+                s += h1[k] * g[k, i] + h[k] * Av[k, i]
+            a[i] = s
+            out[1, n, i] = s
+        if order < 3:
+            continue
+        m2 = 0.0
+        for k in range(K):
+            s1 = 0.0
+            s2 = 0.0
+            for i in range(D):
+                s = 0.0
+                t = 0.0
+                for c in range(D):
+                    s += Linv[k, i, c] * a[c]
+                    t += A[k, i, c] * a[c]
+                za[k, i] = s
+                Aa[k, i] = t
+                s1 += zv[k, i] * zv[k, i]
+                s2 += z[k, i] * s
+            l2[k] = -s1 - s2
+            m2 += h[k] * l2[k] + h1[k] * l1[k]
+        for k in range(K):
+            u1[k] = l2[k] - m2
+            h2[k] = h1[k] * u0[k] + h[k] * u1[k]
+        for i in range(D):
+            s = 0.0
+            for k in range(K):
+                s += h2[k] * g[k, i] + 2.0 * h1[k] * Av[k, i] + h[k] * Aa[k, i]
+            jk[i] = s
+            out[2, n, i] = s
+        if order < 4:
+            continue
+        m3 = 0.0
+        for k in range(K):
+            s1 = 0.0
+            s2 = 0.0
+            for i in range(D):
+                s = 0.0
+                t = 0.0
+                for c in range(D):
+                    s += Linv[k, i, c] * jk[c]
+                    t += A[k, i, c] * jk[c]
+                zj[k, i] = s
+                Aj[k, i] = t
+                s1 += zv[k, i] * za[k, i]
+                s2 += z[k, i] * s
+            l3[k] = -3.0 * s1 - s2
+            m3 += h[k] * l3[k] + 2.0 * h1[k] * l2[k] + h2[k] * l1[k]
+        for k in range(K):
+            h3[k] = h2[k] * u0[k] + 2.0 * h1[k] * u1[k] + h[k] * (l3[k] - m3)
+        for i in range(D):
+            s = 0.0
+            for k in range(K):
+                s += h3[k] * g[k, i] + 3.0 * h2[k] * Av[k, i] + 3.0 * h1[k] * Aa[k, i] + h[k] * Aj[k, i]
+            out[3, n, i] = s
