@@ -1,0 +1,71 @@
+"""Figures of simulated arm runs: end-effector path and the Cartesian / joint signals (matplotlib, headless)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .figures import new_figure, save_figure
+
+__all__ = ["plot_reach", "plot_arm_frames"]
+
+
+def plot_reach(result: Any, ideal: np.ndarray | None = None, path: str | None = None, title: str = ""):
+    """Path in 3-D (with the ideal path and the target) and speed, |acc|, |jerk| refs, joint errors over time.
+
+    Parameters
+    ----------
+    result : lfdkit.robots.sim.SimResult
+    ideal : ndarray (T, 3), optional
+        Perfectly tracked path.
+    path : str, optional
+        PNG to write (the figure is returned either way).
+    """
+    fig = new_figure(figsize=(12.0, 7.0))
+    ax = fig.add_subplot(2, 3, (1, 4), projection="3d")
+    x = result.x
+    ax.plot(*x.T, color="C0", label="executed")
+    if ideal is not None:
+        ax.plot(*ideal.T, color="0.5", ls="--", label="ideal (perfect tracking)")
+    ax.scatter(*result.target[-1], color="C2", s=40, label="target")
+    ax.scatter(*x[0], color="k", s=15, label="start")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.legend(fontsize=7)
+    ax.set_title(title or f"{result.refs} references")
+    t = result.t
+    a1 = fig.add_subplot(2, 3, 2)
+    a1.plot(t, np.linalg.norm(result.xdot, axis=1), label="|xdot| measured")
+    a1.plot(t, np.linalg.norm(result.v_ref, axis=1), ls="--", label="|xdot_d| reference")
+    a1.set_ylabel("speed [m/s]")
+    a1.legend(fontsize=7)
+    a2 = fig.add_subplot(2, 3, 3)
+    a2.plot(t, np.linalg.norm(result.x - result.target, axis=1))
+    a2.set_ylabel("distance to target [m]")
+    a3 = fig.add_subplot(2, 3, 5)
+    a3.plot(t, np.linalg.norm(result.a_ref, axis=1), label="|xddot_d|")
+    a3.plot(t, np.linalg.norm(result.j_ref, axis=1) / 10.0, label="|x3_d| / 10")
+    a3.set_xlabel("t [s]")
+    a3.set_ylabel("Cartesian refs")
+    a3.legend(fontsize=7)
+    a4 = fig.add_subplot(2, 3, 6)
+    a4.plot(t, result.qdot_ref - result.qdot)
+    a4.set_xlabel("t [s]")
+    a4.set_ylabel("joint velocity error [rad/s]")
+    fig.tight_layout()
+    if path:
+        save_figure(fig, path)
+    return fig
+
+
+def plot_arm_frames(points: np.ndarray, target: np.ndarray | None = None, ax=None, color: str = "C0", alpha: float = 1.0):
+    """Draw one arm configuration as a polyline of joint positions ``points (k, 3)`` on a 3-D axis."""
+    if ax is None:
+        fig = new_figure(figsize=(5.0, 5.0))
+        ax = fig.add_subplot(1, 1, 1, projection="3d")
+    ax.plot(*np.asarray(points).T, "-o", color=color, alpha=alpha, ms=3)
+    if target is not None:
+        ax.scatter(*target, color="C2", s=30)
+    return ax.figure
