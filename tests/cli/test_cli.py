@@ -1,0 +1,52 @@
+"""The CLI sub-commands run end to end on LASA (small settings)."""
+
+import json
+
+import numpy as np
+import pytest
+
+import lfdkit
+from lfdkit.cli.main import main
+
+
+def test_datasets_lists_lasa(capsys):
+    assert main(["datasets"]) == 0
+    out = capsys.readouterr().out
+    assert "Angle" in out and "dsopt:" in out
+
+
+def test_unknown_dataset_lists_known(capsys):
+    assert main(["show", "lasa:NoSuchShape", "--plot", "x.png"]) == 2
+    err = capsys.readouterr().err
+    assert "NoSuchShape" in err and "Angle" in err
+
+
+def test_show_fit_rollout(tmp_path, capsys):
+    png = tmp_path / "show.png"
+    assert main(["show", "lasa:Angle", "--plot", str(png)]) == 0
+    assert png.stat().st_size > 1000
+    model_path = tmp_path / "angle.npz"
+    args = ["fit", "gmr", "lasa:Angle", "--demos", "1,2,3,4", "--subsample", "4",
+            "--components", "5", "--out", str(model_path)]
+    assert main(args) == 0
+    model = lfdkit.load(model_path)
+    assert model.training_data_["demos"] == "1,2,3,4"
+    assert model.velocity(np.zeros((3, 2))).shape == (3, 2)
+    plot = tmp_path / "rollout.png"
+    assert main(["rollout", str(model_path), "--plot", str(plot), "--steps", "300"]) == 0
+    assert plot.stat().st_size > 1000
+    out = capsys.readouterr().out
+    assert "final distance to attractor" in out
+
+
+def test_bad_demo_selection(capsys):
+    assert main(["fit", "gmr", "lasa:Angle", "--demos", "0,9", "--out", "x.npz"]) == 2
+    assert "--demos" in capsys.readouterr().err
+
+
+def test_every_subcommand_has_help(capsys):
+    for cmd in (["datasets"], ["show"], ["fit", "gmr"], ["rollout"], ["bench"], ["demo"]):
+        with pytest.raises(SystemExit) as exc:
+            main(cmd + ["--help"])
+        assert exc.value.code == 0
+    assert "usage" in capsys.readouterr().out
