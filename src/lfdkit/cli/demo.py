@@ -59,10 +59,17 @@ def run_demo(out: Path) -> int:
     rows.append(_first_order_section("GMR", gmr, train, test, out, time.perf_counter() - t0))
     gmr.save(out / "gmr-model.npz")
 
+    lpvds = _optional("lfdkit.lpvds")
+    if lpvds is not None:
+        t0 = time.perf_counter()
+        model = lpvds.fit_lasa_lpvds(train, rng=0)
+        rows.append(_first_order_section("LPV-DS", model, train, test, out, time.perf_counter() - t0))
+        model.save(out / "lpvds-model.npz")
+
     seds = _optional("lfdkit.seds")
     if seds is not None:
         t0 = time.perf_counter()
-        model = seds.SEDS(n_components=6, n_restarts=1, rng=0).fit(train)
+        model = seds.SEDS(n_components=6, n_restarts=1, progress=False, rng=0).fit(train)
         rows.append(_first_order_section("SEDS", model, train, test, out, time.perf_counter() - t0))
         model.save(out / "seds-model.npz")
 
@@ -85,12 +92,26 @@ def _fmt(v) -> str:
 
 
 def _write_table(rows: list[dict], out: Path) -> None:
-    cols = ["method", "rmse_train", "edot_train", "dtwd_train", "rmse_test", "edot_test", "dtwd_test", "fit_s"]
-    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    cols = [
+        ("method", "method"),
+        ("fit_s", "fit [s]"),
+        ("rmse_test", "test RMSE [mm/s]"),
+        ("edot_test", "test e_dot"),
+        ("dtwd_test", "test DTWD"),
+        ("mean_path_error_test", "test path error [mm]"),
+    ]
+    lines = ["| " + " | ".join(h for _, h in cols) + " | notes |", "|" + "---|" * (len(cols) + 1)]
     for r in rows:
-        lines.append("| " + " | ".join(_fmt(r.get(c, "")) for c in cols) + " |")
+        cells = [_fmt(r.get(k, "")) for k, _ in cols]
+        lines.append("| " + " | ".join(cells) + f" | {_notes(r)} |")
     table = "\n".join(lines)
-    (out / "metrics.md").write_text(f"# lfdkit demo: LASA {SHAPE}, protocol dsopt\n\n{table}\n")
+    header = (
+        f"# lfdkit demo: LASA {SHAPE}\n\nFirst-order systems: protocol dsopt (train demos 1-4, test demos 5-7, "
+        "every 2nd sample; DTWD from the 20th test sample, Euler dt = 0.01). GMR has no stability guarantee: "
+        "its rollouts can leave the data and never reach the attractor, which is what SEDS and LPV-DS fix. "
+        "TP-GMM runs on its synthetic peg-transport task (seed 002 §III).\n\n"
+    )
+    (out / "metrics.md").write_text(header + table + "\n")
     (out / "metrics.json").write_text(json.dumps(rows, indent=2, default=float))
     print(table)
     print(f"\nfigures and models in {out.resolve()}/:")
@@ -98,3 +119,15 @@ def _write_table(rows: list[dict], out: Path) -> None:
         if "figure" in r:
             print(f"  {r['method']:>16}: {r['figure']}")
     print(f"  metrics table: {out / 'metrics.md'}")
+
+
+def _notes(r: dict) -> str:
+    skip = {"method", "figure", "model", "fit_s", "rmse_test", "edot_test", "dtwd_test", "mean_path_error_test",
+            "per_demo_dtwd_test", "per_demo_dtwd_train", "steps_test", "steps_train", "stopped_test",
+            "stopped_train"}
+    parts = []
+    for k, v in r.items():
+        if k in skip or "rollout" in k or k.endswith("_train") or isinstance(v, (list, dict)):
+            continue
+        parts.append(f"{k}={_fmt(v)}")
+    return ", ".join(parts)
