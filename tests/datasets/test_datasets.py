@@ -267,3 +267,15 @@ def test_lasa_round_trips_through_csv(tmp_path):
     ds = load_lasa("Angle").select([0, 1])
     back = load_csv(save_csv(ds, tmp_path / "angle.csv"))
     _assert_same(ds, back)
+
+
+def test_reaching_spec_loads_synthetic_sets_and_rejects_unknown_actions():
+    from lfdkit.datasets import load_dataset
+
+    train = load_dataset("reaching:D")
+    test = load_dataset("reaching:D:test")
+    assert len(train) == 135 and len(test) == 50 and train.n_dims == 3
+    with pytest.raises(ValueError, match=r"ACTION one of \['R', 'D', 'L'\]"):
+        load_dataset("reaching:X")
+    with pytest.raises(ValueError, match="train\\|test"):
+        load_dataset("reaching:R:validation")

@@ -37,7 +37,7 @@ __all__ = [
     "save_npz",
 ]
 
-_FORMS = "'lasa:NAME', 'dsopt:PATH.mat', or a path ending in .csv or .npz"
+_FORMS = "'lasa:NAME', 'dsopt:PATH.mat', 'reaching:R|D|L[:train|test]', or a path ending in .csv or .npz"
 
 
 def load_dataset(spec: str | Path) -> DemoSet:
@@ -72,9 +72,24 @@ def load_dataset(spec: str | Path) -> DemoSet:
         if not rest:
             raise ValueError("'dsopt:' needs a path to a ds-opt .mat file, e.g. dsopt:data/3D_Cshape_bottom.mat")
         return load_dsopt(rest)
+    if sep and prefix.lower() == "reaching":
+        return _load_reaching(rest)
     if spec.lower().endswith((".csv", ".npz")):
         return load_recording(spec)
     raise ValueError(f"cannot read dataset {spec!r}: expected {_FORMS}")
+
+
+def _load_reaching(rest: str) -> DemoSet:
+    """``reaching:ACTION[:train|test]``: the synthetic reaching sets of :mod:`lfdkit.datasets.reaching`."""
+    from .reaching import ACTIONS, reaching_test_set, reaching_training_set
+
+    action, _, part = rest.partition(":")
+    part = part or "train"
+    if action not in ACTIONS or part not in ("train", "test"):
+        raise ValueError(
+            f"reaching data is 'reaching:ACTION[:train|test]' with ACTION one of {list(ACTIONS)}, got 'reaching:{rest}'"
+        )
+    return reaching_training_set(action) if part == "train" else reaching_test_set(action)
 
 
 def list_datasets() -> list[str]:
@@ -93,6 +108,8 @@ def list_datasets() -> list[str]:
         "ds-opt recordings: DATA = dsopt:PATH.mat",
         "  a MATLAB file with a cell array 'data' of 2D x N [position; velocity] arrays "
         f"(and optionally 'dt', else {DSOPT_DEFAULT_DT} s)",
+        "Synthetic reaching (seed 003 §5.1 stand-in, m, 100 Hz): DATA = reaching:R|D|L[:train|test]",
+        "  train: 27 grid starts x 5 repetitions = 135 demos; test: 50 random starts, second demonstrator",
         "User recordings: DATA = PATH.csv or PATH.npz",
         "  CSV columns demo,t,x1..xD[,xdot1..xdotD][,xddot1..xddotD][,qw,qx,qy,qz] with a header row",
         "  NPZ arrays demo_0_t, demo_0_x[, demo_0_xdot, demo_0_xddot, demo_0_q], demo_1_t, ...",
