@@ -52,3 +52,30 @@ def test_unknown_action_names_raise(recognizer):
         recognizer.recognize(np.zeros((10, 3)), dt=0.01)
     with pytest.raises(ValueError, match="at least one action"):
         OnlineRecognizer({}, {"o": np.zeros(2)})
+
+
+def test_path_distances_match_brute_force():
+    from lfdkit.recognition import path_distances
+
+    rng = np.random.default_rng(3)
+    obs, paths = rng.normal(size=(7, 2)), rng.normal(size=(2, 12, 2))
+    brute = np.array([[np.min(np.linalg.norm(paths[p] - o, axis=1)) for p in range(2)] for o in obs])
+    np.testing.assert_allclose(path_distances(obs, paths, "path"), brute, atol=1e-12)
+    np.testing.assert_allclose(path_distances(obs, paths, "time"), np.linalg.norm(paths[:, :7] - obs[None], axis=2).T)
+
+
+@pytest.mark.parametrize("name,side", [("up", 1.0), ("down", -1.0)])
+def test_evidence_rule_with_path_metric_tolerates_a_slower_demonstrator(recognizer, name, side):
+    rec = OnlineRecognizer(recognizer.library, recognizer.objects, metric="path", evidence=0.3)
+    obs = _action_demos(side, n=1, seed=12, noise=0.002)[0]
+    t_slow = np.linspace(0, 1.0, 141)  # the same path, 40 % slower
+    slow = np.stack([np.interp(t_slow, np.linspace(0, 1, obs.n_samples), obs.x[:, j]) for j in range(2)], axis=1)
+    res = rec.recognize(slow, dt=0.01)
+    assert (res.action, res.object) == (name, "origin")
+    assert res.decided and res.fraction_observed < 0.75
+    # the time-aligned error blames the slower timing: its error on the right pair is larger
+    timed = OnlineRecognizer(recognizer.library, recognizer.objects, metric="time", evidence=0.3).recognize(slow, dt=0.01)
+    i = res.pairs.index((name, "origin"))
+    assert res.errors[-1, i] < 0.5 * timed.errors[-1, i]
+    with pytest.raises(ValueError, match="metric must be"):
+        OnlineRecognizer(recognizer.library, recognizer.objects, metric="dtw")

@@ -28,7 +28,7 @@ def run(args) -> dict:
     methods = ("modified", "optimization", "averaging")
     rec = {"reaching": {}, "units": "cm", "seed_overall": {"modified": 3.09, "optimization": 4.19, "averaging": 3.99}}
     allerr = {m: [] for m in methods}
-    for a in args.actions.split(","):
+    for a in [] if args.actions == "none" else args.actions.split(","):
         train = reaching_training_set(a, rng=args.seed)
         test = reaching_test_set(a, rng=args.seed + 1)
         sel = fit_reaching_cldmp(train, args, progress=False)
@@ -44,6 +44,9 @@ def run(args) -> dict:
             allerr[m].extend(errs[m])
         print(f"action {a}: " + "  ".join(f"{m} {np.mean(errs[m]):.2f} +- {np.std(errs[m]):.2f} cm" for m in methods),
               flush=True)
+    if not allerr["modified"]:
+        rec["lasa"] = _lasa(args)
+        return rec
     rec["reaching"]["all"] = _row(allerr)
     best_base = min(rec["reaching"]["all"]["optimization"]["mean"], rec["reaching"]["all"]["averaging"]["mean"])
     rec["reaching"]["improvement_vs_best_baseline"] = 1.0 - rec["reaching"]["all"]["modified"]["mean"] / best_base
@@ -56,8 +59,8 @@ def run(args) -> dict:
 
 def _lasa(args) -> dict:
     from lfdkit.datasets import lasa_names, load_lasa
-    from lfdkit.dmp import ClosedLoopDMP, fit_dmp_averaging, fit_dmp_optimization
-    from lfdkit.dmp.experiments import path_errors
+    from lfdkit.dmp import fit_dmp_averaging, fit_dmp_optimization
+    from lfdkit.dmp.experiments import fit_lasa_cldmp, path_errors
 
     names = lasa_names() if args.lasa == "all" else args.lasa.split(",")
     out = {"units": "mm", "shapes": {}}
@@ -65,7 +68,7 @@ def _lasa(args) -> dict:
     for name in names:
         demos = load_lasa(name)
         train, test = demos.select(range(4)), demos.select(range(4, len(demos)))
-        model = ClosedLoopDMP(n_hidden=10, K=None, cutoff_hz=None, subsample=8, max_iter=150, rng=args.seed).fit(train)
+        model = fit_lasa_cldmp(train, args).model
         K = float(model.K_[0])
         goal = np.zeros(demos.n_dims)
         errs = {"modified": path_errors(model, test, goal),

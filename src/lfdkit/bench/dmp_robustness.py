@@ -12,7 +12,7 @@ def add_arguments(parser) -> None:
 
     parser.add_argument("--action", default="R")
     parser.add_argument("--plot", default=None, help="PNG prefix for the figures")
-    add_selection_arguments(parser)
+    add_selection_arguments(parser, hidden="5,10,15", restarts=2)
 
 
 def _deviation(path: np.ndarray, ref: np.ndarray) -> float:

@@ -11,9 +11,13 @@ def add_arguments(parser) -> None:
     from lfdkit.dmp.experiments import add_selection_arguments
 
     parser.add_argument("--n-test", type=int, default=50, help="test motions per action and object (reaching)")
-    parser.add_argument("--margin", type=float, default=0.5)
+    parser.add_argument("--metric", default="path", choices=("path", "time"),
+                        help="per-sample distance: nearest imagined point (path) or same time (time)")
+    parser.add_argument("--evidence", type=float, default=0.3,
+                        help="accumulated-evidence threshold (unit-free); 0 uses the ratio --margin rule")
+    parser.add_argument("--margin", type=float, default=0.5, help="ratio rule margin (with --evidence 0)")
     parser.add_argument("--lasa", default="all", help="LASA shapes: all, none, or comma-separated names")
-    add_selection_arguments(parser)
+    add_selection_arguments(parser, hidden="5,10,15", restarts=2)
 
 
 def _summary(results, truths) -> dict:
@@ -22,18 +26,25 @@ def _summary(results, truths) -> dict:
             "decided": float(np.mean([r.decided for r in results])), "n": len(results)}
 
 
+def _recognizer(library, objects, args):
+    from lfdkit.recognition import OnlineRecognizer
+
+    if args.evidence > 0:
+        return OnlineRecognizer(library, objects, metric=args.metric, evidence=args.evidence, min_steps=3)
+    return OnlineRecognizer(library, objects, metric=args.metric, margin=args.margin, min_steps=3)
+
+
 def run(args) -> dict:
     from lfdkit.datasets.reaching import ACTIONS, reaching_test_set, reaching_training_set
     from lfdkit.dmp.experiments import fit_reaching_cldmp
-    from lfdkit.recognition import OnlineRecognizer
-
     objects = {"left": np.array([-0.1, 0.0, 0.0]), "right": np.array([0.1, 0.0, 0.0])}
     library = {a: fit_reaching_cldmp(reaching_training_set(a, rng=args.seed), args, progress=False).model for a in ACTIONS}
-    rec = OnlineRecognizer(library, objects, margin=args.margin, min_steps=3)
+    rec = _recognizer(library, objects, args)
     results, truths = [], []
     for i, a in enumerate(ACTIONS):
         for j, (oname, opos) in enumerate(objects.items()):
-            test = reaching_test_set(a, n=args.n_test, object_position=opos, rng=100 + 10 * i + j)
+            # seeds 100+ were used to choose --evidence; these are fresh motions
+            test = reaching_test_set(a, n=args.n_test, object_position=opos, rng=200 + 10 * i + j)
             for d in test:
                 results.append(rec.recognize(d.x, dt=float(test.dt)))
                 truths.append((a, oname))
@@ -47,19 +58,17 @@ def run(args) -> dict:
 
 def _lasa(args) -> dict:
     from lfdkit.datasets import lasa_names, load_lasa
-    from lfdkit.dmp import ClosedLoopDMP
-    from lfdkit.recognition import OnlineRecognizer
+    from lfdkit.dmp.experiments import fit_lasa_cldmp
 
     names = lasa_names() if args.lasa == "all" else args.lasa.split(",")
     data = {n: load_lasa(n) for n in names}
-    library = {n: ClosedLoopDMP(n_hidden=10, K=None, cutoff_hz=None, subsample=8, max_iter=150, rng=args.seed)
-               .fit(d.select(range(4))) for n, d in data.items()}
-    rec = OnlineRecognizer(library, {"origin": np.zeros(2)}, margin=args.margin, min_steps=3)
+    library = {n: fit_lasa_cldmp(d.select(range(4)), args).model for n, d in data.items()}
+    rec = _recognizer(library, {"origin": np.zeros(2)}, args)
     results, truths = [], []
     for n, d in data.items():
         for demo in d.demos[4:]:
-            obs = demo.take(slice(None, None, 4))  # every 4th sample: 250 per motion
-            results.append(rec.recognize(obs.x, dt=float(d.dt) * 4, xdot0=obs.xdot[0]))
+            obs = demo.take(slice(None, None, 10))  # every 10th sample: 100 per motion, like the reaching set
+            results.append(rec.recognize(obs.x, dt=float(d.dt) * 10, xdot0=obs.xdot[0]))
             truths.append((n, "origin"))
     out = _summary(results, truths)
     print(f"LASA ({len(names)} classes): accuracy {out['accuracy']:.3f}, decided at "

@@ -26,6 +26,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--cutoff-hz", type=float, default=10.0, help="low-pass cut-off for targets (default 10)")
     parser.add_argument("--max-iter", type=int, default=100, help="Levenberg-Marquardt iterations (default 100)")
     parser.add_argument("--train-subsample", type=int, default=1, help="train on every n-th sample")
+    parser.add_argument("--weight-decay", type=float, default=1e-2,
+                        help="LM weight decay per target value, standardised units (default 1e-2; 0 = plain LM)")
+    parser.add_argument("--envelope", type=float, default=None,
+                        help="safety envelope width (std units): fade the forcing term out away from the data")
     parser.add_argument("--jobs", type=int, default=-1, help="parallel jobs for Algorithm 2 (default all cores)")
 
 
@@ -33,7 +37,7 @@ def fit(demos, args):
     from lfdkit.dmp import ClosedLoopDMP, select_network
 
     kw = dict(dead_zone=args.dead_zone, cutoff_hz=args.cutoff_hz, max_iter=args.max_iter,
-              subsample=args.train_subsample)
+              subsample=args.train_subsample, weight_decay=args.weight_decay, envelope=args.envelope)
     if len(args.hidden) == 1 and args.restarts == 1:
         return ClosedLoopDMP(n_hidden=args.hidden[0], K=args.K, rng=args.seed, **kw).fit(demos)
     sel = select_network(demos, hidden_sizes=args.hidden, n_restarts=args.restarts, K=args.K,

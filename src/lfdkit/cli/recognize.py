@@ -18,6 +18,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="candidate object/goal (repeatable; default: the origin)")
     p.add_argument("--threshold", type=float, default=float("inf"), help="largest accepted mean path error")
     p.add_argument("--margin", type=float, default=0.5, help="runner-up error must be (1+margin) x larger")
+    p.add_argument("--metric", default="path", choices=("path", "time"),
+                   help="distance to the nearest imagined point (path, default) or the same-time point (time)")
+    p.add_argument("--evidence", type=float, default=0.3,
+                   help="accumulated-evidence threshold (unit-free, default 0.3); 0 uses the --margin rule")
     p.set_defaults(func=cmd_recognize)
     return p
 
@@ -44,7 +48,8 @@ def cmd_recognize(args: argparse.Namespace) -> int:
             raise ValueError(f"--object must look like NAME=X,Y[,Z], got {item!r}") from None
     if not objects:
         objects = {"origin": np.zeros(demos.n_dims)}
-    rec = OnlineRecognizer(library, objects, threshold=args.threshold, margin=args.margin)
+    rec = OnlineRecognizer(library, objects, threshold=args.threshold, margin=args.margin, metric=args.metric,
+                           evidence=args.evidence if args.evidence > 0 else None)
     for i, d in enumerate(demos):
         r = rec.recognize(d.x, dt=float(demos.dt), xdot0=None if d.xdot is None else d.xdot[0])
         state = f"decided at {100 * r.fraction_observed:.0f}% observed" if r.decided else "undecided (best at the end)"

@@ -14,8 +14,10 @@ Public API
 * :class:`DMP` -- classic DMP, formulations ``"seed"`` (K f) and ``"ijspeert2013"``
   ((g - x0) f), goal changes, temporal scaling, obstacle coupling, holds;
 * :func:`fit_dmp_optimization`, :func:`fit_dmp_averaging` -- multi-demo baselines (§5.5);
-* :class:`ClosedLoopDMP` -- modified DMP with a network trained by Levenberg-Marquardt,
-  incremental :meth:`~ClosedLoopDMP.partial_fit`, dead zone;
+* :class:`ClosedLoopDMP` -- modified DMP with a network trained by Levenberg-Marquardt
+  (optional weight decay, early stopping on held-out demonstrations, input noise),
+  incremental :meth:`~ClosedLoopDMP.partial_fit`, dead zone, optional safety envelope
+  (:func:`envelope_factor`) that fades the forcing term out far from the training data;
 * :func:`select_stiffness` (Algorithm 1), :func:`select_network` (Algorithm 2);
 * :func:`levenberg_marquardt`; :func:`scale_to_robot` (§5.8);
 * :func:`demo_cldmp_lasa` -- the closed-loop DMP section of ``make demo``.
@@ -26,7 +28,7 @@ Both models are registered for ``model.save`` / ``lfdkit.load`` ("DMP", "ClosedL
 from ._rollout import DMPRollout, mean_path_error
 from .basis import basis_centers_widths, forcing_features, gaussian_basis
 from .canonical import phase, phase_alpha
-from .closed_loop import ClosedLoopDMP, training_pairs
+from .closed_loop import ClosedLoopDMP, envelope_factor, training_pairs
 from .correspondence import scale_to_robot
 from .demo import demo_cldmp_lasa
 from .dmp import DMP, FORMULATIONS, fit_forcing_weights, least_squares_weights
@@ -43,5 +45,5 @@ __all__ = [
     "levenberg_marquardt", "LMResult", "MLPParams", "mlp_init", "mlp_forward", "mlp_pack", "mlp_unpack",
     "mlp_residuals_jacobian", "phase", "phase_alpha", "basis_centers_widths", "gaussian_basis",
     "forcing_features", "least_squares_weights", "fit_forcing_weights", "forcing_targets",
-    "demo_kinematics", "Kinematics", "training_pairs", "mean_path_error", "scale_to_robot", "demo_cldmp_lasa",
+    "demo_kinematics", "Kinematics", "training_pairs", "envelope_factor", "mean_path_error", "scale_to_robot", "demo_cldmp_lasa",
 ]

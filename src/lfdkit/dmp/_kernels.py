@@ -173,14 +173,16 @@ def integrate_phase_dmp(
 @njit(cache=True)
 def integrate_network_dmp(
     x0, v0, goals, hold, dt, K, D, W1, b1, W2, b2, z_mean, z_scale, f_mean, f_scale, dead_zone,
-    obstacles, gamma, beta,
+    obstacles, gamma, beta, env_lo, env_hi, env_width,
 ):
     """Integrate the modified DMP (eq. 3.1-3.2) for ``n`` starts.
 
     The forcing term is ``f(z) = net((z - z_mean) / z_scale) * f_scale + f_mean`` with
     ``z = [g - x, xdot]`` and ``net(u) = W2 tanh(W1 u + b1) + b2``; it is set to 0 where
-    ``|g - x| < dead_zone`` (§5.4 footnote).  Other arguments as in
-    :func:`integrate_phase_dmp`.
+    ``|g - x| < dead_zone`` (§5.4 footnote).  With ``env_width > 0`` the forcing term is
+    multiplied by the safety envelope ``exp(-d^2 / (2 env_width^2))``, ``d`` the distance of
+    the standardised z outside the box ``[env_lo, env_hi]`` (:func:`envelope_factor`).
+    Other arguments as in :func:`integrate_phase_dmp`.
     """
     n, d = x0.shape
     T = goals.shape[0]
@@ -205,6 +207,15 @@ def integrate_network_dmp(
                 z[j] = (e - z_mean[j]) / z_scale[j]
                 z[d + j] = (V[p, k, j] - z_mean[d + j]) / z_scale[d + j]
             active = r2 >= dz2
+            fade = 1.0
+            if active and env_width > 0.0:
+                o2 = 0.0
+                for j in range(2 * d):
+                    if z[j] > env_hi[j]:
+                        o2 += (z[j] - env_hi[j]) ** 2
+                    elif z[j] < env_lo[j]:
+                        o2 += (env_lo[j] - z[j]) ** 2
+                fade = math.exp(-0.5 * o2 / (env_width * env_width))
             if active:
                 for i in range(H):
                     u = b1[i]
@@ -217,7 +228,7 @@ def integrate_network_dmp(
                     fj = b2[j]
                     for i in range(H):
                         fj += W2[j, i] * h[i]
-                    fj = fj * f_scale[j] + f_mean[j]
+                    fj = (fj * f_scale[j] + f_mean[j]) * fade
                 acc[j] = K[j] * (goals[k, p, j] - X[p, k, j]) - D[j] * V[p, k, j] + K[j] * fj
             if use_obst:
                 _obstacle_accel(X[p, k], V[p, k], obstacles, gamma, beta, acc)

@@ -27,9 +27,10 @@ from .forcing import Kinematics, forcing_targets, kinematics_of
 from .lm import levenberg_marquardt
 from .network import MLPParams, mlp_forward, mlp_init, mlp_pack, mlp_residuals_jacobian, mlp_unpack, n_params
 
-__all__ = ["ClosedLoopDMP", "training_pairs"]
+__all__ = ["ClosedLoopDMP", "training_pairs", "envelope_factor"]
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+_READABLE_VERSIONS = (1, 2)
 
 
 def training_pairs(kins: Sequence[Kinematics], K: np.ndarray, D: np.ndarray, subsample: int = 1) -> tuple[np.ndarray, np.ndarray]:
@@ -48,6 +49,31 @@ def training_pairs(kins: Sequence[Kinematics], K: np.ndarray, D: np.ndarray, sub
     if not np.all(np.isfinite(F)):
         raise ValueError("forcing targets (eq. 2.16) contain NaN/inf after filtering; check the demonstrations")
     return Z, F
+
+
+def envelope_factor(U: np.ndarray, lo: np.ndarray, hi: np.ndarray, width: float) -> np.ndarray:
+    """Safety envelope ``exp(-d^2 / (2 width^2))``, d the distance of each row of U outside the box [lo, hi].
+
+    Parameters
+    ----------
+    U : (n, I) standardised inputs; lo, hi : (I,) box; width : float > 0.
+
+    Returns
+    -------
+    ndarray (n,), 1 inside the box, decaying smoothly to 0 away from it.
+    """
+    out = np.maximum(U - hi, 0.0) + np.maximum(lo - U, 0.0)
+    return np.exp(-0.5 * np.sum(out * out, axis=1) / (width * width))
+
+
+def _with_one_thread(fn, *args, **kwargs):
+    """Run ``fn`` with single-threaded BLAS: the LM systems are small and threads only contend."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover - threadpoolctl comes with scikit-learn
+        return fn(*args, **kwargs)
+    with threadpool_limits(1):
+        return fn(*args, **kwargs)
 
 
 def _std(a: np.ndarray) -> np.ndarray:
@@ -76,14 +102,35 @@ class ClosedLoopDMP:
         Levenberg-Marquardt iterations.
     subsample : int, default 1
         Use every n-th sample for training (speed).
+    weight_decay : float, default 0.0
+        Weight decay ``lambda`` per target value: LM minimises
+        ``1/2 sum r^2 + 1/2 lambda m |W|^2`` (m target values, standardised units), which keeps
+        the tanh units out of saturation and the forcing term smooth (cf. Matlab's ``trainbr``).
+    validation_fraction : float, default 0.0
+        Fraction of the demonstrations held out for early stopping (LM keeps the weights with
+        the lowest validation loss, stops after 6 steps without improvement; ``trainlm``'s
+        ``max_fail``).  0 trains on every demonstration without early stopping.
+    input_noise : float, default 0.0
+        Standard deviation (in units of each input's standard deviation) of Gaussian noise
+        added to ``noise_copies`` copies of the training inputs with unchanged targets
+        (training with input noise = Tikhonov regularisation of the input gradient, Bishop
+        1995; the seed's "networks benefit from noisy input", §5.1).
+    noise_copies : int, default 1
+    envelope : float or None, default None
+        Safety envelope: width (in standard deviations) of a smooth fade of the forcing term
+        to 0 outside the box spanned by the training inputs (``z_lo_``, ``z_hi_``).  Far from
+        the data the system is then the stable spring-damper ``K (g - x) - D xdot``, so
+        rollouts stay bounded (an addition to the seed, whose §3.3 notes that convergence is
+        not guaranteed).  None disables it.
     rng : int or Generator, optional
-        Seeds the network initialisation.
+        Seeds the network initialisation, the validation split and the input noise.
 
     Attributes
     ----------
     net_ : MLPParams; K_, D_ : (D,); z_mean_, z_scale_ : (2D,); f_mean_, f_scale_ : (D,);
     goal_offset_ : (D,) mean of goal - object over the training set (0 without objects);
     dt_ : float; duration_ : mean demonstration duration (s); loss_history_ : (n,) LM losses;
+    z_lo_, z_hi_ : (2D,) box of the standardised training inputs (safety envelope);
     n_dims_ : int.
     """
 
@@ -96,6 +143,11 @@ class ClosedLoopDMP:
         cutoff_hz: float | None = 10.0,
         max_iter: int = 100,
         subsample: int = 1,
+        weight_decay: float = 0.0,
+        validation_fraction: float = 0.0,
+        input_noise: float = 0.0,
+        noise_copies: int = 1,
+        envelope: float | None = None,
         rng: Any = None,
     ) -> None:
         self.n_hidden = n_hidden
@@ -105,6 +157,11 @@ class ClosedLoopDMP:
         self.cutoff_hz = cutoff_hz
         self.max_iter = max_iter
         self.subsample = subsample
+        self.weight_decay = weight_decay
+        self.validation_fraction = validation_fraction
+        self.input_noise = input_noise
+        self.noise_copies = noise_copies
+        self.envelope = envelope
         self.rng = rng
 
     # ------------------------------------------------------------------ fit
@@ -114,6 +171,14 @@ class ClosedLoopDMP:
         if int(self.subsample) != self.subsample or self.subsample < 1:
             raise ValueError(f"subsample must be an integer >= 1, got {self.subsample!r}")
         check_positive(self.dead_zone, "dead_zone", strict=False)
+        check_positive(self.weight_decay, "weight_decay", strict=False)
+        check_positive(self.input_noise, "input_noise", strict=False)
+        if not 0.0 <= float(self.validation_fraction) < 1.0:
+            raise ValueError(f"validation_fraction must be in [0, 1), got {self.validation_fraction!r}")
+        if int(self.noise_copies) != self.noise_copies or self.noise_copies < 1:
+            raise ValueError(f"noise_copies must be an integer >= 1, got {self.noise_copies!r}")
+        if self.envelope is not None:
+            check_positive(self.envelope, "envelope")
 
     def fit(self, demos: DemoSet, goals: Any = None, objects: Any = None) -> ClosedLoopDMP:
         """Train the network on every demonstration at once (§3.3, §5.3).
@@ -139,6 +204,17 @@ class ClosedLoopDMP:
             K = check_positive(self.K, "K")
         D = 2.0 * np.sqrt(K) if self.D is None else check_positive(self.D, "D", strict=False)
         self.K_, self.D_ = np.full(d, K), np.full(d, D)
+        self.goal_offset_ = np.zeros(d)
+        if objects is not None:
+            obj = check_array(objects, "objects", shape=(len(demos), d))
+            self.goal_offset_ = np.mean(np.stack([k.goal for k in kins]) - obj, axis=0)
+        rng = check_rng(self.rng)
+        n_val = int(round(float(self.validation_fraction) * len(kins)))
+        if n_val and len(kins) - n_val < 1:
+            n_val = 0
+        perm = rng.permutation(len(kins)) if n_val else np.arange(len(kins))
+        val_kins = [kins[i] for i in perm[:n_val]]
+        kins = [kins[i] for i in np.sort(perm[n_val:])]
         Z, F = training_pairs(kins, self.K_, self.D_, int(self.subsample))
         P = n_params(2 * d, int(self.n_hidden), d)
         if F.size < P:
@@ -149,18 +225,16 @@ class ClosedLoopDMP:
             )
         self.z_mean_, self.z_scale_ = Z.mean(axis=0), _std(Z)
         self.f_mean_, self.f_scale_ = F.mean(axis=0), _std(F)
-        rng = check_rng(self.rng)
+        U = (Z - self.z_mean_) / self.z_scale_
+        self.z_lo_, self.z_hi_ = U.min(axis=0), U.max(axis=0)
         net0 = mlp_init(2 * d, int(self.n_hidden), d, rng)
         self.n_dims_ = d
         self.dt_ = float(demos.dt)
         self.duration_ = float(np.mean([k.t[-1] for k in kins]))
-        self.goal_offset_ = np.zeros(d)
-        if objects is not None:
-            obj = check_array(objects, "objects", shape=(len(demos), d))
-            self.goal_offset_ = np.mean(np.stack([k.goal for k in kins]) - obj, axis=0)
         self._Z, self._F = Z, F
         self.loss_history_ = None
-        self.net_ = self._train(net0, Z, F, int(self.max_iter))
+        val = training_pairs(val_kins, self.K_, self.D_, int(self.subsample)) if val_kins else None
+        self.net_ = self._train(net0, Z, F, int(self.max_iter), rng, val)
         return self
 
     def partial_fit(self, demos: DemoSet, goals: Any = None, max_iter: int = 30) -> ClosedLoopDMP:
@@ -178,14 +252,18 @@ class ClosedLoopDMP:
         kins = kinematics_of(demos, self.cutoff_hz, goals)
         Z, F = training_pairs(kins, self.K_, self.D_, int(self.subsample))
         self._Z, self._F = np.vstack([self._Z, Z]), np.vstack([self._F, F])
-        self.net_ = self._train(self.net_, self._Z, self._F, int(max_iter))
+        self.net_ = self._train(self.net_, self._Z, self._F, int(max_iter), check_rng(self.rng))
         return self
 
     def _normalised(self, Z: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return (Z - self.z_mean_) / self.z_scale_, (F - self.f_mean_) / self.f_scale_
 
-    def _train(self, net0: MLPParams, Z: np.ndarray, F: np.ndarray, max_iter: int) -> MLPParams:
+    def _train(self, net0: MLPParams, Z: np.ndarray, F: np.ndarray, max_iter: int,
+               rng: np.random.Generator, val: tuple[np.ndarray, np.ndarray] | None = None) -> MLPParams:
         U, Y = self._normalised(Z, F)
+        if self.input_noise > 0:
+            noisy = [U + rng.normal(0.0, float(self.input_noise), U.shape) for _ in range(int(self.noise_copies))]
+            U, Y = np.vstack([U, *noisy]), np.vstack([Y] * (1 + int(self.noise_copies)))
         n_in, H, n_out = net0.shape
         buf = np.empty((U.shape[0] * n_out, n_params(n_in, H, n_out)))
 
@@ -195,7 +273,16 @@ class ClosedLoopDMP:
         def r_only(theta):
             return (mlp_forward(mlp_unpack(theta, n_in, H, n_out), U)[0] - Y).ravel()
 
-        res = levenberg_marquardt(rj, mlp_pack(net0), max_iter=max_iter, residuals=r_only)
+        monitor = None
+        if val is not None:
+            Uv, Yv = self._normalised(*val)
+
+            def monitor(theta):
+                e = mlp_forward(mlp_unpack(theta, n_in, H, n_out), Uv)[0] - Yv
+                return float(np.mean(e * e))
+
+        res = _with_one_thread(levenberg_marquardt, rj, mlp_pack(net0), max_iter=max_iter, residuals=r_only,
+                               weight_decay=float(self.weight_decay) * Y.size, monitor=monitor)
         prev = getattr(self, "loss_history_", None)
         self.loss_history_ = res.loss_history if prev is None else np.concatenate([prev, res.loss_history])
         self.lm_status_ = res.status
@@ -203,11 +290,15 @@ class ClosedLoopDMP:
 
     # ------------------------------------------------------------ evaluation
     def forcing(self, Z: Any) -> np.ndarray:
-        """Network forcing term f(z) (eq. 3.1) for states Z (n, 2D), shape (n, D); no dead zone."""
+        """Forcing term f(z) (eq. 3.1) for states Z (n, 2D), shape (n, D), with the safety envelope; no dead zone."""
         check_is_fitted(self, "net_")
         Z = check_array(Z, "Z", shape=(None, 2 * self.n_dims_))
-        Y, _ = mlp_forward(self.net_, (Z - self.z_mean_) / self.z_scale_)
-        return Y * self.f_scale_ + self.f_mean_
+        U = (Z - self.z_mean_) / self.z_scale_
+        Y, _ = mlp_forward(self.net_, U)
+        F = Y * self.f_scale_ + self.f_mean_
+        if self.envelope is not None:
+            F *= envelope_factor(U, self.z_lo_, self.z_hi_, float(self.envelope))[:, None]
+        return F
 
     def acceleration(self, X: Any, Xdot: Any, goal: Any) -> np.ndarray:
         """``xddot`` of eq. 3.1 (with the dead zone) at states X, Xdot (n, D) for goal (D,) or (n, D)."""
@@ -276,6 +367,7 @@ class ClosedLoopDMP:
             np.ascontiguousarray(self.net_.W1), self.net_.b1, np.ascontiguousarray(self.net_.W2), self.net_.b2,
             self.z_mean_, self.z_scale_, self.f_mean_, self.f_scale_, float(dz),
             check_obstacles(obstacles, d), float(obstacle_gain), float(obstacle_beta),
+            self.z_lo_, self.z_hi_, -1.0 if self.envelope is None else float(self.envelope),
         )
         return DMPRollout(t=np.arange(T) * dt, x=X, xdot=V, xddot=A, goals=goals)
 
@@ -313,28 +405,39 @@ class ClosedLoopDMP:
             "cutoff_hz": None if self.cutoff_hz is None else float(self.cutoff_hz), "max_iter": int(self.max_iter),
             "subsample": int(self.subsample), "dt": self.dt_, "duration": self.duration_,
             "training_data": getattr(self, "training_data_", None),
+            "weight_decay": float(self.weight_decay), "validation_fraction": float(self.validation_fraction),
+            "input_noise": float(self.input_noise), "noise_copies": int(self.noise_copies),
+            "envelope": None if self.envelope is None else float(self.envelope),
         }
         arrays = {
             "W1": self.net_.W1, "b1": self.net_.b1, "W2": self.net_.W2, "b2": self.net_.b2,
             "K": self.K_, "D": self.D_, "z_mean": self.z_mean_, "z_scale": self.z_scale_,
             "f_mean": self.f_mean_, "f_scale": self.f_scale_, "goal_offset": self.goal_offset_,
             "loss_history": self.loss_history_, "train_Z": self._Z, "train_F": self._F,
+            "z_lo": self.z_lo_, "z_hi": self.z_hi_,
         }
         return params, arrays
 
     @classmethod
     def from_dict(cls, params: dict, arrays: dict[str, np.ndarray]) -> ClosedLoopDMP:
-        if params.get("version") != FORMAT_VERSION:
+        if params.get("version") not in _READABLE_VERSIONS:
             raise ValueError(f"ClosedLoopDMP format version {params.get('version')!r} is not supported")
         m = cls(n_hidden=params["n_hidden"], K=float(arrays["K"][0]), D=float(arrays["D"][0]),
                 dead_zone=params["dead_zone"], cutoff_hz=params["cutoff_hz"], max_iter=params["max_iter"],
-                subsample=params["subsample"])
+                subsample=params["subsample"], weight_decay=params.get("weight_decay", 0.0),
+                validation_fraction=params.get("validation_fraction", 0.0), input_noise=params.get("input_noise", 0.0),
+                noise_copies=params.get("noise_copies", 1), envelope=params.get("envelope"))
         f = {k: np.asarray(v, dtype=float) for k, v in arrays.items()}
         m.net_ = MLPParams(f["W1"], f["b1"], f["W2"], f["b2"])
         m.K_, m.D_ = f["K"], f["D"]
         m.z_mean_, m.z_scale_, m.f_mean_, m.f_scale_ = f["z_mean"], f["z_scale"], f["f_mean"], f["f_scale"]
         m.goal_offset_, m.loss_history_ = f["goal_offset"], f["loss_history"]
         m._Z, m._F = f["train_Z"], f["train_F"]
+        if "z_lo" in f:
+            m.z_lo_, m.z_hi_ = f["z_lo"], f["z_hi"]
+        else:  # version 1 files: the box of the stored training inputs
+            U = (m._Z - m.z_mean_) / m.z_scale_
+            m.z_lo_, m.z_hi_ = U.min(axis=0), U.max(axis=0)
         m.n_dims_ = int(f["K"].shape[0])
         m.dt_, m.duration_ = float(params["dt"]), float(params["duration"])
         if params.get("training_data") is not None:

@@ -8,14 +8,19 @@ import numpy as np
 
 from lfdkit.core.demonstration import DemoSet
 
-__all__ = ["fit_reaching_cldmp", "add_selection_arguments", "path_errors"]
+__all__ = ["fit_reaching_cldmp", "fit_lasa_cldmp", "add_selection_arguments", "path_errors", "LASA_GRID"]
+
+LASA_GRID = {"hidden_sizes": (5, 10, 15), "n_restarts": 2, "subsample": 8, "max_iter": 150}
+"""Algorithm 2 on LASA (4 training demonstrations of 1000 samples): a reduced grid, every 8th sample."""
 
 
-def add_selection_arguments(parser) -> None:
-    """Algorithm 2 options shared by the reaching benchmarks (reduced grid by default for speed)."""
-    parser.add_argument("--hidden", default="5,10,15", help="hidden sizes (seed: 5-15; default 5,10,15)")
-    parser.add_argument("--restarts", type=int, default=2, help="restarts per size (seed: 5; default 2)")
+def add_selection_arguments(parser, hidden: str = "5-15", restarts: int = 5) -> None:
+    """Algorithm 2 options shared by the reaching benchmarks (the seed's grid, sizes 5-15 x 5 restarts, by default)."""
+    parser.add_argument("--hidden", default=hidden, help=f"hidden sizes, e.g. 5-15 or 5,10,15 (default {hidden}; seed 5-15)")
+    parser.add_argument("--restarts", type=int, default=restarts, help=f"restarts per size (default {restarts}; seed 5)")
     parser.add_argument("--max-iter", type=int, default=100, help="LM iterations (default 100)")
+    parser.add_argument("--weight-decay", type=float, default=1e-2,
+                        help="LM weight decay per target value, standardised units (default 1e-2)")
     parser.add_argument("--train-subsample", type=int, default=3, help="train on every n-th sample (default 3)")
     parser.add_argument("--jobs", type=int, default=-1, help="parallel jobs (default all cores)")
     parser.add_argument("--seed", type=int, default=0)
@@ -35,8 +40,20 @@ def fit_reaching_cldmp(train: DemoSet, args: Any, K: float | None = None, progre
     sel = select_network(
         train, hidden_sizes=_sizes(args.hidden), n_restarts=args.restarts, objects=train.meta["objects"], K=K,
         n_jobs=args.jobs, rng=args.seed, progress=progress, max_iter=args.max_iter, subsample=args.train_subsample,
+        weight_decay=args.weight_decay,
     )
     return sel
+
+
+def fit_lasa_cldmp(train: DemoSet, args: Any):
+    """Algorithm 2 (reduced grid :data:`LASA_GRID`, serial) on a LASA training set (goal = origin, no filter)."""
+    from .selection import select_network
+
+    return select_network(
+        train, hidden_sizes=LASA_GRID["hidden_sizes"], n_restarts=LASA_GRID["n_restarts"], n_jobs=1, rng=args.seed,
+        progress=False, max_iter=LASA_GRID["max_iter"], subsample=LASA_GRID["subsample"], cutoff_hz=None,
+        weight_decay=args.weight_decay,
+    )
 
 
 def path_errors(model, test: DemoSet, goal: np.ndarray) -> np.ndarray:

@@ -47,6 +47,9 @@ def levenberg_marquardt(
     grad_tol: float = 1e-10,
     rel_tol: float = 1e-9,
     residuals: Callable[[np.ndarray], np.ndarray] | None = None,
+    weight_decay: float = 0.0,
+    monitor: Callable[[np.ndarray], float] | None = None,
+    patience: int = 6,
 ) -> LMResult:
     """Minimise ``1/2 |r(theta)|^2`` by Levenberg-Marquardt.
 
@@ -66,6 +69,16 @@ def levenberg_marquardt(
         Stop when an accepted step lowers the loss by less than ``rel_tol`` relatively.
     residuals : callable, optional
         ``theta -> r`` (cheaper than the Jacobian) for evaluating trial steps.
+    weight_decay : float, default 0
+        ``lambda`` of the penalised loss ``1/2 |r|^2 + lambda/2 |theta|^2`` (weight decay, the
+        prior of Matlab's Bayesian-regularised ``trainbr`` with a fixed ratio): the normal
+        equations become ``(J^T J + (lambda + mu) I) delta = -(J^T r + lambda theta)``.
+    monitor : callable, optional
+        ``theta -> float`` evaluated after every accepted step (e.g. the loss on held-out
+        validation data).  With it the returned ``theta`` is the one with the lowest
+        monitored value and iteration stops after ``patience`` steps without improvement
+        (early stopping, Matlab's ``max_fail``).
+    patience : int, default 6
 
     Returns
     -------
@@ -73,14 +86,22 @@ def levenberg_marquardt(
     """
     theta = np.array(theta0, dtype=float)
     resid = residuals if residuals is not None else (lambda th: residuals_jacobian(th)[0])
+    lam = float(weight_decay)
+    if not np.isfinite(lam) or lam < 0:
+        raise ValueError(f"weight_decay must be a finite value >= 0, got {weight_decay!r}")
+
+    def total(r_, th):
+        return 0.5 * float(r_ @ r_) + 0.5 * lam * float(th @ th)
+
     r, J = residuals_jacobian(theta)
-    loss = 0.5 * float(r @ r)
+    loss = total(r, theta)
     history = [loss]
     status = "max_iter"
     it = 0
     P = theta.shape[0]
+    best_theta, best_val, n_fail = theta.copy(), (monitor(theta) if monitor is not None else np.inf), 0
     while it < max_iter:
-        g = J.T @ r
+        g = J.T @ r + lam * theta
         if float(np.max(np.abs(g))) < grad_tol:
             status = "grad_tol"
             break
@@ -88,7 +109,7 @@ def levenberg_marquardt(
         accepted = False
         while mu <= mu_max:
             A = JtJ.copy()
-            A[np.diag_indices(P)] += mu
+            A[np.diag_indices(P)] += mu + lam
             try:
                 step = scipy.linalg.solve(A, -g, assume_a="pos")
             except (np.linalg.LinAlgError, scipy.linalg.LinAlgError):
@@ -96,7 +117,7 @@ def levenberg_marquardt(
                 continue
             trial = theta + step
             r_trial = resid(trial)
-            loss_trial = 0.5 * float(r_trial @ r_trial)
+            loss_trial = total(r_trial, trial)
             if np.isfinite(loss_trial) and loss_trial < loss:
                 accepted = True
                 break
@@ -110,8 +131,20 @@ def levenberg_marquardt(
         loss = loss_trial
         history.append(loss)
         mu = max(mu * mu_dec, 1e-20)
+        if monitor is not None:
+            val = float(monitor(theta))
+            if np.isfinite(val) and val < best_val:
+                best_theta, best_val, n_fail = theta.copy(), val, 0
+            else:
+                n_fail += 1
+                if n_fail >= patience:
+                    status = "early_stop"
+                    break
         if rel < rel_tol:
             status = "rel_tol"
             break
         r, J = residuals_jacobian(theta)
+    if monitor is not None and np.isfinite(best_val):
+        theta = best_theta
+        loss = total(resid(theta), theta)
     return LMResult(theta=theta, loss=loss, loss_history=np.asarray(history), n_iter=it, mu=mu, status=status)

@@ -6,6 +6,6 @@
 * :class:`RecognitionResult` -- the decision, when it was made and with what confidence.
 """
 
-from .online import OnlineRecognizer, RecognitionResult
+from .online import OnlineRecognizer, RecognitionResult, path_distances
 
-__all__ = ["OnlineRecognizer", "RecognitionResult"]
+__all__ = ["OnlineRecognizer", "RecognitionResult", "path_distances"]

@@ -15,6 +15,19 @@ where the best pair's error is below ``threshold`` and the runner-up's error is
 at least ``(1 + margin)`` times larger; the confidence is ``1 - e_best / e_second``.
 The modified DMP is closed-loop, so no phase or start time of the actor is
 needed; the imagined path only depends on the observed first state.
+
+Two refinements (options, measured in ``lfdkit bench recognition``):
+
+* ``metric="path"`` -- the per-sample distance is to the *nearest point* of the imagined
+  path instead of the imagined point at the same time, so a demonstrator who is faster or
+  slower than the model is not penalised (no DTW needed);
+* ``evidence=tau`` -- a sequential test instead of the ratio margin: the squared
+  distances, divided by the scale ``L`` (median distance from the first observed point to
+  the candidate goals, so the rule is unit-free), are summed over the observed samples, and
+  the best pair is accepted once every other pair's sum exceeds its own by ``tau`` (Wald's
+  sequential probability-ratio test for Gaussian path deviations).  Early samples, where all
+  imagined paths still coincide, add almost no evidence, so easy motions are decided early
+  and ambiguous ones wait.
 """
 
 from __future__ import annotations
@@ -27,7 +40,7 @@ import numpy as np
 
 from lfdkit.core.validation import check_array, check_positive
 
-__all__ = ["RecognitionResult", "OnlineRecognizer"]
+__all__ = ["RecognitionResult", "OnlineRecognizer", "path_distances"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -71,6 +84,16 @@ class OnlineRecognizer:
         The runner-up's error must exceed the best's by this fraction.
     min_steps : int, default 3
         Samples to observe before any decision.
+    metric : {"time", "path"}, default "time"
+        Per-sample distance to the imagined point at the same time, or to the nearest
+        imagined point.
+    evidence : float, optional
+        Use the accumulated-evidence rule with this threshold (unit-free) instead of the
+        ratio ``margin``.
+    relative : bool, default False
+        Express ``threshold`` in units of the scale ``L`` (see the module docstring).
+    horizon : float, default 1.5
+        The imagined paths are ``horizon`` times as long as the observation (at least).
     """
 
     def __init__(
@@ -80,6 +103,10 @@ class OnlineRecognizer:
         threshold: float = np.inf,
         margin: float = 0.5,
         min_steps: int = 3,
+        metric: str = "time",
+        evidence: float | None = None,
+        relative: bool = False,
+        horizon: float = 1.5,
     ) -> None:
         if not library:
             raise ValueError("library must hold at least one action model, got none")
@@ -92,6 +119,14 @@ class OnlineRecognizer:
         if int(min_steps) != min_steps or min_steps < 1:
             raise ValueError(f"min_steps must be an integer >= 1, got {min_steps!r}")
         self.min_steps = int(min_steps)
+        if metric not in ("time", "path"):
+            raise ValueError(f"metric must be 'time' or 'path', got {metric!r}")
+        self.metric = metric
+        self.evidence = None if evidence is None else check_positive(evidence, "evidence")
+        self.relative = bool(relative)
+        self.horizon = check_positive(horizon, "horizon")
+        if self.horizon < 1.0:
+            raise ValueError(f"horizon must be >= 1, got {horizon!r}")
 
     def _pairs(self, actions: Iterable[str] | None) -> list[tuple[str, str]]:
         names = list(self.library) if actions is None else list(actions)
@@ -136,17 +171,30 @@ class OnlineRecognizer:
         d = getattr(first, "n_dims_", None)
         obs = check_array(observed, "observed", shape=(None, d), min_rows=2)
         n = obs.shape[0]
-        pairs, paths = self.imagine(obs[0], xdot0, dt, n - 1, actions)
-        dist = np.linalg.norm(paths - obs[None], axis=2).T  # (N, n_pairs)
+        n_img = max(n - 1, int(np.ceil(self.horizon * (n - 1))))
+        pairs, paths = self.imagine(obs[0], xdot0, dt, n_img, actions)
+        dist = path_distances(obs, paths, self.metric)  # (N, n_pairs)
         errors = np.cumsum(dist, axis=0) / np.arange(1, n + 1)[:, None]
+        scale = float(np.median(np.linalg.norm(paths[:, -1] - obs[0], axis=1)))
+        scale = scale if scale > 1e-12 else 1.0
+        thr = self.threshold * scale if self.relative else self.threshold
+        if self.evidence is not None:
+            ev = np.cumsum((dist / scale) ** 2, axis=0)
+            for k in range(self.min_steps - 1, n):
+                best, second, conf = _best_two(ev[k])
+                gap = np.inf if len(pairs) == 1 else ev[k, second] - ev[k, best]
+                if errors[k, best] < thr and gap >= self.evidence:
+                    return self._result(pairs, best, True, k, n, conf, errors)
+            best, second, conf = _best_two(ev[-1])
+            return self._result(pairs, best, False, n - 1, n, conf, errors)
         # the decision is taken online: scan the samples in order
         for k in range(self.min_steps - 1, n):
             best, second, conf = _best_two(errors[k])
             if len(pairs) == 1:
-                if errors[k, best] < self.threshold:
+                if errors[k, best] < thr:
                     return self._result(pairs, best, True, k, n, 1.0, errors)
                 continue
-            if errors[k, best] < self.threshold and errors[k, second] >= (1.0 + self.margin) * errors[k, best]:
+            if errors[k, best] < thr and errors[k, second] >= (1.0 + self.margin) * errors[k, best]:
                 return self._result(pairs, best, True, k, n, conf, errors)
         best, second, conf = _best_two(errors[-1])
         return self._result(pairs, best, False, n - 1, n, conf, errors)
@@ -156,6 +204,29 @@ class OnlineRecognizer:
         a, o = pairs[best]
         return RecognitionResult(action=a, object=o, decided=decided, step=int(k), fraction_observed=(k + 1) / n,
                                  confidence=float(conf), pairs=list(pairs), errors=errors)
+
+
+def path_distances(observed: np.ndarray, paths: np.ndarray, metric: str = "time") -> np.ndarray:
+    """Per-sample distance of an observation to each imagined path.
+
+    Parameters
+    ----------
+    observed : (N, D); paths : (P, T, D) with T >= N; metric : "time" (same sample) or
+        "path" (nearest point of the whole imagined path).
+
+    Returns
+    -------
+    ndarray (N, P)
+    """
+    n = observed.shape[0]
+    if metric == "time":
+        return np.linalg.norm(paths[:, :n] - observed[None], axis=2).T
+    out = np.empty((n, paths.shape[0]))
+    for p in range(paths.shape[0]):
+        d2 = (np.sum(observed**2, axis=1)[:, None] + np.sum(paths[p] ** 2, axis=1)[None, :]
+              - 2.0 * observed @ paths[p].T)
+        out[:, p] = np.sqrt(np.maximum(d2.min(axis=1), 0.0))
+    return out
 
 
 def _best_two(e: np.ndarray) -> tuple[int, int, float]:
