@@ -97,7 +97,8 @@ def _component_logpdf_from_invchol(X: np.ndarray, means: np.ndarray, inv_chol: n
     shift = np.einsum("kd,kde->ke", means, w).reshape(k * d)
     y = X @ big
     y -= shift
-    maha = np.square(y).reshape(n, k, d).sum(axis=2)
+    y = y.reshape(n, k, d)
+    maha = np.einsum("nkd,nkd->nk", y, y)
     # log det L^-1 = sum log diag(L^-1)
     half_logdet_prec = np.log(np.diagonal(inv_chol, axis1=1, axis2=2)).sum(axis=1)
     return -0.5 * maha + (half_logdet_prec - 0.5 * d * LOG_2PI)

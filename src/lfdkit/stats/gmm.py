@@ -203,10 +203,11 @@ class _EMWorkspace:
 
     The data are centered once (``X - c``); responsibilities are kept as a
     (K, n) array so that every reduction over components runs along contiguous
-    memory.  With the upper-triangular products ``Q[n, t] = x_ni x_nj`` (i <= j)
-    precomputed, the squared Mahalanobis distances of all samples to all
-    components are ``Q P_tri^T - 2 X (P mu)^T + mu^T P mu`` and the M-step's
-    second moments are ``gamma^T Q``: both single matrix products.  Both
+    memory.  With the features ``F[n] = [1, x_n, x_ni x_nj (i <= j)]``
+    precomputed, ``log pi_k N(x_n | mu_k, S_k)`` of all samples and components
+    is one matrix product ``W F^T`` (W holds ``-P/2``, ``P mu`` and the constant
+    of each component, ``P = S^-1``), and the M-step's counts, first and second
+    moments are the single product ``gamma F``.  Both
     expansions lose digits when a component is tiny compared to its distance
     from the data center; the workspace detects that (ratio above
     :data:`_CANCELLATION_LIMIT`) and then falls back to the exact centered
@@ -219,12 +220,11 @@ class _EMWorkspace:
         self.center = X.mean(axis=0)
         Xc = X - self.center
         self.X = np.ascontiguousarray(Xc)
-        self.XT = np.ascontiguousarray(Xc.T)
         iu0, iu1 = np.triu_indices(d)
         self.iu0, self.iu1 = iu0, iu1
         Q = Xc[:, iu0] * Xc[:, iu1]
-        self.Q = np.ascontiguousarray(Q)
-        self.QT = np.ascontiguousarray(Q.T)
+        self.F = np.ascontiguousarray(np.hstack([np.ones((n, 1)), Xc, Q]))  # (n, 1 + D + T)
+        self.FT = np.ascontiguousarray(self.F.T)
         self.tri_weight = np.where(iu0 == iu1, 1.0, 2.0)
         self.x_norm_max = float(np.sqrt(np.einsum("nd,nd->n", Xc, Xc).max()))
         self.const = -0.5 * d * LOG_2PI
@@ -242,12 +242,13 @@ class _EMWorkspace:
         if reach * prec_norm < _CANCELLATION_LIMIT:
             prec = inv_chol.transpose(0, 2, 1) @ inv_chol  # S_k^-1
             pm = np.einsum("kij,kj->ki", prec, means)
-            maha = (prec[:, self.iu0, self.iu1] * self.tri_weight) @ self.QT
-            maha -= 2.0 * (pm @ self.XT)
-            maha += np.einsum("kd,kd->k", pm, means)[:, None]
-        else:
-            y = np.matmul(inv_chol, self.XT[None, :, :] - means[:, :, None])  # (K, D, n)
-            maha = np.einsum("kdn,kdn->kn", y, y)
+            w = np.empty((means.shape[0], self.F.shape[1]))
+            w[:, 0] = offset - 0.5 * np.einsum("kd,kd->k", pm, means)
+            w[:, 1 : 1 + self.d] = pm
+            w[:, 1 + self.d :] = (-0.5 * self.tri_weight) * prec[:, self.iu0, self.iu1]
+            return w @ self.FT
+        y = np.matmul(inv_chol, self.FT[None, 1 : 1 + self.d, :] - means[:, :, None])  # (K, D, n)
+        maha = np.einsum("kdn,kdn->kn", y, y)
         maha *= -0.5
         maha += offset[:, None]
         return maha
@@ -269,9 +270,10 @@ class _EMWorkspace:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """M-step of eq. (1), seed 002 (P = 1) from (K, n) responsibilities, in centered coordinates."""
         k, d = resp.shape[0], self.d
-        nk = resp.sum(axis=1) + 10.0 * np.finfo(np.float64).eps
-        means = (resp @ self.X) / nk[:, None]
-        tri = (resp @ self.Q) / nk[:, None] - means[:, self.iu0] * means[:, self.iu1]
+        g = resp @ self.F  # (K, 1 + D + T): counts, first and second moments
+        nk = g[:, 0] + 10.0 * np.finfo(np.float64).eps
+        means = g[:, 1 : 1 + d] / nk[:, None]
+        tri = g[:, 1 + d :] / nk[:, None] - means[:, self.iu0] * means[:, self.iu1]
         diag = tri[:, self.iu0 == self.iu1]
         ratio = np.max(np.square(means) / np.maximum(diag, 1e-300))
         if ratio < _MOMENT_LIMIT and np.all(diag > 0):
@@ -279,7 +281,7 @@ class _EMWorkspace:
             covs[:, self.iu0, self.iu1] = tri
             covs[:, self.iu1, self.iu0] = tri
         else:  # exact, centered per component
-            xc = self.X[None, :, :] - means[:, None, :]
+            xc = self.F[None, :, 1 : 1 + d] - means[:, None, :]
             covs = np.matmul((xc * resp[:, :, None]).transpose(0, 2, 1), xc) / nk[:, None, None]
         covs = _regularize(covs, reg_covar)
         if eig_bounds is not None:
@@ -363,7 +365,7 @@ def _init_from_labels(
     # a cluster of one point has a zero covariance: give it a share of the data's spread
     small = resp.sum(axis=1) < 2
     if small.any():
-        spread = (ws.XT @ ws.X) / ws.n / k
+        spread = (ws.X.T @ ws.X) / ws.n / k
         fill = _regularize(np.broadcast_to(spread, (int(small.sum()), ws.d, ws.d)).copy(), reg_covar)
         if eig_bounds is not None:
             fill = _clip_eigenvalues(fill, *eig_bounds)
