@@ -124,3 +124,74 @@ def test_bad_input_and_solver_failure(monkeypatch):
     with pytest.raises(SolverError, match="no conic solver"):
         m.fit(ds)
     assert getattr(m, "n_dims_", None) is None and not hasattr(m, "A_")
+
+
+# --------------------------------------------------------------------------- CLF-DM (WSAQF + correction)
+def _away_first_demos():
+    t = np.linspace(0, 1, 200)
+    demos, vels = [], []
+    for off in (0.0, 1.0, -1.0):
+        x = np.c_[-10 - 30 * np.sin(np.pi * t) + 10 * t, (8 + off) * np.sin(np.pi * t) ** 2 * (1 - t)]
+        x = x - x[-1]
+        demos.append(x)
+        vels.append(np.gradient(x, 0.01, axis=0))
+    return DemoSet.from_arrays(demos, dt=0.01, velocities=vels)
+
+
+def test_wsaqf_objective_gradient_matches_finite_differences():
+    from lfdkit.lpvds.clfdm import wsaqf_objective
+
+    rng = np.random.default_rng(0)
+    Y = rng.normal(size=(40, 2))
+    U = rng.normal(size=(40, 2))
+    U /= np.linalg.norm(U, axis=1, keepdims=True)
+    th = rng.normal(size=3 + 3 * 5)
+    J, g = wsaqf_objective(th, Y, U, 3)
+    h = 1e-6
+    fd = np.array([(wsaqf_objective(th + e, Y, U, 3)[0] - wsaqf_objective(th - e, Y, U, 3)[0]) / (2 * h)
+                   for e in h * np.eye(len(th))])
+    assert np.allclose(g, fd, atol=1e-7)
+
+
+def test_clfdm_lyapunov_function_and_corrected_field(tmp_path):
+    from lfdkit import load
+    from lfdkit.lpvds import CLFDM, wsaqf
+
+    ds = _away_first_demos()
+    m = CLFDM(n_components=4, n_terms=3, rng=0).fit(ds)
+    rng = np.random.default_rng(1)
+    X = rng.uniform(-80, 60, (100_000, 2))
+    V, G = wsaqf(X, m.lyapunov_, m.attractor_)
+    Xt = X - m.attractor_
+    # positive definite, radially increasing: the only minimum / critical point is the attractor
+    assert np.all(V > 0) and np.allclose(wsaqf(m.attractor_[None], m.lyapunov_, m.attractor_)[0], 0.0)
+    assert np.all(np.einsum("nd,nd->n", G, Xt) > 0)
+    # gradient matches finite differences
+    h = 1e-5
+    for j in range(2):
+        e = np.zeros(2)
+        e[j] = h
+        fd = (wsaqf(X[:200] + e, m.lyapunov_, m.attractor_)[0] - wsaqf(X[:200] - e, m.lyapunov_, m.attractor_)[0]) / (2 * h)
+        assert np.allclose(G[:200, j], fd, rtol=1e-5, atol=1e-6 * np.abs(G).max())
+    # the corrected DS decreases V everywhere, at the prescribed minimum rate
+    vdot = np.einsum("nd,nd->n", G, m.velocity(X))
+    assert np.all(vdot <= -m._rate(X) * V + 1e-9 * np.abs(V).max())
+    # the asymmetric terms fit the demonstrations better than the quadratic part alone
+    quad = CLFDM(n_components=4, n_terms=0, rng=0).fit(ds)
+    assert m.lyapunov_objective_ < 0.7 * quad.lyapunov_objective_
+    res = m.rollout(np.array([[-50.0, 20.0], [30.0, -40.0]]), dt=0.01, n_steps=4000)
+    assert np.all(np.linalg.norm(res.final() - m.attractor_, axis=1) < 0.5)
+    m2 = load(m.save(tmp_path / "clf.npz"))
+    assert np.allclose(m2.velocity(X[:500]), m.velocity(X[:500]))
+
+
+def test_clfdm_bad_input():
+    from lfdkit.lpvds import CLFDM
+
+    ds = _away_first_demos()
+    with pytest.raises(ValueError, match="velocities"):
+        CLFDM().fit(DemoSet.from_arrays([d.x for d in ds], dt=0.01))
+    with pytest.raises(ValueError, match="n_terms"):
+        CLFDM(n_terms=-1).fit(ds)
+    with pytest.raises(ValueError, match="rho"):
+        CLFDM(rho=0.0).fit(ds)

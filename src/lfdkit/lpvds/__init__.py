@@ -3,11 +3,14 @@
 * :class:`LPVDS`: ``xdot = sum_k gamma_k(x) (A_k x + b_k)`` under QLF / P-QLF
   constraints solved as SDPs (cvxpy + Clarabel/SCS), mixing weights from a
   directionality-aware clustering;
+* :class:`CLFDM`: GMR velocities made globally stable by a learned WSAQF
+  control-Lyapunov function and a closed-form run-time correction (CLF-DM);
 * :class:`QuaternionDS`: the discrete orientation DS (4.38) in the tangent
   space of the attractor, GMM on the sphere (4.39-4.42), constraint (4.43),
   labels by Algorithm 2 and angular-velocity references by Algorithm 1.
 """
 
+from .clfdm import CLFDM, WSAQFParams, fit_wsaqf, wsaqf
 from .clustering import cluster_demonstrations, gmm_from_labels, mixing_weights
 from .model import LPVDS, lpvds_velocity
 from .optimization import SolverError, estimate_lyapunov_matrix, lyapunov_margins, solve_local_matrices
@@ -16,6 +19,10 @@ from .quat_ds import QuaternionDS, SphereGMMParams
 __all__ = [
     "LPVDS",
     "lpvds_velocity",
+    "CLFDM",
+    "WSAQFParams",
+    "fit_wsaqf",
+    "wsaqf",
     "SolverError",
     "estimate_lyapunov_matrix",
     "solve_local_matrices",
@@ -30,8 +37,9 @@ __all__ = [
 
 
 def fit_lasa_lpvds(train, rng=None):
-    """LPV-DS for the LASA benchmark (dsopt protocol): the candidate of
-    :data:`~lfdkit.lpvds.selection.LASA_CANDIDATES` with the smallest training DTWD."""
+    """Stable DS for the LASA benchmark (dsopt protocol): the candidate of
+    :data:`~lfdkit.lpvds.selection.LASA_CANDIDATES` (CLF-DM or P-QLF LPV-DS) with the
+    smallest mean of training and perturbed-start DTWD."""
     from .selection import fit_select_by_training_dtw
 
     return fit_select_by_training_dtw(train, rng=rng)

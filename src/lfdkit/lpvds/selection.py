@@ -20,9 +20,16 @@ from ..core.validation import check_rng
 from .model import LPVDS
 from .optimization import SolverError
 
-__all__ = ["LASA_CANDIDATES", "training_dtw", "fit_select_by_training_dtw"]
+__all__ = ["LASA_CANDIDATES", "POLY_CANDIDATES", "training_dtw", "perturbed_dtw", "fit_select_by_training_dtw"]
 
 LASA_CANDIDATES: tuple[dict, ...] = (
+    {"model": "clfdm", "n_components": 10, "n_terms": 4},
+    {"lyapunov": "pqlf", "n_components": 12},
+)
+"""Configurations tried by :func:`fit_select_by_training_dtw` for the LASA benchmark
+(``model="clfdm"`` selects :class:`~lfdkit.lpvds.clfdm.CLFDM`, otherwise :class:`LPVDS`)."""
+
+POLY_CANDIDATES: tuple[dict, ...] = (
     {"lyapunov": "pqlf", "n_components": 12},
     {"lyapunov": "pqlf", "n_components": 20},
     {"lyapunov": "poly", "poly_degree": 2, "poly_grid": 20},
@@ -30,7 +37,25 @@ LASA_CANDIDATES: tuple[dict, ...] = (
     {"lyapunov": "poly", "poly_degree": 3, "poly_grid": 0},
     {"lyapunov": "poly", "poly_degree": 4, "poly_grid": 0},
 )
-"""Configurations tried by :func:`fit_select_by_training_dtw` for the LASA benchmark."""
+"""The earlier LASA candidate set (LPV-DS only: P-QLF and polynomial V)."""
+
+
+def perturbed_dtw(model: Any, train: DemoSet, factor: float = 1.0) -> float:
+    """Mean DTWD from starts pushed *outside* the training starts' spread.
+
+    Start ``i`` is ``x_i + factor (x_i - mean_j x_j)`` (``x_i`` the dsopt start
+    sample of training demo ``i``), compared with demo ``i``: a cheap stand-in
+    for unseen demonstrations, whose starts typically lie beyond the training ones.
+    """
+    from ..core.rollout import StopRule, rollout
+    from ..eval.dtw import dtw_distance
+    from ..eval.lasa_protocol import DSOPT_DT, DSOPT_MAX_STEPS, DSOPT_PATIENCE, DSOPT_START_SAMPLE, DSOPT_VELOCITY_TOL
+
+    x0 = np.stack([d.x[DSOPT_START_SAMPLE - 1] for d in train])
+    x0 = x0 + float(factor) * (x0 - x0.mean(axis=0))
+    stop = StopRule(velocity_tol=DSOPT_VELOCITY_TOL, patience=DSOPT_PATIENCE, all_together=True)
+    res = rollout(lambda x, t: model.velocity(x), x0, dt=DSOPT_DT, n_steps=DSOPT_MAX_STEPS, method="euler", stop=stop)
+    return float(np.mean([dtw_distance(r, d.x) for r, d in zip(res.trajectories("x"), train)]))
 
 
 def training_dtw(model: Any, train: DemoSet) -> tuple[float, bool]:
@@ -44,9 +69,11 @@ def training_dtw(model: Any, train: DemoSet) -> tuple[float, bool]:
 
 
 def fit_select_by_training_dtw(
-    train: DemoSet, candidates: tuple[dict, ...] = LASA_CANDIDATES, rng: Any = None, time_budget_s: float = 9.0
-) -> LPVDS:
-    """Fit every candidate configuration and keep the one with the smallest training DTWD.
+    train: DemoSet, candidates: tuple[dict, ...] = LASA_CANDIDATES, rng: Any = None, time_budget_s: float = 9.0,
+    perturbed: bool = True,
+    check_starts: int = 100,
+) -> Any:
+    """Fit every candidate configuration and keep the one with the smallest (training, perturbed) DTWD.
 
     Parameters
     ----------
@@ -57,13 +84,20 @@ def fit_select_by_training_dtw(
     rng : None, int or Generator
     time_budget_s : float, default 9
         Candidates are skipped once this much time has passed.
+    perturbed : bool, default True
+        Score by the mean of the training DTWD and :func:`perturbed_dtw` (else the training DTWD alone).
+    check_starts : int, default 100
+        Random starts of a quick convergence test (0 = none); candidates that
+        miss the attractor from any of them are used only if no candidate passes.
 
     Returns
     -------
-    LPVDS
+    LPVDS or CLFDM
         The selected model, with ``selection_`` (a list of ``(config, train_dtwd, stopped)``)
         and ``selected_config_``.
     """
+    from .clfdm import CLFDM
+
     rng = check_rng(rng)
     seed = int(rng.integers(2**31))
     t0 = time.perf_counter()
@@ -72,10 +106,19 @@ def fit_select_by_training_dtw(
         if i > 0 and time.perf_counter() - t0 > time_budget_s:
             break
         try:
-            model = LPVDS(rng=seed, **cfg).fit(train)
+            kw = {k: v for k, v in cfg.items() if k != "model"}
+            cls = CLFDM if cfg.get("model") == "clfdm" else LPVDS
+            model = cls(rng=seed, **kw).fit(train)
         except SolverError:
             continue
         dtw, stopped = training_dtw(model, train)
+        if perturbed:
+            dtw = 0.5 * (dtw + perturbed_dtw(model, train))
+        if check_starts:
+            from ..eval.lasa_protocol import converged_fraction
+
+            stopped = stopped and converged_fraction(model, train, n_starts=check_starts, rng=seed,
+                                                     progress=False) == 1.0
         scored.append((cfg, dtw, stopped, model))
     if not scored:
         raise SolverError("no LPV-DS candidate could be fitted (every conic solve failed)")
