@@ -34,8 +34,12 @@ def rollout_command(args: argparse.Namespace) -> int:
         raise ValueError(f"rollout of a {type(model).__name__} is not supported by this command")
     dt = args.dt or demos.dt
     n_steps = args.steps or int(3 * max(d.duration for d in demos) / dt)
+    from lfdkit.core.rollout import StopRule
+
     x0 = np.stack([d.x[0] for d in demos])
-    res = model.rollout(x0, dt=dt, n_steps=n_steps)
+    extent = float(np.ptp(demos.stacked("x"), axis=0).max())
+    stop = StopRule(goal_tol=1e-3 * extent)  # each rollout stops within 0.1 % of the workspace of the goal
+    res = model.rollout(x0, dt=dt, n_steps=n_steps, stop=stop)
     trajs = res.trajectories()
     err = [float(np.linalg.norm(tr[-1] - model.attractor_)) for tr in trajs]
     print(f"{len(trajs)} rollouts of {type(model).__name__} from the starts of {demos.name}, dt={dt:g} s")
@@ -59,7 +63,7 @@ def _plot(model, demos, trajs, res, path: str) -> Path:
     out = save_figure(fig, path)
     if hasattr(model, "acceleration") and hasattr(model, "jerk"):
         X = trajs[0]
-        t = res.t[: len(X)]
+        t = res.t[: len(X)] - res.t[0]
         fig = plot_time_series(
             t,
             {"velocity": model.velocity(X), "acceleration": model.acceleration(X), "jerk": model.jerk(X)},
