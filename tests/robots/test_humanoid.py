@@ -186,3 +186,50 @@ def test_lipm_retargeting_puts_the_com_over_the_stance_sole(sim):
     assert dz.max() > 0.03  # a swing foot that clears the floor
     # in single support the CoM is over the stance sole (half width 37.5 mm)
     assert np.max(np.array(lateral)[dz > 0.02]) < 0.0375
+
+
+def test_clean_footholds_stay_put_in_stance_and_advance_one_stride():
+    from lfdkit.robots.humanoid import _clean_footholds, _clean_swing
+
+    T = 40
+    t = np.arange(T)
+    clearance = np.where((t >= 5) & (t < 18), 0.03, 0.0)
+    clearance[11] = 0.0  # a one-frame dip is bridged
+    swing, height = _clean_swing(clearance)
+    assert swing.sum() == 13 and swing[5] and swing[17] and not swing[18]
+    assert height.max() <= 0.03 + 1e-12 and np.all(height[~swing] == 0.0)
+    raw = 0.01 * t + 0.002 * np.sin(t)  # a skating foot
+    x = _clean_footholds(raw, swing, stride=0.4)
+    assert np.ptp(x[18:]) == 0.0 and np.ptp(x[:5]) == 0.0  # fixed in stance
+    assert x[18] - x[4] == pytest.approx(0.4)  # one stride further after the swing
+    assert np.all(np.diff(x[4:19]) >= 0)
+
+
+def test_lipm_steps_retarget_has_exact_double_support():
+    import mujoco
+
+    from lfdkit.datasets.mocap import load_deepmimic_clip
+    from lfdkit.robots.humanoid import HumanoidSpec, humanoid_mjcf, retarget_deepmimic
+
+    spec = HumanoidSpec()
+    mo = retarget_deepmimic(load_deepmimic_clip("walk"), spec, lateral="lipm", knee_bend=0.5, footsteps=True, fold_pelvis_yaw=True, warn=False)
+    model = mujoco.MjModel.from_xml_string(humanoid_mjcf(spec))
+    data = mujoco.MjData(model)
+    qadr = [model.jnt_qposadr[model.joint(n).id] for n in JOINT_NAMES]
+    feet = [model.geom(f"{s}_foot").id for s in ("left", "right")]
+    z = []
+    for q in mo.angles:
+        data.qpos[:] = model.qpos0
+        data.qpos[qadr] = q
+        mujoco.mj_kinematics(model, data)
+        z.append([data.geom_xpos[f][2] for f in feet])
+    z = np.array(z)
+    low = z.min(axis=1)
+    # constant pelvis height over the stance foot (bent knee): exact where the leg reaches; at the
+    # longest strides (4 of 38 frames) the stance leg is out of reach by up to ~5 mm
+    assert np.mean(low - low.min() < 1e-4) > 0.85 and np.ptp(low) < 0.006
+    both = np.all(z - low[:, None] < 1e-4, axis=1)
+    assert both.sum() >= 2  # frames where both soles are on the floor
+    knees = mo.angles[:, [JOINT_NAMES.index("left_knee"), JOINT_NAMES.index("right_knee")]]
+    # bent in stance; the longest strides still straighten the trailing / landing leg (knee stop) in ~1/3 of frames
+    assert np.mean(np.all(knees > 0.05, axis=1)) > 0.6 and np.median(knees) > 0.3

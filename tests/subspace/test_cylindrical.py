@@ -69,3 +69,43 @@ def test_fourier_fit_matches_lstsq():
 def test_bad_input():
     with pytest.raises(ValueError, match="at least 3 columns"):
         CylindricalEmbedding().fit(np.zeros((20, 2)))
+
+
+def test_phase_clock_reproduces_uneven_phase_and_inverts():
+    from lfdkit.subspace.clock import PhaseClock, fit_phase_clock
+
+    T = 40
+    base = 2 * np.pi * np.arange(T) / T
+    phi = base + 0.3 * np.sin(base) + 0.1 * np.cos(2 * base) + 1.0  # uneven, monotone (rate >= 0.5)
+    clock = fit_phase_clock(phi, n_harmonics=4)
+    theta = base + np.mean(phi - base)
+    np.testing.assert_allclose(clock.phase(theta), phi, atol=1e-5)
+    # periodic, increasing, and the inverse undoes it
+    grid = np.linspace(-7, 7, 301)
+    np.testing.assert_allclose(clock.phase(grid + 2 * np.pi), clock.phase(grid) + 2 * np.pi, atol=1e-12)
+    assert np.all(clock.rate(grid) > 0)
+    np.testing.assert_allclose(clock.clock(clock.phase(grid)), grid, atol=1e-9)
+    # rate is the derivative (finite differences)
+    h = 1e-6
+    np.testing.assert_allclose(clock.rate(grid), (clock.phase(grid + h) - clock.phase(grid - h)) / (2 * h), atol=1e-6)
+    # a phase that stalls is made strictly increasing, at the set minimum rate
+    stall = base + 0.99 * np.sin(base)
+    c2 = fit_phase_clock(stall, n_harmonics=3, min_rate=0.25)
+    assert c2.rate(grid).min() == pytest.approx(0.25, abs=2e-3)
+    assert PhaseClock.identity().is_identity and np.all(PhaseClock.identity().phase(grid) == grid)
+    with pytest.raises(ValueError, match="min_rate"):
+        fit_phase_clock(phi, min_rate=1.5)
+
+
+def test_clock_search_space_steps_follow_the_clock():
+    from lfdkit.subspace.action_selection import SearchSpace, sample_search_space
+    from lfdkit.subspace.clock import PhaseClock
+
+    clock = PhaseClock(np.array([0.0, 0.0, 0.4, 0.0]))  # phi = theta + 0.4 sin(theta)
+    space = SearchSpace(eps_phi=0.2, min_phase_step=0.1, n_samples=50)
+    g = lambda p: np.column_stack([np.ones_like(p), np.zeros_like(p)])  # noqa: E731
+    a = sample_search_space(0.0, g, space, rng=0, clock=clock)
+    steps = clock.clock(a[:, 0]) - clock.clock(np.array([0.0]))[0]
+    assert np.all(steps > 0.1 - 1e-12) and np.all(steps <= 0.2 + 1e-12)
+    # at theta = 0 the clock runs 1.4 x faster than phi's nominal step
+    assert np.all(a[:, 0] > 1.3 * 0.1)

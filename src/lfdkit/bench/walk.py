@@ -10,6 +10,13 @@ episode actually completed; ``gyro_rms_unoptimised`` is a *fresh* episode of
 the unoptimised human pattern at that same scale (it may fall: see
 ``unoptimised_fell``); ``gyro_rms_optimised`` is the stable episode's RMS.
 The top-level figures are the first clip's; every clip is under ``clips``.
+
+``--retarget lipm-steps`` runs the opt-in retargeting preset (inverted-pendulum
+CoM, clean footholds, bent stance knee, phase clock; see
+:data:`lfdkit.subspace.walk.RETARGET_PRESETS`).  Measured on seeds 0-2 it
+raises the largest stable scale (walk 0.55-0.575 against 0.40-0.45 for the
+default, turn_left0 0.50-0.525 against 0.40-0.50) but walks less far (walk
+0.4-0.8 m against 0.9-1.1 m), so it is not the default.
 """
 
 from __future__ import annotations
@@ -27,6 +34,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--episodes", type=int, default=30, help="learning-episode budget per clip (default 30)")
     parser.add_argument("--episode-s", type=float, default=20.0, help="episode duration (default 20 s)")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--retarget",
+        default="sway",
+        choices=["sway", "lipm-steps"],
+        help="retargeting preset (lfdkit.subspace.walk.RETARGET_PRESETS; default sway)",
+    )
 
 
 def _speed(sim, gait) -> float:
@@ -34,23 +47,24 @@ def _speed(sim, gait) -> float:
     from lfdkit.subspace.learning import NominalController, run_episode
 
     t0 = time.perf_counter()
-    ep = run_episode(sim, gait, NominalController(lambda p: 0.0 * gait.embedding.g(p), gait.phase_rate * sim.control_dt), 0.0, 5.0, 0.0)
+    ep = run_episode(sim, gait, NominalController(lambda p: 0.0 * gait.embedding.g(p), gait.phase_rate * sim.control_dt, clock=gait.clock), 0.0, 5.0, 0.0)
     return ep.duration / (time.perf_counter() - t0)
 
 
-def bench_clip(clip: str, episodes: int, episode_s: float, seed: int) -> dict:
+def bench_clip(clip: str, episodes: int, episode_s: float, seed: int, retarget: str = "sway") -> dict:
     from lfdkit.robots.humanoid import HumanoidSim
     from lfdkit.subspace.learning import LearningConfig, NominalController, run_episode
     from lfdkit.subspace.walk import learn_walk
 
     t0 = time.perf_counter()
-    res = learn_walk(clip, None, LearningConfig(max_episodes=episodes, episode_s=episode_s), seed=seed, progress=True)
+    res = learn_walk(clip, None, LearningConfig(max_episodes=episodes, episode_s=episode_s), seed=seed, progress=True, retarget=retarget)
     wall = time.perf_counter() - t0
     lr, gait = res.learning, res.gait
     best = lr.best
     sim = HumanoidSim()
     rec = {
         "clip": clip,
+        "retarget": retarget,
         "max_stable_scale": float(lr.max_stable_scale),
         "distance_m": None,
         "forward_m": None,
@@ -69,7 +83,7 @@ def bench_clip(clip: str, episodes: int, episode_s: float, seed: int) -> dict:
     }
     if best is not None:
         s = best.scale
-        nominal = run_episode(sim, gait, NominalController(lambda p: s * gait.embedding.g(p), gait.phase_rate * sim.control_dt), s, episode_s, 2.0)
+        nominal = run_episode(sim, gait, NominalController(lambda p: s * gait.embedding.g(p), gait.phase_rate * sim.control_dt, clock=gait.clock), s, episode_s, 2.0)
         rec.update(
             distance_m=best.distance,
             forward_m=best.forward_distance,
@@ -85,7 +99,8 @@ def run(args: argparse.Namespace) -> dict:
     clips = [c for c in args.clips.split(",") if c]
     if not clips:
         raise ValueError("--clips must name at least one clip")
-    per = {c: bench_clip(c, args.episodes, args.episode_s, args.seed) for c in clips}
+    retarget = getattr(args, "retarget", "sway")
+    per = {c: bench_clip(c, args.episodes, args.episode_s, args.seed, retarget) for c in clips}
     first = per[clips[0]]
     record = {k: first[k] for k in ("max_stable_scale", "distance_m", "gyro_rms_unoptimised", "gyro_rms_optimised", "episodes", "wall_s")}
     record["wall_s"] = sum(r["wall_s"] for r in per.values())

@@ -31,6 +31,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     lp.add_argument("--eps-r", type=float, default=0.0, help="search half-width in r (0 = motion-phase optimisation)")
     lp.add_argument("--eps-h", type=float, default=0.0, help="search half-width in h (0 = motion-phase optimisation)")
     lp.add_argument("--components", type=int, default=3, help="eigenpose dimensions (>3: hyperdimensional embedding)")
+    lp.add_argument("--retarget", choices=["sway", "lipm-steps"], default="sway", help="retargeting preset (default sway)")
     lp.add_argument("--seed", type=int, default=0)
     lp.add_argument("--no-figures", action="store_true", help="skip the PNG figures and GIF")
     lp.set_defaults(func=cmd_learn)
@@ -64,7 +65,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
     from lfdkit.subspace.walk import learn_walk, prepare_gait
 
     cfg = _config(args)
-    gait, _ = prepare_gait(args.clip, args.period, args.components)
+    gait, _ = prepare_gait(args.clip, args.period, args.components, retarget=args.retarget)
     cfg = replace(cfg, space=replace(default_space(gait, 0.02), eps_r=args.eps_r, eps_h=args.eps_h))
 
     def log(entry):
@@ -75,7 +76,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
             flush=True,
         )
 
-    result = learn_walk(args.clip, args.out, cfg, seed=args.seed, period_s=args.period, n_components=args.components, log=log)
+    result = learn_walk(args.clip, args.out, cfg, seed=args.seed, period_s=args.period, n_components=args.components, log=log, retarget=args.retarget)
     s = result.summary()
     print(
         f"clip {s['clip']}: max stable scale {s['max_stable_scale']:.3f}, distance {s['distance_m'] or 0:.3f} m, "

@@ -464,6 +464,9 @@ def retarget_deepmimic(
     sway_lag: float = 0.0,
     zmp_gain: float = 1.0,
     double_support_mm: float = 12.0,
+    knee_bend: float | None = None,
+    footsteps: bool = False,
+    fold_pelvis_yaw: bool = False,
 ) -> RetargetedMotion:
     """Map a DeepMimic clip (y-up) onto the robot's hinge joints.
 
@@ -566,7 +569,11 @@ def retarget_deepmimic(
     # pelvis pitch/roll in the robot frame (heading removed): folded into the hips, since the
     # robot's pelvis stays level while its soles must meet the floor as the human's do
     root = Rotation.from_matrix(np.einsum("ij,tjk,lk->til", C, Rotation.from_quat(clip.root_rot, scalar_first=True).as_matrix(), C))
-    heading = Rotation.from_euler("Z", root.as_euler("ZYX")[:, :1])
+    yaw = np.unwrap(root.as_euler("ZYX")[:, 0])
+    if fold_pelvis_yaw and T > 2:  # the smoothed heading (a linear trend): the yaw wobble goes to the hips
+        yaw = np.polyval(np.polyfit(np.arange(T), yaw, 1), np.arange(T))
+    heading = Rotation.from_euler("Z", yaw[:, None])
+    turn = float((yaw[-1] - yaw[0]) * T / (T - 1)) if (fold_pelvis_yaw and T > 2) else 0.0
     tilt = (heading.inv() * root).as_matrix()
     for cname, values in clip.joints.items():
         parts = cname.split("_", 1)
@@ -596,7 +603,7 @@ def retarget_deepmimic(
         raise ValueError(f"lateral must be 'sway', 'clip' or 'lipm', got {lateral!r}")
     if lateral == "lipm":
         w_r = float(stance_half_width) if stance_half_width is not None else spec.hip_offset[0] + 0.006
-        angles = _lipm_retarget(angles, w_r, clip.frame_dt * T, float(zmp_gain), float(double_support_mm) * 1e-3, spec)
+        angles = _lipm_retarget(angles, w_r, clip.frame_dt * T, float(zmp_gain), float(double_support_mm) * 1e-3, spec, knee_bend=knee_bend, footsteps=footsteps, turn=turn)
     if lateral == "sway":
         from lfdkit.datasets.mocap import lateral_sway
 
@@ -720,7 +727,85 @@ def _with_legs(angles: np.ndarray, ankles: np.ndarray, spec: HumanoidSpec) -> np
     return level_ankles(out)
 
 
-def _lipm_retarget(angles: np.ndarray, w_r: float, period_s: float, zmp_gain: float, ds_height: float, spec: HumanoidSpec, n_iter: int = 4) -> np.ndarray:
+def _circular_runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """Runs ``[a, b)`` of True in a periodic mask (T,); ``b`` may exceed T (the run wraps)."""
+    T = mask.size
+    if mask.all():
+        return [(0, T)]
+    start = int(np.flatnonzero(~mask)[0])  # begin scanning at a False frame
+    runs, t = [], 0
+    while t < T:
+        i = (start + t) % T
+        if mask[i]:
+            a = start + t
+            while t < T and mask[(start + t) % T]:
+                t += 1
+            runs.append((a % T, a % T + (start + t - a)))
+        else:
+            t += 1
+    return runs
+
+
+def _clean_swing(clearance: np.ndarray, max_gap: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    """One swing per cycle: the longest run of ``clearance > 0`` (gaps <= ``max_gap`` frames bridged).
+
+    Returns the swing mask (T,) and a smooth height profile ``h_max sin(pi f)`` over it
+    (``f`` the fraction of the swing, ``h_max`` the run's largest clearance).
+    """
+    T = clearance.size
+    mask = clearance > 0.0
+    for a, b in _circular_runs(~mask):  # bridge short dips
+        if b - a <= max_gap and not (~mask).all():
+            mask[np.arange(a, b) % T] = True
+    runs = _circular_runs(mask)
+    height = np.zeros(T)
+    swing = np.zeros(T, dtype=bool)
+    if not runs or mask.all():
+        return swing, height
+    a, b = max(runs, key=lambda r: r[1] - r[0])
+    idx = np.arange(a, b) % T
+    f = (np.arange(b - a) + 1.0) / (b - a + 1.0)
+    swing[idx] = True
+    height[idx] = float(np.max(clearance[idx])) * np.sin(np.pi * f)
+    return swing, height
+
+
+def _clean_footholds(foot_w: np.ndarray, swing: np.ndarray, stride: float) -> np.ndarray:
+    """World x of a foot (T,) that stays put in stance and moves smoothly in swing.
+
+    ``foot_w`` is the raw world position over one cycle (unrolled: frame ``t + T``
+    is frame ``t`` one ``stride`` further).  The foothold of the stance before the
+    swing ``[a, b)`` is the median of the raw positions over that stance; the next
+    foothold is one stride further, reached by ``(1 - cos(pi f)) / 2`` with ``f``
+    the fraction of the swing.
+    """
+    T = foot_w.size
+    runs = _circular_runs(swing)
+    if not runs:
+        return foot_w.copy()
+    a, b = runs[0]
+    stance = np.arange(b - T, a)
+    p0 = float(np.median(foot_w[stance % T] + stride * np.floor_divide(stance, T)))
+
+    def smooth(u):
+        return 0.5 * (1.0 - np.cos(np.pi * (u - a + 1.0) / (b - a + 1.0)))
+
+    out = np.empty(T)
+    for t in range(T):
+        if a <= t < b:
+            out[t] = p0 + stride * smooth(t)
+        elif a <= t + T < b:
+            out[t] = p0 - stride + stride * smooth(t + T)
+        elif t >= b:
+            out[t] = p0 + stride
+        else:
+            out[t] = p0
+    return out
+
+
+def _lipm_retarget(
+    angles: np.ndarray, w_r: float, period_s: float, zmp_gain: float, ds_height: float, spec: HumanoidSpec, n_iter: int = 4, knee_bend: float | None = None, footsteps: bool = False, turn: float = 0.0
+) -> np.ndarray:
     """Legs of the ``lateral="lipm"`` retargeting (see :func:`retarget_deepmimic`), shape (T, J)."""
     import mujoco
 
@@ -728,6 +813,19 @@ def _lipm_retarget(angles: np.ndarray, w_r: float, period_s: float, zmp_gain: fl
     z = ank[:, :, 2]
     low = z.min(axis=1, keepdims=True)
     clearance = np.maximum(z - low - ds_height, 0.0)
+    if footsteps:  # one clean swing per foot and cycle, with a smooth height profile
+        clean = [_clean_swing(clearance[:, k]) for k in range(2)]
+        clearance = np.column_stack([c[1] for c in clean])
+        # foot yaw in the world: fixed in stance, smooth in swing; the hip yaw is its difference from the heading
+        T0 = len(angles)
+        trend = turn * np.arange(T0) / T0
+        angles = np.array(angles, copy=True)
+        for k, side in enumerate(_SIDES):
+            col = JOINT_NAMES.index(f"{side}_hip_yaw")
+            foot_yaw = _clean_footholds(trend + angles[:, col], clean[k][0], turn)
+            angles[:, col] = foot_yaw - trend
+    if knee_bend is not None:  # a constant pelvis height: the stance ankle this far below the hip
+        low = np.full_like(low, spec.hip_offset[1] - _stance_leg_height(float(knee_bend), spec))
     ank[:, :, 2] = low + clearance
     # ZMP reference: +w_r on the left sole, -w_r on the right, linear across double support
     swing = clearance > 0.0
@@ -754,6 +852,8 @@ def _lipm_retarget(angles: np.ndarray, w_r: float, period_s: float, zmp_gain: fl
     v_t = stride * np.arange(T) / T
     X = X[:T]
     foot_w = X[:, None] + sole_x
+    if footsteps:  # feet fixed on the floor in stance (no skating), smooth in swing
+        foot_w = np.column_stack([_clean_footholds(foot_w[:, k], swing[:, k], stride) for k in range(2)])
     p_x = np.full(T, np.nan)
     ss_left, ss_right = swing[:, 1] & ~swing[:, 0], swing[:, 0] & ~swing[:, 1]
     p_x[ss_left], p_x[ss_right] = foot_w[ss_left, 0], foot_w[ss_right, 1]
@@ -768,12 +868,11 @@ def _lipm_retarget(angles: np.ndarray, w_r: float, period_s: float, zmp_gain: fl
     data = mujoco.MjData(model)
     qadr = np.array([model.jnt_qposadr[model.joint(n).id] for n in JOINT_NAMES])
     torso = model.body("torso").id
-    ank_x0 = ank[:, :, 0].copy()
     y_p, x_p = y_com.copy(), x_com.copy()
     for _ in range(n_iter + 1):
         ank[:, 0, 1] = w_r - y_p
         ank[:, 1, 1] = -w_r - y_p
-        ank[:, :, 0] = ank_x0 - (x_p - X)[:, None]
+        ank[:, :, 0] = foot_w - _SOLE_FORWARD - x_p[:, None]
         out = _with_legs(angles, ank, spec)
         rel = np.empty((T, 2))
         for t, q in enumerate(out):
@@ -791,6 +890,12 @@ def _lipm_retarget(angles: np.ndarray, w_r: float, period_s: float, zmp_gain: fl
         y_p = y_com - rel[:, 1]
         x_p = x_com - rel[:, 0]
     return out
+
+
+def _stance_leg_height(knee_bend: float, spec: HumanoidSpec) -> float:
+    """Hip-to-ankle distance (m) of a leg whose knee is bent by ``knee_bend`` (rad)."""
+    l1, l2 = spec.thigh_length, spec.shin_length
+    return float(np.sqrt(l1**2 + l2**2 + 2.0 * l1 * l2 * np.cos(knee_bend)))
 
 
 def _com_height(spec: HumanoidSpec) -> float:

@@ -88,8 +88,14 @@ def sample_search_space(
     space: SearchSpace,
     rng: Any = None,
     scale: float = 1.0,
+    clock=None,
 ) -> np.ndarray:
     """Uniform samples of S around ``phi_prev``.
+
+    With a ``clock`` (:class:`~lfdkit.subspace.clock.PhaseClock`) the phase
+    steps are drawn on the clock phase, ``phi_s = c(c^{-1}(phi_{t-1}) + step)``,
+    so ``min_phase_step`` and ``eps_phi`` are relative to the clip's own phase
+    speed at that phase (``dphi = c'(theta) dtheta``).
 
     Parameters
     ----------
@@ -101,6 +107,7 @@ def sample_search_space(
     rng : int or Generator, optional
     scale : float, default 1.0
         Multiplies ``g`` (motion scaling).
+    clock : PhaseClock, optional
 
     Returns
     -------
@@ -112,7 +119,10 @@ def sample_search_space(
     lo = space.min_phase_step
     # (lo, eps] : uniform on the half-open interval, via 1 - U with U in [0, 1)
     steps = lo + (space.eps_phi - lo) * (1.0 - rng.random(n))
-    phi = phi_prev + steps
+    if clock is None or clock.is_identity:
+        phi = phi_prev + steps
+    else:
+        phi = clock.phase(clock.clock(np.array([float(phi_prev)]))[0] + steps)
     curve = scale * np.asarray(g(phi), dtype=np.float64)
     if curve.ndim != 2 or curve.shape[0] != n:
         raise ValueError(f"g must return shape ({n}, d - 1), got {curve.shape}")

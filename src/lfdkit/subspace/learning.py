@@ -30,6 +30,7 @@ import numpy as np
 from lfdkit.core.validation import check_positive, check_rng
 
 from .action_selection import SearchSpace, sample_search_space, select_action
+from .clock import PhaseClock, fit_phase_clock
 from .cylindrical import CylindricalEmbedding
 from .eigenposes import Eigenposes
 from .narx import ExtrapolationWarning, NARXPredictor
@@ -57,11 +58,17 @@ class GaitModel:
         ``g`` at full (human) scale.
     period_s : float
         Nominal duration of one gait cycle (one turn of phi).
+    clock : PhaseClock, optional
+        Maps the uniformly advancing clock phase to the gait phase,
+        ``phi = c(theta)`` (:mod:`.clock`), so that uniform clock steps
+        reproduce the training clip's timing; None = phi itself advances
+        uniformly (the seed's nominal pattern).
     """
 
     eigenposes: Eigenposes
     embedding: CylindricalEmbedding
     period_s: float
+    clock: PhaseClock | None = None
 
     @property
     def phase_rate(self) -> float:
@@ -128,16 +135,28 @@ class EpisodeRecord:
 
 
 # --- controllers -------------------------------------------------------------------------
+def _next_phase(phi_prev: float, step: float, clock: PhaseClock | None) -> float:
+    """``phi_t = c(c^{-1}(phi_{t-1}) + step)`` (``phi_{t-1} + step`` without a clock)."""
+    if clock is None or clock.is_identity:
+        return float(phi_prev + step)
+    return float(clock.phase(clock.clock(np.array([phi_prev])) + step)[0])
+
+
 class NominalController:
-    """The unoptimised pattern: phi advances at the nominal rate, ``[r, h] = scale g(phi)``."""
+    """The unoptimised pattern: the clock advances at the nominal rate, ``[r, h] = scale g(phi)``.
+
+    With a ``clock`` (:class:`~lfdkit.subspace.clock.PhaseClock`) the clock phase
+    advances by ``phase_step`` per step and ``phi = c(theta)``; without one phi
+    itself advances by ``phase_step``.
+    """
 
     mode = "nominal"
 
-    def __init__(self, g: Callable[[np.ndarray], np.ndarray], phase_step: float, phi0: float = 0.0):
-        self.g, self.phase_step, self.phi0 = g, phase_step, phi0
+    def __init__(self, g: Callable[[np.ndarray], np.ndarray], phase_step: float, phi0: float = 0.0, clock: PhaseClock | None = None):
+        self.g, self.phase_step, self.phi0, self.clock = g, phase_step, phi0, clock
 
     def act(self, t: int, s_t, s_prev, a_prev, ramp: float) -> np.ndarray:
-        phi = self.phi0 + t * self.phase_step if a_prev is None else a_prev[0] + self.phase_step
+        phi = self.phi0 if a_prev is None else _next_phase(a_prev[0], self.phase_step, self.clock)
         return np.concatenate([[phi], ramp * self.g(np.array([phi]))[0]])
 
 
@@ -149,21 +168,31 @@ class PredictiveController:
     predictions in place of the measurements (an open-loop action plan).
     """
 
-    def __init__(self, predictor: NARXPredictor, g, space: SearchSpace, phase_step: float, rng: Any = None, mode: str = "online", phi0: float = 0.0):
+    def __init__(
+        self,
+        predictor: NARXPredictor,
+        g,
+        space: SearchSpace,
+        phase_step: float,
+        rng: Any = None,
+        mode: str = "online",
+        phi0: float = 0.0,
+        clock: PhaseClock | None = None,
+    ):
         if mode not in ("online", "plan"):
             raise ValueError(f"mode must be 'online' or 'plan', got {mode!r}")
         self.predictor, self.g, self.space = predictor, g, space
-        self.phase_step, self.rng, self.mode, self.phi0 = phase_step, check_rng(rng), mode, phi0
+        self.phase_step, self.rng, self.mode, self.phi0, self.clock = phase_step, check_rng(rng), mode, phi0, clock
         self.n_extrapolated = 0
         self._pred: list[np.ndarray] = []
 
     def act(self, t: int, s_t, s_prev, a_prev, ramp: float) -> np.ndarray:
         if a_prev is None or t < 2:  # the predictor needs two past states
-            phi = self.phi0 + t * self.phase_step if a_prev is None else a_prev[0] + self.phase_step
+            phi = self.phi0 if a_prev is None else _next_phase(a_prev[0], self.phase_step, self.clock)
             return np.concatenate([[phi], ramp * self.g(np.array([phi]))[0]])
         if self.mode == "plan" and len(self._pred) >= 2:
             s_t, s_prev = self._pred[-1], self._pred[-2]
-        cands = sample_search_space(a_prev[0], self.g, self.space, self.rng, scale=ramp)
+        cands = sample_search_space(a_prev[0], self.g, self.space, self.rng, scale=ramp, clock=self.clock)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", ExtrapolationWarning)
             best, _, _, omega = select_action(lambda a: self.predictor.predict_step(s_t, s_prev, a, a_prev), cands, self.space.lambdas)
@@ -354,7 +383,7 @@ def learn_gait(
     scale = cfg.start_scale
     emb_ref, scale_ref = gait.embedding, 1.0  # g at scale s is (s / scale_ref) * emb_ref.g
     while True:
-        ep = run_episode(sim, gait, NominalController(_scaled_g(emb_ref, scale), step), scale, cfg.episode_s, cfg.ramp_s)
+        ep = run_episode(sim, gait, NominalController(_scaled_g(emb_ref, scale), step, clock=gait.clock), scale, cfg.episode_s, cfg.ramp_s)
         record(ep, "unoptimised pattern")
         if not ep.fell or scale - cfg.scale_step < cfg.min_scale - 1e-9 or len(result.episodes) >= cfg.max_episodes:
             break
@@ -373,7 +402,7 @@ def learn_gait(
             break
         predictor = NARXPredictor(n_kernels=cfg.n_kernels, rng=rng).fit_episodes(train)
         result.predictor = predictor
-        ctrl = PredictiveController(predictor, _scaled_g(emb_ref, target / scale_ref), space, step, rng, cfg.mode)
+        ctrl = PredictiveController(predictor, _scaled_g(emb_ref, target / scale_ref), space, step, rng, cfg.mode, clock=gait.clock)
         ep = run_episode(sim, gait, ctrl, target, cfg.episode_s, cfg.ramp_s)
         record(ep, f"optimised ({cfg.mode}), {ctrl.n_extrapolated} extrapolating steps")
         if not ep.fell:
@@ -404,12 +433,28 @@ def learn_gait(
     return result
 
 
-def build_gait(angles: np.ndarray, period_s: float, n_components: int = 3, n_harmonics: int = 4, reducer: str | Any = "pca") -> GaitModel:
-    """Steps 1-2: eigenposes and the cylindrical embedding of a joint-angle cycle (T, J)."""
+def build_gait(
+    angles: np.ndarray,
+    period_s: float,
+    n_components: int = 3,
+    n_harmonics: int = 4,
+    reducer: str | Any = "pca",
+    phase_clock: bool = False,
+) -> GaitModel:
+    """Steps 1-2: eigenposes and the cylindrical embedding of a joint-angle cycle (T, J).
+
+    With ``phase_clock`` the gait also gets the clip's phase clock
+    (:func:`~lfdkit.subspace.clock.fit_phase_clock` of the frames' phases), so
+    the nominal pattern keeps the clip's timing.  Off by default: with the
+    default ``lateral="sway"`` retargeting it measured no better (walk clip,
+    3 seeds: largest stable scale 0.35-0.475 with it, 0.40-0.45 without);
+    it helps the ``"lipm-steps"`` retargeting (see :mod:`lfdkit.bench.walk`).
+    """
     eig = Eigenposes(n_components=n_components, reducer=reducer).fit(angles)
     Y = eig.transform(angles)
     emb = CylindricalEmbedding(n_harmonics=n_harmonics).fit(Y)
-    return GaitModel(eig, emb, float(period_s))
+    clock = fit_phase_clock(emb.to_cylindrical(Y)[:, 0]) if phase_clock else None
+    return GaitModel(eig, emb, float(period_s), clock)
 
 
 __all__ += ["build_gait", "default_space"]

@@ -19,13 +19,23 @@ from typing import Any
 
 import numpy as np
 
+from .clock import PhaseClock
 from .cylindrical import CylindricalEmbedding
 from .eigenposes import Eigenposes
 from .learning import EpisodeRecord, GaitModel, LearningConfig, LearningResult, NominalController, build_gait, learn_gait, run_episode
 
-__all__ = ["WalkResult", "prepare_gait", "learn_walk", "load_walk", "play_walk", "ReplayController"]
+__all__ = ["RETARGET_PRESETS", "WalkResult", "prepare_gait", "learn_walk", "load_walk", "play_walk", "ReplayController"]
 
 FORMAT_VERSION = 1
+
+RETARGET_PRESETS: dict[str, tuple[dict, bool]] = {
+    # the default: the human's lateral sway on the robot's stance width, uniform phase
+    "sway": ({"lateral": "sway"}, False),
+    # inverted-pendulum CoM, clean footholds (no skating, one swing per foot), constant
+    # knee bend (exact double support), the pelvis yaw wobble folded into the hips, phase clock
+    "lipm-steps": ({"lateral": "lipm", "knee_bend": 0.5, "footsteps": True, "fold_pelvis_yaw": True}, True),
+}
+"""Named retargeting options for :func:`prepare_gait`: name -> (retarget_deepmimic kwargs, phase clock)."""
 
 
 @dataclass
@@ -64,11 +74,20 @@ def prepare_gait(
     n_harmonics: int = 4,
     reducer: str | Any = "pca",
     spec=None,
+    retarget: str = "sway",
+    phase_clock: bool | None = None,
 ):
     """Load, retarget and embed a clip: returns ``(GaitModel, RetargetedMotion)``.
 
-    ``period_s`` defaults to the clip's own cycle duration.
+    ``period_s`` defaults to the clip's own cycle duration.  ``retarget`` names a
+    preset of :func:`lfdkit.robots.humanoid.retarget_deepmimic` options
+    (:data:`RETARGET_PRESETS`); ``phase_clock`` (default: the preset's) gives the
+    gait the clip's phase clock (:func:`lfdkit.subspace.clock.fit_phase_clock`).
     """
+    if retarget not in RETARGET_PRESETS:
+        raise ValueError(f"retarget must be one of {sorted(RETARGET_PRESETS)}, got {retarget!r}")
+    kwargs, clock_default = RETARGET_PRESETS[retarget]
+    clock = clock_default if phase_clock is None else bool(phase_clock)
     import warnings
 
     from lfdkit.datasets.mocap import load_deepmimic_clip
@@ -77,9 +96,9 @@ def prepare_gait(
     mocap = load_deepmimic_clip(clip)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)  # unmapped joints are reported in the result
-        motion = retarget_deepmimic(mocap, spec)
+        motion = retarget_deepmimic(mocap, spec, **kwargs)
     period = float(period_s) if period_s is not None else motion.dt * len(motion.angles)
-    return build_gait(motion.angles, period, n_components, n_harmonics, reducer), motion
+    return build_gait(motion.angles, period, n_components, n_harmonics, reducer, phase_clock=clock), motion
 
 
 def learn_walk(
@@ -93,6 +112,7 @@ def learn_walk(
     spec=None,
     control_dt: float = 0.02,
     log=None,
+    retarget: str = "sway",
 ) -> WalkResult:
     """Learn a walk by imitation: retarget ``clip``, build the subspace and run :func:`learn_gait`."""
     import time
@@ -100,7 +120,7 @@ def learn_walk(
     from lfdkit.robots.humanoid import HumanoidSim
 
     t0 = time.perf_counter()
-    gait, motion = prepare_gait(clip, period_s, n_components, spec=spec)
+    gait, motion = prepare_gait(clip, period_s, n_components, spec=spec, retarget=retarget)
     sim = HumanoidSim(spec) if spec is not None else HumanoidSim(control_dt=control_dt)
     learning = learn_gait(sim, gait, config, rng=seed, progress=progress, log=log)
     result = WalkResult(clip, gait, learning, motion, time.perf_counter() - t0)
@@ -127,6 +147,7 @@ def save_walk(result: WalkResult, out: str | Path) -> Path:
         coef_optimised=opt.coef_,
         best_actions=np.zeros((0, g.embedding.n_dims_)) if best is None else best.actions,
         retargeted_angles=result.retarget.angles,
+        clock_coef=np.zeros(0) if g.clock is None else g.clock.coef,
     )
     eps = result.learning.episodes
     arrays = {}
@@ -163,7 +184,9 @@ def load_walk(folder: str | Path) -> tuple[GaitModel, CylindricalEmbedding, dict
     eig = Eigenposes.from_dict(meta["eigenposes"], arrays)
     emb = CylindricalEmbedding.from_dict(meta["embedding"], {"coef": arrays["coef"]})
     opt = emb.with_coefficients(arrays["coef_optimised"])
-    return GaitModel(eig, emb, float(meta["period_s"])), opt, meta, arrays
+    coef = arrays.get("clock_coef", np.zeros(0))
+    clock = PhaseClock(coef) if coef.size else None
+    return GaitModel(eig, emb, float(meta["period_s"]), clock), opt, meta, arrays
 
 
 class ReplayController:
@@ -199,5 +222,5 @@ def play_walk(folder: str | Path, scale: float | None = None, duration_s: float 
         s = float(meta["best_scale"])
     else:
         s = float(scale)
-        ctrl = NominalController(lambda phi: s * gait.embedding.g(phi), gait.phase_rate * sim.control_dt)
+        ctrl = NominalController(lambda phi: s * gait.embedding.g(phi), gait.phase_rate * sim.control_dt, clock=gait.clock)
     return run_episode(sim, gait, ctrl, s, duration_s, ramp_s=2.0 if scale is not None else 0.0, record_postures=record_postures)
