@@ -60,7 +60,8 @@ def _curved_demos(n_demos=6, seed=0):
 
 @pytest.fixture(scope="module")
 def cldmp():
-    return ClosedLoopDMP(n_hidden=8, K=25.0, cutoff_hz=None, max_iter=150, rng=0).fit(_curved_demos())
+    # the exact-reproduction properties (§5.6) are about the plain LM fit of the seed (no weight decay)
+    return ClosedLoopDMP(n_hidden=8, K=25.0, cutoff_hz=None, max_iter=150, weight_decay=0.0, rng=0).fit(_curved_demos())
 
 
 def test_start_from_a_demo_point_follows_the_demo_only_for_the_modified_dmp(cldmp):
@@ -98,13 +99,17 @@ def test_dead_zone_switches_the_forcing_off():
 def test_incremental_training_learns_new_demonstrations():
     old = _curved_demos(3, seed=0)
     new = DemoSet(tuple(d.replace(x=d.x * np.array([1.0, -1.0])) for d in _curved_demos(3, seed=5)), dt=0.01)
-    m = ClosedLoopDMP(n_hidden=8, K=25.0, cutoff_hz=None, max_iter=60, rng=0).fit(old)
+    m = ClosedLoopDMP(n_hidden=8, K=25.0, cutoff_hz=None, max_iter=60, weight_decay=0.0, rng=0).fit(old)
     before = m.training_error(new)
     n_loss = len(m.loss_history_)
     m.partial_fit(new, max_iter=60)
     assert m.training_error(new) < 0.5 * before
     assert len(m.loss_history_) > n_loss
     assert m.training_error(old) < 3 * 0.02 * len(old)  # the old demonstrations are not forgotten
+
+
+def test_default_weight_decay_is_the_benchmark_setting():
+    assert ClosedLoopDMP().weight_decay == 1e-2
 
 
 def test_save_load_round_trip(cldmp, tmp_path):

@@ -79,3 +79,58 @@ def test_evidence_rule_with_path_metric_tolerates_a_slower_demonstrator(recogniz
     assert res.errors[-1, i] < 0.5 * timed.errors[-1, i]
     with pytest.raises(ValueError, match="metric must be"):
         OnlineRecognizer(recognizer.library, recognizer.objects, metric="dtw")
+
+
+def test_causal_state_estimate_is_exact_on_quadratics_and_causal():
+    from lfdkit.recognition import causal_state_estimate
+
+    t = np.arange(30) * 0.01
+    x = np.c_[1.0 + 2.0 * t - 3.0 * t**2, 0.5 * t**2]
+    X, V = causal_state_estimate(x, 0.01, window=7, xdot0=[2.0, 0.0])
+    np.testing.assert_allclose(X, x, atol=1e-10)
+    # exact once three samples allow the quadratic fit (sample 1 has a two-point difference)
+    np.testing.assert_allclose(V[2:], np.c_[2.0 - 6.0 * t, t][2:], atol=1e-8)
+    np.testing.assert_allclose(V[1], (x[1] - x[0]) / 0.01, atol=1e-10)
+    later = x.copy()
+    later[20:] += 5.0  # a change in the future does not alter the past estimates
+    X2, V2 = causal_state_estimate(later, 0.01, window=7)
+    np.testing.assert_allclose(V2[:20], causal_state_estimate(x, 0.01, window=7)[1][:20])
+
+
+def test_continuation_distances_vanish_for_the_models_own_rollout(recognizer):
+    from lfdkit.recognition import continuation_distances
+
+    model = recognizer.library["up"]
+    traj = model.rollout(np.array([1.0, 0.05]), np.zeros(2), dt=0.01, n_steps=60)
+    x, v = traj.x[0], traj.xdot[0]
+    sq, cov = continuation_distances(model, np.zeros(2), x, x, v, 0.01, horizon=8)
+    assert np.all(sq < 1e-13)  # round-off of the expanded squared distance
+    np.testing.assert_array_equal(cov[1:9], np.arange(1, 9))
+    assert np.all(cov[9:] == 8) and cov[0] == 0
+    other = continuation_distances(recognizer.library["down"], np.zeros(2), x, x, v, 0.01, horizon=8)[0]
+    assert other[-20:].mean() > 1e-8
+
+
+@pytest.mark.parametrize("name,side", [("up", 1.0), ("down", -1.0), ("straight", 0.0)])
+def test_predictive_rule_recognizes_early_with_a_posterior(recognizer, name, side):
+    train = {a: _action_demos(s) for a, s in (("up", 1.0), ("down", -1.0), ("straight", 0.0))}
+    rec = OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8, confidence=0.99).calibrate(train)
+    assert 0.0 < rec.sigma_ < 0.01
+    obs = _action_demos(side, n=1, seed=11, noise=0.002)[0]
+    res = rec.recognize(obs.x, dt=0.01)
+    assert (res.action, res.object) == (name, "origin")
+    assert res.decided and res.fraction_observed < 0.5 and res.confidence >= 0.99
+    np.testing.assert_allclose(res.posterior.sum(axis=1), 1.0)
+    assert res.posterior[-1, res.pairs.index((name, "origin"))] > 0.99
+
+
+def test_predictive_rule_needs_a_scale(recognizer):
+    rec = OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8)
+    with pytest.raises(ValueError, match="needs the error scale"):
+        rec.recognize(_action_demos(1.0, n=1)[0].x, dt=0.01)
+    with pytest.raises(ValueError, match="confidence must be in"):
+        OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8, confidence=1.0)
+    with pytest.raises(ValueError, match="window must be an integer >= 2"):
+        OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8, window=1)
+    with pytest.raises(ValueError, match="calibrate needs the predictive rule"):
+        OnlineRecognizer(recognizer.library, recognizer.objects).calibrate({"up": _action_demos(1.0)})

@@ -22,6 +22,12 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="distance to the nearest imagined point (path, default) or the same-time point (time)")
     p.add_argument("--evidence", type=float, default=0.3,
                    help="accumulated-evidence threshold (unit-free, default 0.3); 0 uses the --margin rule")
+    p.add_argument("--predictive", type=int, default=0, metavar="H",
+                   help="predictive rule: continuations of H samples from the current state (needs --sigma); 0 = off")
+    p.add_argument("--sigma", type=float, default=None,
+                   help="predictive rule: error scale per coordinate (data units; OnlineRecognizer.calibrate gives it)")
+    p.add_argument("--temperature", type=float, default=10.0, help="predictive rule: log-likelihood temperature")
+    p.add_argument("--confidence", type=float, default=0.999, help="predictive rule: posterior at which to decide")
     p.set_defaults(func=cmd_recognize)
     return p
 
@@ -48,8 +54,12 @@ def cmd_recognize(args: argparse.Namespace) -> int:
             raise ValueError(f"--object must look like NAME=X,Y[,Z], got {item!r}") from None
     if not objects:
         objects = {"origin": np.zeros(demos.n_dims)}
+    if args.predictive > 0 and args.sigma is None:
+        raise ValueError("--predictive needs --sigma (the error scale of the continuations, data units)")
     rec = OnlineRecognizer(library, objects, threshold=args.threshold, margin=args.margin, metric=args.metric,
-                           evidence=args.evidence if args.evidence > 0 else None)
+                           evidence=args.evidence if args.evidence > 0 else None,
+                           predictive=args.predictive if args.predictive > 0 else None, sigma=args.sigma,
+                           temperature=args.temperature, confidence=args.confidence)
     for i, d in enumerate(demos):
         r = rec.recognize(d.x, dt=float(demos.dt), xdot0=None if d.xdot is None else d.xdot[0])
         state = f"decided at {100 * r.fraction_observed:.0f}% observed" if r.decided else "undecided (best at the end)"

@@ -102,10 +102,12 @@ class ClosedLoopDMP:
         Levenberg-Marquardt iterations.
     subsample : int, default 1
         Use every n-th sample for training (speed).
-    weight_decay : float, default 0.0
+    weight_decay : float, default 1e-2
         Weight decay ``lambda`` per target value: LM minimises
         ``1/2 sum r^2 + 1/2 lambda m |W|^2`` (m target values, standardised units), which keeps
         the tanh units out of saturation and the forcing term smooth (cf. Matlab's ``trainbr``).
+        The default 1e-2 is the setting of the seed 003 benchmarks (0 diverged rollouts);
+        0 is plain LM as in the seed (§5.3), whose rollouts can diverge far from the data.
     validation_fraction : float, default 0.0
         Fraction of the demonstrations held out for early stopping (LM keeps the weights with
         the lowest validation loss, stops after 6 steps without improvement; ``trainlm``'s
@@ -143,7 +145,7 @@ class ClosedLoopDMP:
         cutoff_hz: float | None = 10.0,
         max_iter: int = 100,
         subsample: int = 1,
-        weight_decay: float = 0.0,
+        weight_decay: float = 1e-2,
         validation_fraction: float = 0.0,
         input_noise: float = 0.0,
         noise_copies: int = 1,

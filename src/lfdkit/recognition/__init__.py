@@ -3,9 +3,12 @@
 * :class:`OnlineRecognizer` -- rolls every (action, object) pair out "in the mind" from the
   first observed state and decides, sample by sample, when one pair's path error is lowest
   by a margin and below a threshold;
+  with ``predictive=H``, continuations of H samples are imagined from the *current* observed
+  state at every sample and scored by a running Gaussian log-likelihood (posterior over pairs);
+* :func:`causal_state_estimate`, :func:`continuation_distances` -- the pieces of that rule;
 * :class:`RecognitionResult` -- the decision, when it was made and with what confidence.
 """
 
-from .online import OnlineRecognizer, RecognitionResult, path_distances
+from .online import OnlineRecognizer, RecognitionResult, causal_state_estimate, continuation_distances, path_distances
 
-__all__ = ["OnlineRecognizer", "RecognitionResult", "path_distances"]
+__all__ = ["OnlineRecognizer", "RecognitionResult", "path_distances", "causal_state_estimate", "continuation_distances"]

@@ -28,6 +28,24 @@ Two refinements (options, measured in ``lfdkit bench recognition``):
   sequential probability-ratio test for Gaussian path deviations).  Early samples, where all
   imagined paths still coincide, add almost no evidence, so easy motions are decided early
   and ambiguous ones wait.
+
+The predictive rule (``predictive=H``, the default of ``lfdkit bench recognition``)
+follows the seed more literally: "he compares the observed trajectory with the ones
+generated *as the action unfolds*".  At every new sample s (every ``launch_every``-th)
+the current state is estimated causally (:func:`causal_state_estimate`: position and
+velocity of a local quadratic fit to the last ``window`` samples) and every pair is rolled
+out "in the mind" from that state for H samples; each later observation i in
+(s, s + H] is compared with the nearest point of that continuation.  The closed-loop DMP
+needs no phase, so the continuation only depends on the observed state.  The squared
+distances, averaged over the continuations that cover sample i, form a Gaussian
+log-likelihood ``-d^2 / (2 sigma^2)`` per pair (``sigma`` from the training residuals,
+:meth:`OnlineRecognizer.calibrate`), summed over the observed samples and divided by a
+``temperature`` (successive errors are correlated and the observed demonstrator is not
+the trained one).  The posterior over pairs (flat prior) is updated at every sample and
+the best pair is accepted once its posterior reaches ``confidence``.  Re-launching from
+the current state stops the error of one long imagined path from accumulating (the model
+is only asked to predict the next H samples), and the goal enters every prediction through
+``g - x``, which separates the same action towards different objects.
 """
 
 from __future__ import annotations
@@ -40,7 +58,7 @@ import numpy as np
 
 from lfdkit.core.validation import check_array, check_positive
 
-__all__ = ["RecognitionResult", "OnlineRecognizer", "path_distances"]
+__all__ = ["RecognitionResult", "OnlineRecognizer", "path_distances", "causal_state_estimate", "continuation_distances"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -56,6 +74,8 @@ class RecognitionResult:
     confidence : ``1 - e_best / e_second`` at the decision.
     pairs : list of (action, object) in the order of the columns of ``errors``.
     errors : (n_samples, n_pairs) running mean path error of every pair.
+    posterior : (n_samples, n_pairs) posterior probability of every pair after each sample
+        (predictive rule only, else None).
     """
 
     action: str
@@ -66,6 +86,7 @@ class RecognitionResult:
     confidence: float
     pairs: list
     errors: np.ndarray
+    posterior: np.ndarray | None = None
 
 
 class OnlineRecognizer:
@@ -94,6 +115,20 @@ class OnlineRecognizer:
         Express ``threshold`` in units of the scale ``L`` (see the module docstring).
     horizon : float, default 1.5
         The imagined paths are ``horizon`` times as long as the observation (at least).
+    predictive : int, optional
+        Use the predictive rule (module docstring): continuations of this many samples
+        launched from the current observed state.  Needs ``sigma`` or :meth:`calibrate`.
+    launch_every : int, default 1
+        Launch a continuation at every n-th sample (predictive rule).
+    sigma : float, optional
+        Standard deviation per coordinate of the continuation errors (data units);
+        :meth:`calibrate` sets ``sigma_`` from training demonstrations.
+    temperature : float, default 10.0
+        Divides the log-likelihoods (predictive rule).
+    confidence : float, default 0.999
+        Posterior probability at which the predictive rule decides.
+    window : int, default 7
+        Samples of the causal state estimate (:func:`causal_state_estimate`).
     """
 
     def __init__(
@@ -107,6 +142,12 @@ class OnlineRecognizer:
         evidence: float | None = None,
         relative: bool = False,
         horizon: float = 1.5,
+        predictive: int | None = None,
+        launch_every: int = 1,
+        sigma: float | None = None,
+        temperature: float = 10.0,
+        confidence: float = 0.999,
+        window: int = 7,
     ) -> None:
         if not library:
             raise ValueError("library must hold at least one action model, got none")
@@ -127,6 +168,17 @@ class OnlineRecognizer:
         self.horizon = check_positive(horizon, "horizon")
         if self.horizon < 1.0:
             raise ValueError(f"horizon must be >= 1, got {horizon!r}")
+        for name, val, lo in (("predictive", predictive, 1), ("launch_every", launch_every, 1), ("window", window, 2)):
+            if val is not None and (int(val) != val or val < lo):
+                raise ValueError(f"{name} must be an integer >= {lo}, got {val!r}")
+        self.predictive = None if predictive is None else int(predictive)
+        self.launch_every = int(launch_every)
+        self.window = int(window)
+        self.sigma = None if sigma is None else check_positive(sigma, "sigma")
+        self.temperature = check_positive(temperature, "temperature")
+        if not 0.0 < float(confidence) < 1.0:
+            raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
+        self.confidence = float(confidence)
 
     def _pairs(self, actions: Iterable[str] | None) -> list[tuple[str, str]]:
         names = list(self.library) if actions is None else list(actions)
@@ -152,6 +204,46 @@ class OnlineRecognizer:
             paths.append(res.x[0])
         return pairs, np.stack(paths)
 
+    def calibrate(self, training: Mapping[str, Any], goals: Mapping[str, Any] | None = None, max_demos: int = 30) -> OnlineRecognizer:
+        """Set ``sigma_`` from the continuation errors of each action's model on its own training data.
+
+        Parameters
+        ----------
+        training : mapping action name -> DemoSet
+            Demonstrations of (a subset of) the actions in the library.
+        goals : mapping action name -> (n_demos, D) array, optional
+            Goal of every demonstration (default: each one's last position).
+        max_demos : int, default 30
+            Use at most this many (evenly spaced) demonstrations per action.
+
+        Returns
+        -------
+        self, with ``sigma_`` = RMS per coordinate of the distances of
+        :func:`continuation_distances` over every action (one pooled value, so that
+        no action is favoured by a smaller noise model).
+        """
+        if self.predictive is None:
+            raise ValueError("calibrate needs the predictive rule: construct the recognizer with predictive=H")
+        total, count = 0.0, 0.0
+        for action, demos in training.items():
+            if action not in self.library:
+                raise ValueError(f"unknown action name {action!r}; the library has {sorted(self.library)}")
+            model = self.library[action]
+            idx = np.unique(np.linspace(0, len(demos) - 1, min(int(max_demos), len(demos))).astype(int))
+            for i in idx:
+                demo = demos[int(i)]
+                g = demo.x[-1] if goals is None else np.asarray(goals[action], dtype=float)[int(i)]
+                X, V = causal_state_estimate(demo.x, float(demos.dt), self.window,
+                                             xdot0=None if demo.xdot is None else demo.xdot[0])
+                sq, cov = continuation_distances(model, g, demo.x, X, V, float(demos.dt), self.predictive, self.launch_every)
+                total += float(sq.sum())
+                count += float(cov.sum())
+        if count == 0:
+            raise ValueError("calibrate got no training samples: pass DemoSets with at least 2 samples per demo")
+        d = next(iter(training.values())).n_dims
+        self.sigma_ = float(np.sqrt(total / count / d))
+        return self
+
     def recognize(self, observed: Any, dt: float, xdot0: Any = None, actions: Iterable[str] | None = None) -> RecognitionResult:
         """Recognise an observed motion, deciding as early as the rule allows.
 
@@ -171,6 +263,8 @@ class OnlineRecognizer:
         d = getattr(first, "n_dims_", None)
         obs = check_array(observed, "observed", shape=(None, d), min_rows=2)
         n = obs.shape[0]
+        if self.predictive is not None:
+            return self._recognize_predictive(obs, dt, xdot0, actions)
         n_img = max(n - 1, int(np.ceil(self.horizon * (n - 1))))
         pairs, paths = self.imagine(obs[0], xdot0, dt, n_img, actions)
         dist = path_distances(obs, paths, self.metric)  # (N, n_pairs)
@@ -199,11 +293,38 @@ class OnlineRecognizer:
         best, second, conf = _best_two(errors[-1])
         return self._result(pairs, best, False, n - 1, n, conf, errors)
 
+    def _recognize_predictive(self, obs: np.ndarray, dt: float, xdot0: Any, actions) -> RecognitionResult:
+        sigma = self.sigma if self.sigma is not None else getattr(self, "sigma_", None)
+        if sigma is None:
+            raise ValueError("the predictive rule needs the error scale: pass sigma=... or call calibrate(training) first")
+        n, d = obs.shape
+        pairs = self._pairs(actions)
+        X, V = causal_state_estimate(obs, dt, self.window, xdot0=xdot0)
+        sq = np.zeros((n, len(pairs)))
+        cov = np.ones(n)
+        for j, (action, obj) in enumerate(pairs):
+            model = self.library[action]
+            pos = self.objects[obj]
+            goal = model.goal_for(pos) if hasattr(model, "goal_for") else pos
+            sq[:, j], cov = continuation_distances(model, goal, obs, X, V, dt, self.predictive, self.launch_every)
+        per_sample = sq / np.maximum(cov, 1.0)[:, None]  # mean squared distance of the continuations covering i
+        errors = np.cumsum(np.sqrt(per_sample), axis=0) / np.arange(1, n + 1)[:, None]
+        loglik = -0.5 * np.cumsum(per_sample, axis=0) / (sigma * sigma * self.temperature)
+        post = np.exp(loglik - loglik.max(axis=1, keepdims=True))
+        post /= post.sum(axis=1, keepdims=True)
+        thr = self.threshold * sigma if self.relative else self.threshold
+        for k in range(self.min_steps - 1, n):
+            best = int(np.argmax(post[k]))
+            if post[k, best] >= self.confidence and errors[k, best] < thr:
+                return self._result(pairs, best, True, k, n, post[k, best], errors, post)
+        best = int(np.argmax(post[-1]))
+        return self._result(pairs, best, False, n - 1, n, post[-1, best], errors, post)
+
     @staticmethod
-    def _result(pairs, best, decided, k, n, conf, errors) -> RecognitionResult:
+    def _result(pairs, best, decided, k, n, conf, errors, posterior=None) -> RecognitionResult:
         a, o = pairs[best]
         return RecognitionResult(action=a, object=o, decided=decided, step=int(k), fraction_observed=(k + 1) / n,
-                                 confidence=float(conf), pairs=list(pairs), errors=errors)
+                                 confidence=float(conf), pairs=list(pairs), errors=errors, posterior=posterior)
 
 
 def path_distances(observed: np.ndarray, paths: np.ndarray, metric: str = "time") -> np.ndarray:
@@ -237,3 +358,77 @@ def _best_two(e: np.ndarray) -> tuple[int, int, float]:
     second = int(order[1])
     conf = 1.0 - e[best] / e[second] if e[second] > 0 else 0.0
     return best, second, float(conf)
+
+
+def causal_state_estimate(observed: np.ndarray, dt: float, window: int = 7, degree: int = 2,
+                          xdot0: Any = None) -> tuple[np.ndarray, np.ndarray]:
+    """Position and velocity at every sample from the samples seen so far (no look-ahead).
+
+    A polynomial of ``degree`` is fitted by least squares to the last ``window`` samples
+    (fewer at the start) and evaluated with its derivative at the newest one (the end-point
+    Savitzky-Golay filter); it averages out measurement noise that a finite difference
+    would amplify by ``1/dt``.
+
+    Parameters
+    ----------
+    observed : (N, D); dt : float; window : int >= 2; degree : int >= 1.
+    xdot0 : (D,), optional
+        Velocity at the first sample (default 0: a motion observed from rest).
+
+    Returns
+    -------
+    X, V : ndarray (N, D) each.
+    """
+    n = observed.shape[0]
+    X = np.array(observed, dtype=float)
+    V = np.zeros_like(X)
+    if xdot0 is not None:
+        V[0] = np.asarray(xdot0, dtype=float).reshape(-1)
+    coeffs = {}
+    for k in range(1, n):
+        w = min(int(window), k + 1)
+        if w not in coeffs:
+            tt = np.arange(-w + 1, 1, dtype=float)
+            pinv = np.linalg.pinv(np.vander(tt, min(int(degree), w - 1) + 1, increasing=True))
+            coeffs[w] = (pinv[0], pinv[1] / dt)
+        cp, cv = coeffs[w]
+        if w == int(window):  # the rest has the full window: one vectorised pass
+            win = np.lib.stride_tricks.sliding_window_view(observed[k - w + 1:], w, axis=0)  # (n-k, D, w)
+            X[k:] = win @ cp
+            V[k:] = win @ cv
+            break
+        seg = observed[k - w + 1 : k + 1]
+        X[k], V[k] = cp @ seg, cv @ seg
+    return X, V
+
+
+def continuation_distances(model: Any, goal: np.ndarray, observed: np.ndarray, X: np.ndarray, V: np.ndarray,
+                           dt: float, horizon: int, launch_every: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """Squared distances of the observations to continuations imagined from the observed states.
+
+    From every ``launch_every``-th sample s the model is rolled out from the estimated state
+    ``(X[s], V[s])`` (the first observed point itself at s = 0) towards ``goal`` for
+    ``1.5 horizon`` samples; observation i in (s, s + horizon] is compared with the
+    nearest point of that continuation (integration steps no longer than the model's
+    training period, ``model.dt_``).
+
+    Returns
+    -------
+    sq : (N,) sum over the continuations covering sample i of the squared distance;
+    cov : (N,) how many continuations cover sample i.
+    """
+    n = observed.shape[0]
+    S = np.arange(0, n - 1, int(launch_every))
+    x0, v0 = X[S].copy(), V[S].copy()
+    x0[0] = observed[0]
+    sub = max(1, int(np.ceil(dt / float(getattr(model, "dt_", dt)) - 1e-9)))
+    n_img = int(np.ceil(1.5 * horizon))
+    paths = model.rollout(x0=x0, goal=np.broadcast_to(goal, x0.shape), xdot0=v0, dt=dt / sub, n_steps=n_img * sub).x[:, ::sub]
+    sq, cov = np.zeros(n), np.zeros(n)
+    for li, s in enumerate(S):
+        hi = min(n, s + int(horizon) + 1)
+        seg = observed[s + 1 : hi]
+        d2 = (np.sum(seg**2, axis=1)[:, None] + np.sum(paths[li] ** 2, axis=1)[None, :] - 2.0 * seg @ paths[li].T)
+        sq[s + 1 : hi] += np.maximum(d2.min(axis=1), 0.0)
+        cov[s + 1 : hi] += 1.0
+    return sq, cov
