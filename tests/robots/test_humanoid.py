@@ -233,3 +233,31 @@ def test_lipm_steps_retarget_has_exact_double_support():
     knees = mo.angles[:, [JOINT_NAMES.index("left_knee"), JOINT_NAMES.index("right_knee")]]
     # bent in stance; the longest strides still straighten the trailing / landing leg (knee stop) in ~1/3 of frames
     assert np.mean(np.all(knees > 0.05, axis=1)) > 0.6 and np.median(knees) > 0.3
+
+
+def test_constant_hip_yaw_and_smoothing_options():
+    import warnings
+
+    from lfdkit.datasets.mocap import load_deepmimic_clip
+    from lfdkit.robots.humanoid import JOINT_NAMES, retarget_deepmimic
+
+    clip = load_deepmimic_clip("walk")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        base = retarget_deepmimic(clip)
+        m = retarget_deepmimic(clip, hip_yaw="constant", smooth_harmonics=3)
+    for side in ("left", "right"):
+        col = JOINT_NAMES.index(f"{side}_hip_yaw")
+        assert np.ptp(base.angles[:, col]) > 1e-3  # the clip's yaw does vary
+        assert np.ptp(m.angles[:, col]) < 1e-9
+    # nothing above the third harmonic survives in the joints the ranges did not clip
+    sim = HumanoidSim()
+    inside = np.all((m.angles > sim.joint_lower + 1e-9) & (m.angles < sim.joint_upper - 1e-9), axis=0)
+    assert inside.sum() >= 15
+    F = np.fft.rfft(m.angles[:, inside], axis=0)
+    assert np.max(np.abs(F[4:])) < 1e-9 * len(m.angles)
+    assert np.max(np.abs(F[1:4])) > 1e-2
+    with pytest.raises(ValueError, match="hip_yaw"):
+        retarget_deepmimic(clip, hip_yaw="zero", warn=False)
+    with pytest.raises(ValueError, match="smooth_harmonics"):
+        retarget_deepmimic(clip, smooth_harmonics=0, warn=False)

@@ -467,6 +467,8 @@ def retarget_deepmimic(
     knee_bend: float | None = None,
     footsteps: bool = False,
     fold_pelvis_yaw: bool = False,
+    hip_yaw: str = "clip",
+    smooth_harmonics: int | None = None,
 ) -> RetargetedMotion:
     """Map a DeepMimic clip (y-up) onto the robot's hinge joints.
 
@@ -528,6 +530,16 @@ def retarget_deepmimic(
         on the floor (the human's heel-off / toe-off, which a flat sole turns into
         a hovering foot, becomes double support); higher swing heights are
         lowered by the same amount.
+
+    hip_yaw : {"clip", "constant"}, default "clip"
+        ``"constant"`` holds each hip yaw at its cycle mean before the legs are
+        solved (the swing leg's and pelvis's yaw wobble spins a small robot about
+        the vertical; note that it also drops a turning clip's turn).
+    smooth_harmonics : int, optional
+        For a looping clip, keep only the first ``smooth_harmonics`` Fourier
+        harmonics of every joint angle (after levelling, before clipping): the
+        footstep cleaning leaves frame-to-frame jumps of up to 30 degrees that
+        torque-limited servos cannot follow.
 
     Notes
     -----
@@ -601,6 +613,14 @@ def retarget_deepmimic(
             used.add(cname)
     if lateral not in ("sway", "clip", "lipm"):
         raise ValueError(f"lateral must be 'sway', 'clip' or 'lipm', got {lateral!r}")
+    if hip_yaw not in ("clip", "constant"):
+        raise ValueError(f"hip_yaw must be 'clip' or 'constant', got {hip_yaw!r}")
+    if smooth_harmonics is not None and int(smooth_harmonics) < 1:
+        raise ValueError(f"smooth_harmonics must be a positive integer or None, got {smooth_harmonics!r}")
+    if hip_yaw == "constant":
+        for side in _SIDES:
+            col = index[f"{side}_hip_yaw"]
+            angles[:, col] = angles[:, col].mean()
     if lateral == "lipm":
         w_r = float(stance_half_width) if stance_half_width is not None else spec.hip_offset[0] + 0.006
         angles = _lipm_retarget(angles, w_r, clip.frame_dt * T, float(zmp_gain), float(double_support_mm) * 1e-3, spec, knee_bend=knee_bend, footsteps=footsteps, turn=turn)
@@ -626,6 +646,10 @@ def retarget_deepmimic(
             dev = np.rad2deg(np.sqrt(np.mean((leveled[:, cols] - angles[:, cols]) ** 2)))
             residual[f"{side}_ankle_vs_level"] = float(dev)
         angles = leveled
+    if smooth_harmonics is not None and clip.loop and T > 2 * int(smooth_harmonics) + 2:
+        F = np.fft.rfft(angles, axis=0)
+        F[int(smooth_harmonics) + 1 :] = 0.0
+        angles = np.fft.irfft(F, n=T, axis=0)
     unmapped = tuple(n for n in clip.joints if n not in used)
     if unmapped and warn:
         warnings.warn(f"clip {clip.name!r}: the robot has no joints for {list(unmapped)}; they are ignored", stacklevel=2)
