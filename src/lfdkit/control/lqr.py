@@ -67,6 +67,7 @@ __all__ = [
     "check_weight_matrix",
     "precision_from_covariance",
     "position_cost",
+    "stiffness_matched_R",
     "LQRSolution",
     "finite_horizon_lqr",
     "TrackingLQRSolution",
@@ -159,6 +160,48 @@ def precision_from_covariance(cov: Any, max_condition: float = 1e8, name: str = 
         w = np.maximum(w, floor)
     Q = (v / w[..., None, :]) @ np.swapaxes(v, -1, -2)
     return 0.5 * (Q + np.swapaxes(Q, -1, -2))
+
+
+def stiffness_matched_R(Q: Any, stiffness: float = 100.0) -> np.ndarray:
+    """Unit-aware command weight: ``R = (q_max / k^2) I`` with ``q_max = max_n lambda_max(Q_n)``.
+
+    The rule used by the minimal intervention controller when ``R="auto"``
+    (documented here once).  With ``Q_n = Sigma_hat_n^-1`` in 1 / length^2 and
+    ``R`` fixed (e.g. ``R = I``), the LQR stiffness depends on the length unit:
+    the continuous-time infinite-horizon gain of the double integrator with
+    ``R = r I`` is ``K^P = (Q / r)^(1/2)`` (s^-2, see
+    :func:`double_integrator_care_gain`), so ``R = 1`` is stiff in metres
+    (``K^P = 316`` for a 3 mm spread) and ~1000 times too soft in millimetres.
+    Choosing ``r = q_max / k^2`` makes the LQR exactly as stiff as the
+    constant-gain baseline (``K^P = k I``, seed 002 §III: ``k = 100``) at the
+    tightest covariance of the flow tube and softer by
+    ``(q / q_max)^(1/2)`` elsewhere (the minimal intervention principle), the
+    same in any length unit (scaling lengths by ``s`` scales ``Q`` and ``R``
+    by ``1 / s^2`` and leaves every gain unchanged).  The baseline's ``K^P`` is
+    itself length-free (``u`` and the error share the length unit); both are
+    stated per second, the time unit of the data.
+
+    Parameters
+    ----------
+    Q : array_like, shape (T, d, d) or (d, d)
+        Precision weights along the reference.
+    stiffness : float
+        ``k``, the stiffness (s^-2) wanted at the tightest precision.
+
+    Returns
+    -------
+    R : ndarray, shape (d, d)
+    """
+    Q = check_array(Q, "Q")
+    if Q.ndim == 2:
+        Q = Q[None]
+    if Q.ndim != 3 or Q.shape[-1] != Q.shape[-2]:
+        raise ValueError(f"Q must have shape (T, d, d) or (d, d), got {Q.shape}")
+    k = check_positive(stiffness, "stiffness")
+    q_max = float(np.linalg.eigvalsh(0.5 * (Q + np.swapaxes(Q, -1, -2)))[..., -1].max())
+    if not q_max > 0:
+        raise ValueError(f"Q must have a positive eigenvalue somewhere along the reference, got largest {q_max:.3g}")
+    return (q_max / (k * k)) * np.eye(Q.shape[-1])
 
 
 def position_cost(Q_pos: np.ndarray, Q_vel: np.ndarray | float = 0.0) -> np.ndarray:

@@ -56,12 +56,29 @@ def parse_frames_spec(model, spec: str | None) -> list[FrameSet]:
     raise ValueError(f"--frames must be 'train', 'move:DEG,DX,DY' or 'npz:PATH', got {spec!r}")
 
 
+def _training_demos(model):
+    """The training demonstrations recorded in the model file (``None`` when unavailable)."""
+    info = getattr(model, "training_data_", None) or {}
+    if not info.get("data"):
+        return None
+    try:
+        from ..cli.main import load_demos
+
+        return load_demos(info["data"], info.get("demos"), info.get("subsample") or 1)
+    except Exception:  # the data may have moved: the figure is drawn without them
+        return None
+
+
 def rollout_command_tpgmm(model, frames_spec: str | None, controller: str | None, plot_path: str | None) -> int:
     """``lfdkit rollout MODEL --frames SPEC --controller C``: reproduce and track in each situation.
 
-    Prints, per situation, the final distance to the last frame's origin and the
-    cumulated acceleration / jerk of the tracked motion; writes a figure of the
-    flow tubes and tracked trajectories when ``plot_path`` is given.
+    Prints, per situation, the final distance of the executed motion to the
+    last frame's origin and to the reference's end, the largest distance to the
+    reference (mm, or the data's unit) and the fraction of steps inside the flow
+    tube (Mahalanobis distance to ``N(x_hat_n, Sigma_hat_n)`` below 2), and the
+    cumulated acceleration / jerk; writes a figure (demonstrations, flow tube,
+    executed motions, frames) when ``plot_path`` is given.  The controllers use
+    the unit-aware command weight ``R="auto"`` (see :mod:`lfdkit.tpgmm.mic`).
     """
     controller = controller or "lqr-finite"
     if controller not in CONTROLLERS:
@@ -69,29 +86,33 @@ def rollout_command_tpgmm(model, frames_spec: str | None, controller: str | None
     situations = parse_frames_spec(model, frames_spec)
     results = []
     dt = float(np.median(np.diff(model.t_ref_)))
+    demos = _training_demos(model)
+    unit = (demos.units if demos is not None and demos.units else "") or "units"
     print(f"TP-GMM (K={model.n_components_}, {model.n_frames_} frames): {len(situations)} situations, "
-          f"controller {controller}, dt={dt:g} s")
-    print(f"{'situation':>9} {'end-frame distance':>19} {'cum acc':>10} {'cum jerk':>10}")
+          f"controller {controller}, dt={dt:g} s, frames {frames_spec or 'train'}")
+    print(f"{'situation':>9} {'end-frame dist':>15} {'end-ref dist':>13} {'max |x-x_ref|':>14} "
+          f"{'in tube':>8} {'cum acc':>10} {'cum jerk':>10}   ({unit})")
     for k, frames in enumerate(situations):
         res = minimal_intervention_rollout(model, frames, controller)
         end = frames.at(frames.n_steps - 1)[1][-1, 1:]
         dist = float(np.linalg.norm(res.x[-1] - end))
+        dist_ref = float(np.linalg.norm(res.x[-1] - res.x_ref[-1]))
+        err = res.x[:-1] - res.x_ref
+        dev = float(np.linalg.norm(err, axis=1).max())
+        maha = np.einsum("ni,nij,nj->n", err, np.linalg.inv(res.cov), err)
+        inside = float(np.mean(maha < 4.0))
         acc = float(np.linalg.norm(res.u, axis=1).sum() * dt)
         jerk = float(np.linalg.norm(np.diff(res.u, axis=0) / dt, axis=1).sum() * dt)
         results.append((frames, res))
-        print(f"{k + 1:>9} {dist:19.4g} {acc:10.4g} {jerk:10.4g}")
+        print(f"{k + 1:>9} {dist:15.4g} {dist_ref:13.4g} {dev:14.4g} {100 * inside:7.0f}% {acc:10.4g} {jerk:10.4g}")
+    if controller != "pd" and results[0][1].R is not None:
+        print(f"command weight R = {results[0][1].R[0, 0]:.3g} I (auto: LQR stiffness 100 s^-2 at the tightest covariance)")
     if plot_path:
         from ..viz import save_figure
-        from ..viz.figures import new_figure
-        from ..viz.tpgmm import plot_flow_tube, plot_frames
+        from ..viz.tpgmm import plot_tpgmm_rollouts
 
-        fig = new_figure(figsize=(6.0, 5.0))
-        ax = fig.add_subplot(1, 1, 1)
-        for frames, res in results:
-            plot_flow_tube(ax, res.x_ref, res.cov, (0, 1))
-            ax.plot(res.x[:, 0], res.x[:, 1], color="tab:green", lw=1.2)
-            plot_frames(ax, frames, (1, 2), scale=0.05 * float(np.ptp(res.x_ref[:, :2])) + 1e-9)
-        ax.set_title(f"TP-GMM reproductions, {controller}")
+        fig = plot_tpgmm_rollouts(results, demos=demos, controller=controller, frames_spec=frames_spec or "train",
+                                  frame_names=model.frame_names_, units=unit)
         print(f"figure -> {save_figure(fig, plot_path)}")
     return 0
 
@@ -116,7 +137,8 @@ def demo_tpgmm(out_dir: str | Path) -> dict:
     for i in task.test_idx:
         rollouts[i] = {}
         for c in acc:
-            res = minimal_intervention_rollout(model, task.frames(i), c)
+            # the seed's R = I (metres here): keeps the demo's recorded figures; R="auto" gives 77 % / 42 mm
+            res = minimal_intervention_rollout(model, task.frames(i), c, R=1.0)
             rollouts[i][c] = res.x
             acc[c].append(float(np.linalg.norm(res.u, axis=1).sum() * dt))
             if c == "lqr-finite":

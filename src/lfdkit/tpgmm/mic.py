@@ -11,10 +11,21 @@ gives eq. (4) read literally (no reference velocity, no feed-forward).  With
 moving frames the reproduction is recomputed at every step from the frames as
 currently seen (held fixed over the remaining horizon), and so are the
 finite-horizon gains and feed-forward.
+
+**Units.**  ``R="auto"`` (default) makes the controllers unit-aware: the
+command weight is chosen relative to the flow tube,
+``R = (q_max / k^2) I`` with ``q_max`` the largest precision along the
+reproduction and ``k`` the baseline stiffness (100 s^-2), so that the LQR is as
+stiff as the constant-gain baseline at the tightest covariance and softer
+elsewhere, whatever the length unit (mm for LASA, m for the peg task); see
+:func:`lfdkit.control.lqr.stiffness_matched_R`.  A fixed ``R`` (e.g. the
+seed's ``R = I``) is still accepted; it is only meaningful in the units it
+was tuned for.  The baseline's ``K^P = k I`` is length-free already.
 """
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -26,6 +37,7 @@ from ..control.lqr import (
     precision_from_covariance,
     reference_velocity,
     simulate_tracking,
+    stiffness_matched_R,
     tracking_law,
 )
 from ..core.validation import check_array
@@ -56,6 +68,8 @@ class MICResult:
         Reference velocity tracked (zero with ``reference="position"``).
     u_ff : ndarray, shape (T, d)
         Feed-forward accelerations (finite-horizon LQR only).
+    R : ndarray, shape (d, d)
+        Command weight used by the LQRs (the ``"auto"`` choice when asked).
     """
 
     t: np.ndarray
@@ -69,13 +83,14 @@ class MICResult:
     controller: str
     xdot_ref: np.ndarray | None = None
     u_ff: np.ndarray | None = None
+    R: np.ndarray | None = None
 
 
 def minimal_intervention_rollout(
     model,
     frames: FrameSet,
     controller: str = "lqr-finite",
-    R: Any = 1.0,
+    R: Any = "auto",
     t: Any = None,
     x0: Any = None,
     xdot0: Any = None,
@@ -92,15 +107,20 @@ def minimal_intervention_rollout(
     frames : FrameSet or sequence of TaskFrame
         Fixed, or moving with one step per query time.
     controller : {"lqr-finite", "lqr-infinite", "pd"}
-    R : array_like or float
-        Command weight of eqs. (5)-(6), positive definite (in the units of the
-        data: ``Q = Sigma^-1`` scales with 1 / length^2).
+    R : "auto", array_like or float
+        Command weight of eqs. (5)-(6), positive definite.  ``"auto"``
+        (default): ``R = (q_max / stiffness^2) I`` from the reproduction's
+        tightest precision (with moving frames: of the reproduction for the
+        frames at the start), unit-aware, see the module doc.  A number or
+        matrix is used as given, in the data's units (``Q = Sigma^-1`` scales
+        with 1 / length^2, so ``R = 1`` is stiff in metres, very soft in mm).
     t : array_like, shape (T,), optional
         Time grid (default: the model's training grid); the control period is its step.
     x0, xdot0 : array_like, shape (d,), optional
         Initial state (default: the reference start, at rest).
     stiffness, damping_ratio : float
-        Of the constant-gain baseline.
+        Of the constant-gain baseline (``K^P`` in s^-2); ``stiffness`` is also
+        the LQR stiffness at the tightest covariance with ``R="auto"``.
     max_condition : float
         Regularisation of singular reference covariances (warned).
     reference : {"velocity", "position"}
@@ -122,9 +142,21 @@ def minimal_intervention_rollout(
     dt = float(np.median(np.diff(t)))
     T = t.shape[0]
     d = model.n_dims_ - 1
-    R = check_weight_matrix(R, d, "R")
+    auto_R = isinstance(R, str)
+    if auto_R and R != "auto":
+        raise ValueError(f"R must be 'auto', a positive number or a ({d}, {d}) matrix, got {R!r}")
+    if not auto_R:
+        R = check_weight_matrix(R, d, "R")
     if not frames.is_moving:
         rep = model.reproduce(frames, t)
+    elif auto_R:
+        rep = model.reproduce(frames.hold(0), t)
+    if auto_R:
+        with warnings.catch_warnings():  # the tracking law warns about singular covariances itself
+            warnings.simplefilter("ignore", RuntimeWarning)
+            Q0 = precision_from_covariance(rep.cov, max_condition, "reference covariance")
+        R = stiffness_matched_R(Q0, stiffness)
+    if not frames.is_moving:
         law = tracking_law(rep.mean, dt, cov=rep.cov, controller=controller, R=R, stiffness=stiffness,
                            damping_ratio=damping_ratio, max_condition=max_condition, reference=reference)
         x_ref, cov = rep.mean, rep.cov
@@ -160,4 +192,4 @@ def minimal_intervention_rollout(
                     v_ref[n] = (rep.mean[1] - rep.mean[0]) / dt
             x_ref[n], cov[n] = rep.mean[0], rep.cov[0]
     sim = simulate_tracking(x_ref, KP, KV, dt, x0, xdot0, v_ref, u_ff)
-    return MICResult(t, sim.x, sim.xdot, sim.u, x_ref, cov, KP, KV, controller, v_ref, u_ff)
+    return MICResult(t, sim.x, sim.xdot, sim.u, x_ref, cov, KP, KV, controller, v_ref, u_ff, R)

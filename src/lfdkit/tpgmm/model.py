@@ -31,6 +31,7 @@ __all__ = [
     "TPGMMParams",
     "tpgmm_log_joint",
     "tpgmm_e_step",
+    "shrink_covariances",
     "tpgmm_m_step",
     "tpgmm_initialize",
     "tpgmm_em",
@@ -129,7 +130,61 @@ def tpgmm_e_step(X: np.ndarray, params: TPGMMParams) -> tuple[np.ndarray, float]
     return gamma, float(norm.mean())
 
 
-def tpgmm_m_step(X: np.ndarray, gamma: np.ndarray, reg: np.ndarray, shrinkage: float = 0.0) -> TPGMMParams:
+def shrink_covariances(covs: np.ndarray, shrinkage: float, n_inputs: int = 0) -> np.ndarray:
+    """Shrink covariances towards a diagonal, either jointly or on the output-given-input part.
+
+    ``n_inputs = 0``: ``(1 - s) Sigma + s diag(Sigma)`` on the whole matrix.
+    ``n_inputs = m > 0`` (the first ``m`` dimensions are the GMR inputs, e.g.
+    time): only the conditional covariance
+    ``C = Sigma_OO - Sigma_OI Sigma_II^-1 Sigma_IO`` is shrunk,
+    ``C' = (1 - s) C + s diag(C)``, and ``Sigma_OO = C' + Sigma_OI Sigma_II^-1 Sigma_IO``
+    is rebuilt; ``Sigma_II``, ``Sigma_IO`` and so the regression of the outputs
+    on the input (the mean of eq. 3) are kept.  Shrinking ``Sigma_IO`` too
+    (``n_inputs = 0`` on ``[t, x]`` data) would leave part of the motion that
+    time explains as spurious output variance: a component spanning a moving
+    segment then looks imprecise in every frame, also in the frame where the
+    demonstrations agree (e.g. the end frame at the end), and the product of
+    eq. (2) no longer favours that frame.
+
+    Parameters
+    ----------
+    covs : ndarray, shape (..., D, D)
+    shrinkage : float in [0, 1)
+    n_inputs : int
+
+    Returns
+    -------
+    covs : ndarray, shape (..., D, D)
+        A new array.
+    """
+    covs = np.array(covs, dtype=float)
+    s = float(shrinkage)
+    if not s:
+        return covs
+    m = int(n_inputs)
+    d = covs.shape[-1]
+    if m <= 0:
+        idx = np.arange(d)
+        diag = covs[..., idx, idx].copy()
+        covs *= 1.0 - s
+        covs[..., idx, idx] += s * diag
+        return covs
+    s_ii = covs[..., :m, :m]
+    s_oi = covs[..., m:, :m]
+    expl = s_oi @ np.linalg.solve(s_ii, np.swapaxes(s_oi, -1, -2))  # Sigma_OI Sigma_II^-1 Sigma_IO
+    expl = 0.5 * (expl + np.swapaxes(expl, -1, -2))
+    cond = covs[..., m:, m:] - expl
+    io = np.arange(d - m)
+    diag = cond[..., io, io].copy()
+    cond *= 1.0 - s
+    cond[..., io, io] += s * diag
+    covs[..., m:, m:] = cond + expl
+    return covs
+
+
+def tpgmm_m_step(
+    X: np.ndarray, gamma: np.ndarray, reg: np.ndarray, shrinkage: float = 0.0, n_inputs: int = 0
+) -> TPGMMParams:
     """M-step of eq. (1) with covariance regularisation.
 
     Parameters
@@ -139,12 +194,16 @@ def tpgmm_m_step(X: np.ndarray, gamma: np.ndarray, reg: np.ndarray, shrinkage: f
     reg : ndarray, shape (P, D)
         Added to the diagonal of every frame's covariances.
     shrinkage : float in [0, 1)
-        Shrink each covariance towards its own diagonal,
-        ``(1 - s) Sigma + s diag(Sigma)`` (0: the plain eq. 1).  With few
-        demonstrations a frame that is irrelevant in a phase sees only a
-        handful of distinct situations, and its covariance is spuriously
-        precise in some directions; shrinkage removes that false precision
-        (and keeps the genuinely small variances of the relevant frame).
+        Shrink each covariance towards a diagonal (:func:`shrink_covariances`;
+        0: the plain eq. 1).  With few demonstrations a frame that is
+        irrelevant in a phase sees only a handful of distinct situations, and
+        its covariance is spuriously precise in some directions; shrinkage
+        removes that false precision (and keeps the genuinely small variances
+        of the relevant frame).
+    n_inputs : int
+        Leading input dimensions whose cross-covariances are kept (1 for time
+        input: only the conditional covariance given time is shrunk); 0 shrinks
+        the whole matrix.
 
     Returns
     -------
@@ -159,11 +218,9 @@ def tpgmm_m_step(X: np.ndarray, gamma: np.ndarray, reg: np.ndarray, shrinkage: f
     covs = np.einsum("npkd,npke->pkde", wdiff, diff) / nk[None, :, None, None]
     covs = 0.5 * (covs + np.swapaxes(covs, -1, -2))
     idx = np.arange(d)
+    covs[:, :, idx, idx] += reg[:, None, :]  # (shrinking keeps diagonals: same as loading afterwards)
     if shrinkage:
-        diag = covs[:, :, idx, idx].copy()
-        covs *= 1.0 - shrinkage
-        covs[:, :, idx, idx] += shrinkage * diag
-    covs[:, :, idx, idx] += reg[:, None, :]
+        covs = shrink_covariances(covs, shrinkage, n_inputs)
     return TPGMMParams(priors, means, covs)
 
 
@@ -174,6 +231,7 @@ def tpgmm_initialize(
     reg: np.ndarray,
     method: str = "kmeans",
     shrinkage: float = 0.0,
+    n_inputs: int = 0,
 ) -> TPGMMParams:
     """Initial parameters: hard assignments from k-means (on all frames' coordinates) or time bins.
 
@@ -187,6 +245,8 @@ def tpgmm_initialize(
         ``"kmeans"``: k-means++ and Lloyd on the flattened ``(N, P*D)`` data,
         each dimension scaled to unit variance (seed 002 §II-A);
         ``"kbins"``: K equal bins of the first coordinate (time).
+    shrinkage, n_inputs : float, int
+        See :func:`tpgmm_m_step`.
     """
     n = X.shape[0]
     if method == "kmeans":
@@ -202,7 +262,7 @@ def tpgmm_initialize(
         raise ValueError(f"init must be 'kmeans' or 'kbins', got {method!r}")
     gamma = np.zeros((n, n_components))
     gamma[np.arange(n), labels] = 1.0
-    return tpgmm_m_step(X, gamma, reg, shrinkage)
+    return tpgmm_m_step(X, gamma, reg, shrinkage, n_inputs)
 
 
 def tpgmm_em(
@@ -212,8 +272,11 @@ def tpgmm_em(
     max_iter: int = 200,
     tol: float = 1e-6,
     shrinkage: float = 0.0,
+    n_inputs: int = 0,
 ) -> tuple[TPGMMParams, float, int, bool]:
     """Run EM (eq. 1) from ``init`` until the mean log-likelihood gains less than ``tol``.
+
+    ``shrinkage`` and ``n_inputs`` are those of :func:`tpgmm_m_step`.
 
     Returns
     -------
@@ -230,7 +293,7 @@ def tpgmm_em(
         if abs(ll - prev) < tol:
             return params, ll, it, True
         prev = ll
-        params = tpgmm_m_step(X, gamma, reg, shrinkage)
+        params = tpgmm_m_step(X, gamma, reg, shrinkage, n_inputs)
     _, ll = tpgmm_e_step(X, params)
     return params, ll, max_iter, False
 
@@ -269,8 +332,20 @@ class TPGMM:
         Covariance regularisation, relative: ``reg_covar * var`` of each
         dimension of each frame is added to the diagonal at every M-step.
     shrinkage : float in [0, 1)
-        Shrinkage of every covariance towards its diagonal at each M-step
+        Shrinkage of every covariance towards a diagonal at each M-step
         (see :func:`tpgmm_m_step`); 0 gives the plain M-step of eq. (1).
+    shrink : {"joint", "conditional"}
+        What is shrunk: the whole joint covariance (default, the behaviour the
+        peg-transport benchmarks were measured with), or only the covariance of
+        the outputs given the input (time), keeping the time-output
+        correlations.  ``"conditional"`` is what ``lfdkit fit tpgmm`` uses: joint
+        shrinkage blurs every component by the part of the motion that time
+        explains, so a frame in which the demonstrations agree (the end frame
+        of LASA start-end tasks) no longer dominates the product of eq. (2)
+        (see :func:`shrink_covariances`; LASA Angle, K = 4, start frame turned
+        by 30 degrees: the reference ends 18.6 mm from the end frame with joint
+        shrinkage, 5.2 mm with conditional, 1.4 mm with the rest phase of
+        :func:`lfdkit.tpgmm.lasa_frame_task` too).
     max_iter, tol : int, float
         EM stopping rule on the mean log-likelihood.
     n_init : int
@@ -308,6 +383,7 @@ class TPGMM:
         candidates: Sequence[int] = (1, 2, 3, 4, 5, 6),
         reg_covar: float = 1e-4,
         shrinkage: float = 0.2,
+        shrink: str = "joint",
         max_iter: int = 200,
         tol: float = 1e-6,
         n_init: int = 1,
@@ -319,6 +395,7 @@ class TPGMM:
         self.candidates = candidates
         self.reg_covar = reg_covar
         self.shrinkage = shrinkage
+        self.shrink = shrink
         self.max_iter = max_iter
         self.tol = tol
         self.n_init = n_init
@@ -338,6 +415,8 @@ class TPGMM:
         check_positive(self.reg_covar, "reg_covar", strict=False)
         if not 0.0 <= float(self.shrinkage) < 1.0:
             raise ValueError(f"shrinkage must be in [0, 1), got {self.shrinkage!r}")
+        if self.shrink not in ("conditional", "joint"):
+            raise ValueError(f"shrink must be 'conditional' or 'joint', got {self.shrink!r}")
         check_positive(self.tol, "tol", strict=False)
         if int(self.max_iter) < 1 or int(self.n_init) < 1:
             raise ValueError(f"max_iter and n_init must be >= 1, got {self.max_iter}, {self.n_init}")
@@ -395,12 +474,13 @@ class TPGMM:
             raise ValueError(f"n_components must not exceed the number of samples ({n}), got {too_many}")
         rng = check_rng(self.rng)
         reg = _regularisation(X, float(self.reg_covar))
+        n_in = len(self.in_idx_) if self.shrink == "conditional" else 0
         best_by_k = {}
         for k in ks:
             best = None
             for _ in range(int(self.n_init)):
-                init = tpgmm_initialize(X, k, rng, reg, self.init, float(self.shrinkage))
-                fit = tpgmm_em(X, init, reg, int(self.max_iter), float(self.tol), float(self.shrinkage))
+                init = tpgmm_initialize(X, k, rng, reg, self.init, float(self.shrinkage), n_in)
+                fit = tpgmm_em(X, init, reg, int(self.max_iter), float(self.tol), float(self.shrinkage), n_in)
                 if best is None or fit[1] > best[1]:
                     best = fit
             best_by_k[k] = best
@@ -495,6 +575,7 @@ class TPGMM:
             "candidates": [int(c) for c in self.candidates],
             "reg_covar": float(self.reg_covar),
             "shrinkage": float(self.shrinkage),
+            "shrink": self.shrink,
             "max_iter": int(self.max_iter),
             "tol": float(self.tol),
             "n_init": int(self.n_init),
@@ -521,7 +602,7 @@ class TPGMM:
     def from_dict(cls, params: dict, arrays: dict[str, np.ndarray]) -> TPGMM:
         model = cls(
             params["n_components"], candidates=params["candidates"], reg_covar=params["reg_covar"],
-            shrinkage=params.get("shrinkage", 0.0), max_iter=params["max_iter"], tol=params["tol"], n_init=params["n_init"], init=params["init"],
+            shrinkage=params.get("shrinkage", 0.0), shrink=params.get("shrink", "joint"), max_iter=params["max_iter"], tol=params["tol"], n_init=params["n_init"], init=params["init"],
             time_input=params["time_input"],
         )
         model.params_ = TPGMMParams(arrays["priors"], arrays["means"], arrays["covs"])

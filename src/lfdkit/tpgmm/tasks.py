@@ -299,22 +299,48 @@ def _initial_direction(x: np.ndarray, fraction: float = 0.05) -> float:
 
 
 def lasa_frame_task(
-    name: str = "Angle", n_samples: int = 100, demos: DemoSet | None = None, train_idx: Sequence[int] | None = None
+    name: str = "Angle",
+    n_samples: int = 100,
+    demos: DemoSet | None = None,
+    train_idx: Sequence[int] | None = None,
+    hold: float = 0.1,
 ) -> FrameTask:
     """A LASA shape as a two-frame task: start frame (position, initial direction) and end frame.
 
     Each demonstration is resampled to ``n_samples`` points uniformly in its
     own time and put on a common time grid (the mean duration).
 
+    Frames (output space, lifted with an untransformed time coordinate, eq. 7):
+    the *start* frame sits at the demonstration's first point, rotated to its
+    initial direction; the *end* frame sits at its last point with the world's
+    orientation (LASA demonstrations all end at the attractor, the origin, and
+    approach it from the same side: the end frame's orientation carries the
+    shared approach direction; orienting it along each demonstration's final
+    direction would throw that away).
+
+    ``hold``: every demonstration is extended by ``hold`` times its duration at
+    rest on its last point (LASA demonstrations stop at the attractor).  This
+    is what makes the end frame *tight at late times*: a component's
+    covariance given time is the same over the whole time span it covers, and
+    without a rest phase the last component spans the final approach, where
+    the end frame sees as much spread as the start frame; with it the last
+    component sees the demonstrations at rest on the end frame's origin (zero
+    spread there, large spread seen from the start frames), so the product of
+    eq. (2) is dominated by the end frame and reproductions for moved start
+    frames end on the end frame.
+
     Parameters
     ----------
     name : str
         LASA shape (loaded through :func:`lfdkit.datasets.load_lasa` unless ``demos`` is given).
     n_samples : int
+        Samples of the motion (the rest phase adds ``round(hold * n_samples)`` more at the same step).
     demos : DemoSet, optional
         2-D demonstrations to use instead of loading LASA.
     train_idx : sequence of int, optional
         Default: all demonstrations but the last two; those are the test set.
+    hold : float
+        Rest phase appended at the end, as a fraction of the duration (>= 0; 0: none).
     """
     if demos is None:
         from ..datasets import load_lasa
@@ -323,20 +349,28 @@ def lasa_frame_task(
     if demos.n_dims != 2:
         raise ValueError(f"lasa_frame_task expects 2-D demonstrations, got {demos.n_dims}-D")
     n = int(n_samples)
+    if n < 2:
+        raise ValueError(f"n_samples must be >= 2, got {n_samples}")
+    hold = float(hold)
+    if not hold >= 0.0:
+        raise ValueError(f"hold must be a fraction >= 0 of the duration, got {hold!r}")
+    n_hold = int(round(hold * n))
     dur = float(np.mean([d.duration for d in demos]))
-    t = np.linspace(0.0, dur, n)
+    dt = dur / (n - 1)
+    t = np.arange(n + n_hold) * dt
     out = []
     for d in demos:
         tau = (d.t - d.t[0]) / d.duration
         x = np.column_stack([np.interp(np.linspace(0, 1, n), tau, d.x[:, k]) for k in range(2)])
         start = TaskFrame(rotation_2d(_initial_direction(x)), x[0].copy(), "start")
         end = TaskFrame(np.eye(2), x[-1].copy(), "end")
+        x = np.vstack([x, np.repeat(x[-1:], n_hold, axis=0)])
         out.append(Demonstration(t=t.copy(), x=x, frames=(start, end)))
-    ds = DemoSet(tuple(out), name=f"lasa:{name}-frames", units=demos.units, dt=float(t[1] - t[0]))
+    ds = DemoSet(tuple(out), name=f"lasa:{name}-frames", units=demos.units, dt=dt)
     m = len(out)
     tr = tuple(int(i) for i in train_idx) if train_idx is not None else tuple(range(max(1, m - 2)))
     te = tuple(i for i in range(m) if i not in tr)
-    return FrameTask(f"lasa-{name}", ds, tr, te, {})
+    return FrameTask(f"lasa-{name}", ds, tr, te, {"hold": hold, "n_hold": n_hold})
 
 
 def moved_start_frames(frames: FrameSet, angle: float, shift: Sequence[float], frame: int = 0) -> FrameSet:

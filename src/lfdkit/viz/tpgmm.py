@@ -14,7 +14,7 @@ from matplotlib.patches import Ellipse
 
 from .figures import ellipse_geometry, new_figure
 
-__all__ = ["plot_frames", "plot_flow_tube", "plot_tpgmm_reproductions", "plot_mic_summary"]
+__all__ = ["plot_frames", "plot_flow_tube", "plot_tpgmm_reproductions", "plot_tpgmm_rollouts", "plot_mic_summary"]
 
 
 def plot_frames(ax, frames, dims=(1, 2), scale: float = 0.05, color="k") -> None:
@@ -39,6 +39,62 @@ def plot_flow_tube(ax, mean: np.ndarray, cov: np.ndarray, dims=(0, 1), every: in
         w, h, ang = ellipse_geometry(cov[n][np.ix_([i, j], [i, j])], n_std)
         ax.add_patch(Ellipse(mean[n, [i, j]], w, h, angle=ang, facecolor=color, edgecolor="none", alpha=alpha))
     ax.plot(mean[:, i], mean[:, j], color=color, lw=1.5)
+
+
+def plot_tpgmm_rollouts(results: Sequence, demos=None, controller: str = "", frames_spec: str = "",
+                        frame_names: Sequence[str] = (), units: str = "mm") -> Any:
+    """``lfdkit rollout`` figure: demonstrations, flow tubes, executed motions and frames, with a legend.
+
+    Parameters
+    ----------
+    results : sequence of (FrameSet, MICResult)
+        One per situation (2-D position models).
+    demos : DemoSet, optional
+        Training demonstrations (grey).
+    controller, frames_spec : str
+        For the title.
+    frame_names : sequence of str
+        Frame labels (legend).
+    units : str
+        Length unit of the axes.
+    """
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    fig = new_figure(figsize=(7.0, 5.6))
+    ax = fig.add_subplot(1, 1, 1)
+    if demos is not None:
+        for d in demos:
+            ax.plot(d.x[:, 0], d.x[:, 1], color="0.6", lw=1.0, zorder=1)
+    extent = max(float(np.ptp(np.vstack([r.x_ref for _, r in results]), axis=0).max()), 1e-9)
+    frame_colors = ("tab:blue", "black", "tab:brown", "tab:cyan")
+    for frames, res in results:
+        plot_flow_tube(ax, res.x_ref, res.cov, (0, 1), every=2, n_std=2.0, alpha=0.05)
+        ax.plot(res.x[:, 0], res.x[:, 1], color="tab:green", lw=1.2, zorder=4)
+        ax.plot(*res.x[-1], "o", color="tab:green", ms=3, zorder=5)
+        A, b = frames.at(0)
+        for p in range(frames.n_frames):
+            one = type(frames)(A[None, p : p + 1], b[None, p : p + 1])
+            plot_frames(ax, one, (1, 2), scale=0.06 * extent, color=frame_colors[p % len(frame_colors)])
+    handles = []
+    if demos is not None:
+        handles.append(Line2D([], [], color="0.6", lw=1.0, label="demonstrations"))
+    handles += [
+        Line2D([], [], color="tab:red", lw=1.5, label=r"reference $\hat x_n$"),
+        Patch(facecolor="tab:red", alpha=0.25, label=r"flow tube ($\pm 2\sigma$ of $\hat\Sigma_n$)"),
+        Line2D([], [], color="tab:green", lw=1.2, marker="o", ms=3, markevery=[-1], label=f"executed ({controller})"),
+    ]
+    names = tuple(frame_names) or tuple(f"frame {p + 1}" for p in range(results[0][0].n_frames))
+    for p, nm in enumerate(names):
+        handles.append(Line2D([], [], color=frame_colors[p % len(frame_colors)], marker="o", lw=1.5,
+                              label=f"{nm} frame (axes: solid x, dashed y)"))
+    ax.legend(handles=handles, fontsize=8, loc="best")
+    ax.set_xlabel(f"x [{units}]")
+    ax.set_ylabel(f"y [{units}]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_title(f"TP-GMM reproductions: controller {controller}, frames {frames_spec} ({len(results)} situations)",
+                 fontsize=10)
+    return fig
 
 
 def plot_tpgmm_reproductions(task, model, situations: Sequence[int], rollouts: dict | None = None,
