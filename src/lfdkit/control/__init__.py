@@ -36,6 +36,7 @@ from .lqr import (
     double_integrator_tracking_lqr,
     finite_horizon_lqr,
     finite_horizon_tracking_lqr,
+    stiffness_matched_R,
     infinite_horizon_gain,
     infinite_horizon_gains,
     pd_gains,
@@ -51,6 +52,7 @@ from .lqr import (
 )
 
 __all__ = [
+    "stiffness_matched_R",
     "LQRSolution",
     "TrackingLaw",
     "TrackingLQRSolution",
