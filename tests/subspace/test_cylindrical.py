@@ -109,3 +109,49 @@ def test_clock_search_space_steps_follow_the_clock():
     assert np.all(steps > 0.1 - 1e-12) and np.all(steps <= 0.2 + 1e-12)
     # at theta = 0 the clock runs 1.4 x faster than phi's nominal step
     assert np.all(a[:, 0] > 1.3 * 0.1)
+
+
+def _looped_cycle(T=60):
+    """A cycle whose two leading (largest-variance) axes carry a 2nd harmonic: their angle loops backwards."""
+    t = 2 * np.pi * np.arange(T) / T
+    Y = np.column_stack([2.0 * np.cos(2 * t) + 0.3 * np.cos(t), 0.2 * np.sin(2 * t) + 0.4 * np.sin(t), 0.8 * np.cos(t + 0.3), 0.5 * np.sin(t), 0.2 * np.cos(3 * t)])
+    return t, Y - Y.mean(axis=0)
+
+
+def test_fundamental_plane_makes_the_phase_monotone():
+    from lfdkit.subspace.cylindrical import fundamental_plane_basis, phase_steps
+
+    t, Y = _looped_cycle()
+    lead = CylindricalEmbedding(n_harmonics=6).fit(Y)
+    assert not lead.phase_monotonic_ and np.any(phase_steps(lead.to_cylindrical(Y)[:, 0]) <= 0)
+    emb = CylindricalEmbedding(n_harmonics=6, phase_plane="fundamental").fit(Y)
+    assert emb.phase_monotonic_
+    C = emb.to_cylindrical(Y)
+    steps = phase_steps(C[:, 0])
+    # only the first harmonic is in the phase plane, as a circle: phi advances uniformly (= t + const)
+    np.testing.assert_allclose(steps, 2 * np.pi / len(t), atol=1e-9)
+    np.testing.assert_allclose(C[:, 1], C[0, 1], atol=1e-9)
+    # the h's carry no first harmonic
+    F = np.fft.rfft(C[:, 2:], axis=0)
+    assert np.abs(F[1]).max() < 1e-9 * np.abs(F).max()
+    # an exact, invertible change of coordinates, and g reproduces the cycle
+    np.testing.assert_allclose(emb.from_cylindrical(C), Y, atol=1e-12)
+    np.testing.assert_allclose(emb.eigenposes_on_curve(C[:, 0]), Y, atol=1e-8)
+    np.testing.assert_allclose(emb.eigenposes_on_curve(C[:, 0], 0.4), 0.4 * Y, atol=1e-8)  # scaling about the origin
+    B = fundamental_plane_basis(Y)
+    assert B.shape == (5, 5) and np.linalg.cond(B) < 1e6
+
+
+def test_fundamental_plane_embedding_survives_to_dict_and_refit():
+    t, Y = _looped_cycle()
+    emb = CylindricalEmbedding(n_harmonics=6, phase_plane="fundamental").fit(Y)
+    params, arrays = emb.to_dict()
+    assert params["phase_plane"] == "fundamental" and arrays["basis"].shape == (5, 5)
+    back = CylindricalEmbedding.from_dict(params, arrays)
+    np.testing.assert_allclose(back.to_cylindrical(Y), emb.to_cylindrical(Y), atol=1e-12)
+    np.testing.assert_allclose(back.g(t), emb.g(t), atol=1e-12)
+    C = emb.to_cylindrical(Y)
+    ref = emb.refit(np.column_stack([C[:, 0], 0.5 * C[:, 1:]]))
+    np.testing.assert_allclose(ref.eigenposes_on_curve(C[:, 0]), 0.5 * Y, atol=1e-8)
+    with pytest.raises(ValueError, match="phase_plane"):
+        CylindricalEmbedding(phase_plane="widest").fit(Y)

@@ -10,7 +10,8 @@ from lfdkit.subspace.walk import ReplayController, learn_walk, load_walk, play_w
 
 @pytest.fixture(scope="module")
 def gait():
-    return prepare_gait("walk")[0]
+    # the "sway" preset on the default robot: it falls at full scale (the fall / scale-down tests need that)
+    return prepare_gait("walk", retarget="sway")[0]
 
 
 @pytest.fixture(scope="module")

@@ -11,12 +11,22 @@ the unoptimised human pattern at that same scale (it may fall: see
 ``unoptimised_fell``); ``gyro_rms_optimised`` is the stable episode's RMS.
 The top-level figures are the first clip's; every clip is under ``clips``.
 
-``--retarget lipm-steps`` runs the opt-in retargeting preset (inverted-pendulum
-CoM, clean footholds, bent stance knee, phase clock; see
-:data:`lfdkit.subspace.walk.RETARGET_PRESETS`).  Measured on seeds 0-2 it
-raises the largest stable scale (walk 0.55-0.575 against 0.40-0.45 for the
-default, turn_left0 0.50-0.525 against 0.40-0.50) but walks less far (walk
-0.4-0.8 m against 0.9-1.1 m), so it is not the default.
+The default preset is ``balanced`` (:data:`lfdkit.subspace.walk.PRESETS`): a
+dynamically balanced retargeting (LIPM CoM, clean footholds, 0.8 rad knee bend,
+6 harmonics), 6 eigenposes with the phase in the fundamental-harmonic plane,
+and servos with low damping; the optimiser's phase steps stay within 0.9-1.1 x
+the nominal step (the balance needs the pattern's timing).  Its unoptimised
+pattern is stable at every scale 0.3-1.0 on both clips (walk 1.0: 3.3 m in
+20 s; turn_left0 1.0: 4.2 m of path, 433 degrees of left turn), so motion
+scaling climbs to 1.0; seed 0: walk 1.0 / 3.16 m, turn_left0 1.0 / 4.07 m path
+and 411 degrees, with about a third of the optimised episodes falling on the
+way (the optimiser mostly does not lower the gyro RMS of this pattern).  ``--retarget sway`` / ``lipm-steps`` run the older
+presets (3 eigenposes, the default robot; seeds 0-2: largest stable scale
+0.40-0.45 / 0.55-0.575 on the walk clip, 0.9-1.1 m / 0.4-0.8 m).
+
+A turning clip walks on a circle, so its start-to-end ``distance_m`` says little;
+``path_m`` (the torso's path sampled once a gait cycle) and
+``heading_change_deg`` (unwrapped torso yaw, start to end) are reported too.
 """
 
 from __future__ import annotations
@@ -34,40 +44,53 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--episodes", type=int, default=30, help="learning-episode budget per clip (default 30)")
     parser.add_argument("--episode-s", type=float, default=20.0, help="episode duration (default 20 s)")
     parser.add_argument("--seed", type=int, default=0)
+    from lfdkit.subspace.walk import DEFAULT_PRESET, PRESETS
+
     parser.add_argument(
         "--retarget",
-        default="sway",
-        choices=["sway", "lipm-steps"],
-        help="retargeting preset (lfdkit.subspace.walk.RETARGET_PRESETS; default sway)",
+        default=DEFAULT_PRESET,
+        choices=sorted(PRESETS),
+        help=f"pipeline preset (lfdkit.subspace.walk.PRESETS; default {DEFAULT_PRESET})",
     )
 
 
-def _speed(sim, gait) -> float:
-    """Real-time factor of the simulator on the unoptimised pattern (sim seconds per wall second)."""
+def _speed(sim, gait, repeats: int = 3) -> float:
+    """Real-time factor of the simulator (sim seconds per wall second), best of ``repeats`` 5 s runs.
+
+    The best run (as :mod:`timeit` advises) measures the simulator rather than
+    the other processes sharing the CPU.
+    """
     from lfdkit.subspace.learning import NominalController, run_episode
 
-    t0 = time.perf_counter()
-    ep = run_episode(sim, gait, NominalController(lambda p: 0.0 * gait.embedding.g(p), gait.phase_rate * sim.control_dt, clock=gait.clock), 0.0, 5.0, 0.0)
-    return ep.duration / (time.perf_counter() - t0)
+    best = 0.0
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        ep = run_episode(sim, gait, NominalController(lambda p: 0.0 * gait.embedding.g(p), gait.phase_rate * sim.control_dt, clock=gait.clock), 0.0, 5.0, 0.0)
+        best = max(best, ep.duration / (time.perf_counter() - t0))
+    return best
 
 
-def bench_clip(clip: str, episodes: int, episode_s: float, seed: int, retarget: str = "sway") -> dict:
+def bench_clip(clip: str, episodes: int, episode_s: float, seed: int, retarget: str | None = None) -> dict:
     from lfdkit.robots.humanoid import HumanoidSim
     from lfdkit.subspace.learning import LearningConfig, NominalController, run_episode
-    from lfdkit.subspace.walk import learn_walk
+    from lfdkit.subspace.walk import DEFAULT_PRESET, learn_walk
 
+    retarget = retarget or DEFAULT_PRESET
     t0 = time.perf_counter()
     res = learn_walk(clip, None, LearningConfig(max_episodes=episodes, episode_s=episode_s), seed=seed, progress=True, retarget=retarget)
     wall = time.perf_counter() - t0
     lr, gait = res.learning, res.gait
     best = lr.best
-    sim = HumanoidSim()
+    sim = HumanoidSim(res.spec)
+    cycle = max(1, int(round(gait.period_s / sim.control_dt)))
     rec = {
         "clip": clip,
         "retarget": retarget,
         "max_stable_scale": float(lr.max_stable_scale),
         "distance_m": None,
         "forward_m": None,
+        "path_m": None,
+        "heading_change_deg": None,
         "gyro_rms_unoptimised": None,
         "unoptimised_fell": None,
         "gyro_rms_optimised": None,
@@ -75,6 +98,9 @@ def bench_clip(clip: str, episodes: int, episode_s: float, seed: int, retarget: 
         "episodes": len(lr.episodes),
         "episodes_fell": int(sum(e.fell for e in lr.episodes)),
         "wall_s": wall,
+        "n_components": int(gait.eigenposes.n_components),
+        "phase_plane": gait.embedding.phase_plane,
+        "phase_monotonic": bool(gait.embedding.phase_monotonic_),
         "variance_explained": [float(v) for v in gait.eigenposes.explained_variance_ratio_],
         "pca_rmse_deg": float(np.rad2deg(gait.eigenposes.reconstruction_rmse(res.retarget.angles))),
         "unmapped_joints": list(res.retarget.unmapped),
@@ -87,6 +113,8 @@ def bench_clip(clip: str, episodes: int, episode_s: float, seed: int, retarget: 
         rec.update(
             distance_m=best.distance,
             forward_m=best.forward_distance,
+            path_m=best.path_length(cycle),
+            heading_change_deg=best.heading_change_deg,
             gyro_rms_unoptimised=nominal.gyro_rms,
             unoptimised_fell=nominal.fell,
             gyro_rms_optimised=best.gyro_rms,
@@ -99,7 +127,7 @@ def run(args: argparse.Namespace) -> dict:
     clips = [c for c in args.clips.split(",") if c]
     if not clips:
         raise ValueError("--clips must name at least one clip")
-    retarget = getattr(args, "retarget", "sway")
+    retarget = getattr(args, "retarget", None)
     per = {c: bench_clip(c, args.episodes, args.episode_s, args.seed, retarget) for c in clips}
     first = per[clips[0]]
     record = {k: first[k] for k in ("max_stable_scale", "distance_m", "gyro_rms_unoptimised", "gyro_rms_optimised", "episodes", "wall_s")}
@@ -112,12 +140,12 @@ def run(args: argparse.Namespace) -> dict:
         "second_clip_stable": all(r["max_stable_scale"] > 0 for r in per.values()),
     }
     record["clips"] = per
-    print(f"{'clip':14s} {'max scale':>9s} {'dist [m]':>9s} {'gyro unopt':>10s} {'gyro opt':>9s} {'episodes':>8s} {'fell':>5s} {'wall [s]':>8s} {'x real':>7s}")
+    print(f"{'clip':14s} {'max scale':>9s} {'dist [m]':>9s} {'path [m]':>9s} {'turn [deg]':>10s} {'gyro unopt':>10s} {'gyro opt':>9s} {'episodes':>8s} {'fell':>5s} {'wall [s]':>8s} {'x real':>7s}")
     for c, r in per.items():
         f = lambda v: "-" if v is None else f"{v:.3f}"  # noqa: E731
         unopt = f(r["gyro_rms_unoptimised"]) + ("*" if r["unoptimised_fell"] else "")
         print(
-            f"{c:14s} {r['max_stable_scale']:9.3f} {f(r['distance_m']):>9s} {unopt:>10s} {f(r['gyro_rms_optimised']):>9s} "
+            f"{c:14s} {r['max_stable_scale']:9.3f} {f(r['distance_m']):>9s} {f(r['path_m']):>9s} {f(r['heading_change_deg']):>10s} {unopt:>10s} {f(r['gyro_rms_optimised']):>9s} "
             f"{r['episodes']:8d} {r['episodes_fell']:5d} {r['wall_s']:8.1f} {r['realtime_factor']:7.1f}"
         )
     print("(* = the unoptimised pattern fell at that scale; seed 001 reached about 0.8 of full scale)")

@@ -13,6 +13,18 @@ from pathlib import Path
 HELP = "learn a humanoid walk from human motion capture (eigenposes + NARX predictor, seed 001)"
 
 
+def _preset_names() -> list[str]:
+    from lfdkit.subspace.walk import PRESETS
+
+    return sorted(PRESETS)
+
+
+def _default_preset() -> str:
+    from lfdkit.subspace.walk import DEFAULT_PRESET
+
+    return DEFAULT_PRESET
+
+
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Add ``walk learn`` and ``walk play`` to an argparse sub-parser collection."""
     p = subparsers.add_parser("walk", help=HELP, description=HELP)
@@ -30,8 +42,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     lp.add_argument("--mode", choices=["online", "plan"], default="online", help="action selection with measured (online) or predicted (plan) gyro")
     lp.add_argument("--eps-r", type=float, default=0.0, help="search half-width in r (0 = motion-phase optimisation)")
     lp.add_argument("--eps-h", type=float, default=0.0, help="search half-width in h (0 = motion-phase optimisation)")
-    lp.add_argument("--components", type=int, default=3, help="eigenpose dimensions (>3: hyperdimensional embedding)")
-    lp.add_argument("--retarget", choices=["sway", "lipm-steps"], default="sway", help="retargeting preset (default sway)")
+    lp.add_argument("--components", type=int, default=None, help="eigenpose dimensions (>3: hyperdimensional embedding; default: the preset's)")
+    lp.add_argument("--retarget", choices=_preset_names(), default=_default_preset(), help=f"pipeline preset (default {_default_preset()})")
     lp.add_argument("--seed", type=int, default=0)
     lp.add_argument("--no-figures", action="store_true", help="skip the PNG figures and GIF")
     lp.set_defaults(func=cmd_learn)
@@ -61,12 +73,11 @@ def cmd_learn(args: argparse.Namespace) -> int:
     os.environ.setdefault("MUJOCO_GL", "egl")
     from dataclasses import replace
 
-    from lfdkit.subspace.learning import default_space
-    from lfdkit.subspace.walk import learn_walk, prepare_gait
+    from lfdkit.subspace.walk import learn_walk, prepare_gait, preset_space
 
     cfg = _config(args)
     gait, _ = prepare_gait(args.clip, args.period, args.components, retarget=args.retarget)
-    cfg = replace(cfg, space=replace(default_space(gait, 0.02), eps_r=args.eps_r, eps_h=args.eps_h))
+    cfg = replace(cfg, space=replace(preset_space(gait, args.retarget, 0.02), eps_r=args.eps_r, eps_h=args.eps_h))
 
     def log(entry):
         print(
@@ -94,8 +105,8 @@ def write_figures(result, out: Path) -> list[Path]:
 
     from lfdkit.robots.humanoid import JOINT_NAMES, HumanoidSim
     from lfdkit.subspace.action_selection import sample_search_space
-    from lfdkit.subspace.learning import NominalController, default_space, run_episode
-    from lfdkit.subspace.walk import ReplayController
+    from lfdkit.subspace.learning import NominalController, run_episode
+    from lfdkit.subspace.walk import ReplayController, preset_space
     from lfdkit.viz import save_figure
     from lfdkit.viz.subspace import (
         plot_eigenpose_trajectories,
@@ -116,7 +127,7 @@ def write_figures(result, out: Path) -> list[Path]:
     opt_Y = space_Y = None
     if best is not None:
         opt_Y = emb.from_cylindrical(best.actions)
-        space = default_space(gait, best.control_dt)
+        space = preset_space(gait, result.preset, best.control_dt)
         rng = np.random.default_rng(0)
         samples = [sample_search_space(a[0], lambda p: emb.g(p), space, rng, scale=best.scale) for a in best.actions[::5]]
         space_Y = emb.from_cylindrical(np.concatenate(samples))
@@ -126,10 +137,10 @@ def write_figures(result, out: Path) -> list[Path]:
     for s in (0.3, 0.5, 0.7):
         curves[f"scale {s}"] = emb.eigenposes_on_curve(grid, s)
     written.append(save_figure(plot_scaling(curves, opt_Y), out / "scaling.png"))
-    sim = HumanoidSim(control_dt=best.control_dt if best else 0.02)
+    sim = HumanoidSim(result.spec, control_dt=best.control_dt if best else 0.02) if result.spec is not None else HumanoidSim(control_dt=best.control_dt if best else 0.02)
     step = gait.phase_rate * sim.control_dt
     if best is not None:
-        before = run_episode(sim, gait, NominalController(lambda p: best.scale * emb.g(p), step), best.scale, best.duration, 2.0, record_postures=True)
+        before = run_episode(sim, gait, NominalController(lambda p: best.scale * emb.g(p), step, clock=gait.clock), best.scale, best.duration, 2.0, record_postures=True)
         after = run_episode(sim, gait, ReplayController(best.actions), best.scale, best.duration, 0.0, record_postures=True)
         t = np.arange(len(after.gyro)) * sim.control_dt
         written.append(save_figure(plot_joint_trajectories(t, {"unoptimised": before.postures, "optimised": after.postures}, JOINT_NAMES), out / "joints.png"))
@@ -144,7 +155,7 @@ def cmd_play(args: argparse.Namespace) -> int:
     os.environ.setdefault("MUJOCO_GL", "egl")
     from lfdkit.robots.humanoid import HumanoidSim
     from lfdkit.subspace.learning import NominalController
-    from lfdkit.subspace.walk import ReplayController, load_walk, play_walk
+    from lfdkit.subspace.walk import ReplayController, _spec_from_json, load_walk, play_walk
 
     ep = play_walk(args.dir, scale=args.scale, duration_s=args.duration)
     status = f"fell at {ep.fall_time:.2f} s" if ep.fell else "stable"
@@ -153,12 +164,12 @@ def cmd_play(args: argparse.Namespace) -> int:
         from lfdkit.viz.subspace import render_walk_frames, save_gif
 
         gait, _, meta, arrays = load_walk(args.dir)
-        sim = HumanoidSim(control_dt=float(meta.get("control_dt", 0.02)))
+        sim = HumanoidSim(_spec_from_json(meta.get("spec")), control_dt=float(meta.get("control_dt", 0.02)))
         if args.scale is None:
             ctrl = ReplayController(arrays["best_actions"])
         else:
             s = args.scale
-            ctrl = NominalController(lambda p: s * gait.embedding.g(p), gait.phase_rate * sim.control_dt)
+            ctrl = NominalController(lambda p: s * gait.embedding.g(p), gait.phase_rate * sim.control_dt, clock=gait.clock)
         frames, how = render_walk_frames(sim, gait, ctrl, min(args.duration, 10.0), every=5, ramp_s=0.0 if args.scale is None else 2.0)
         print(f"wrote {save_gif(frames, args.gif)} ({len(frames)} {how} frames)")
     return 0

@@ -1,8 +1,11 @@
 """Humanoid motion imitation in low-dimensional subspaces (seed 001: Chalodhorn, Grimes, Rao).
 
 Notation, shared by the modules: a posture ``q`` (J,) maps to eigenposes
-``y = W^T (q - mu)`` (3-D by default); the cylindrical action ``a = (phi, r, h_1..)``
-with ``[r, h] = g(phi)`` parameterises a gait by its phase; the NARX predictor
+``y = W^T (q - mu)`` (3-D in the seed; the default ``balanced`` pipeline of
+:mod:`.walk` uses 6, the hyperdimensional embedding); the cylindrical action
+``a = (phi, r, h_1..)`` with ``[r, h] = g(phi)`` parameterises a gait by its phase
+(``phi`` is the angle in the first two eigenposes, or in the plane of the gait's
+first harmonic, which keeps it monotone: :mod:`.cylindrical`); the NARX predictor
 ``s_{t+1} = F(s_t, s_{t-1}, a_t, a_{t-1})`` forecasts the 3-axis gyro ``s``;
 action selection minimises ``Gamma = sum_i lambda_i w_i^2`` of the forecast.
 

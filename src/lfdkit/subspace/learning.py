@@ -102,6 +102,7 @@ class EpisodeRecord:
     fall_time: float | None
     control_dt: float
     postures: np.ndarray | None = None
+    heading: np.ndarray | None = None
 
     @property
     def duration(self) -> float:
@@ -115,6 +116,22 @@ class EpisodeRecord:
     def distance(self) -> float:
         """Planar displacement of the torso from start to end (m)."""
         return float(np.linalg.norm(self.xy[-1] - self.xy[0])) if len(self.xy) else 0.0
+
+    @property
+    def heading_change_deg(self) -> float | None:
+        """Unwrapped change of the torso heading from start to end (degrees; + = left turn)."""
+        if self.heading is None or len(self.heading) < 2:
+            return None
+        h = np.unwrap(self.heading)
+        return float(np.rad2deg(h[-1] - h[0]))
+
+    def path_length(self, every: int = 1) -> float:
+        """Length (m) of the torso's planar path sampled every ``every`` steps (e.g. once a gait cycle)."""
+        every = max(1, int(every))
+        P = self.xy[::every]
+        if (len(self.xy) - 1) % every:
+            P = np.vstack([P, self.xy[-1]])
+        return float(np.linalg.norm(np.diff(P, axis=0), axis=1).sum()) if len(P) > 1 else 0.0
 
     @property
     def forward_distance(self) -> float:
@@ -131,6 +148,7 @@ class EpisodeRecord:
             "gyro_rms": round(self.gyro_rms, 5),
             "distance_m": round(self.distance, 4),
             "forward_m": round(self.forward_distance, 4),
+            "heading_change_deg": None if self.heading_change_deg is None else round(self.heading_change_deg, 2),
         }
 
 
@@ -236,9 +254,13 @@ def run_episode(
     H = np.zeros(n)
     tilt = np.zeros(n)
     XY = np.zeros((n + 1, 2))
+    has_heading = hasattr(sim, "torso_heading")
+    HD = np.zeros(n + 1)
     P = np.zeros((n, gait.eigenposes.n_joints_)) if record_postures else None
     s_prev = s_t = sim.reset(gait.posture(np.zeros((1, d)))[0])
     XY[0] = sim.torso_xy()
+    if has_heading:
+        HD[0] = sim.torso_heading()
     a_prev = None
     fell, fall_time, T = False, None, n
     for t in range(n):
@@ -249,12 +271,25 @@ def run_episode(
         A[t], G[t], H[t], tilt[t], XY[t + 1] = a, gyro, sim.torso_height(), sim.torso_tilt(), sim.torso_xy()
         if P is not None:
             P[t] = q
+        if has_heading:
+            HD[t + 1] = sim.torso_heading()
         s_prev, s_t, a_prev = s_t, gyro, a
         if not np.all(np.isfinite(gyro)) or sim.is_fallen():
             fell, fall_time, T = True, (t + 1) * sim.control_dt, t + 1
             break
     return EpisodeRecord(
-        float(scale), controller.mode, A[:T], G[:T], H[:T], tilt[:T], XY[: T + 1], fell, fall_time, sim.control_dt, None if P is None else P[:T]
+        float(scale),
+        controller.mode,
+        A[:T],
+        G[:T],
+        H[:T],
+        tilt[:T],
+        XY[: T + 1],
+        fell,
+        fall_time,
+        sim.control_dt,
+        None if P is None else P[:T],
+        HD[: T + 1] if has_heading else None,
     )
 
 
@@ -318,9 +353,21 @@ class LearningResult:
         return None if self.best_episode is None else self.episodes[self.best_episode]
 
 
-def default_space(gait: GaitModel, control_dt: float, n_samples: int = 64, lambdas=(1.0, 1.0, 0.25)) -> SearchSpace:
+def default_space(
+    gait: GaitModel, control_dt: float, n_samples: int = 64, lambdas=(1.0, 1.0, 0.25), phase_step_range: tuple[float, float] = (0.5, 2.0)
+) -> SearchSpace:
+    """Motion-phase search space with phase steps in ``phase_step_range`` x the nominal step.
+
+    The default (0.5, 2.0) lets the optimiser halve or double the phase speed;
+    a dynamically balanced pattern needs its timing kept (the ``balanced``
+    preset uses (0.9, 1.1): with (0.5, 2.0) its optimised episodes fell from
+    scale 0.4 on, with (0.9, 1.1) learning reached 1.0 on the walk clip).
+    """
+    lo, hi = (float(v) for v in phase_step_range)
+    if not 0.0 <= lo < hi:
+        raise ValueError(f"phase_step_range must be (lo, hi) with 0 <= lo < hi, got {phase_step_range!r}")
     step = gait.phase_rate * control_dt
-    return SearchSpace(eps_phi=2.0 * step, min_phase_step=0.5 * step, n_samples=n_samples, lambdas=tuple(lambdas))
+    return SearchSpace(eps_phi=hi * step, min_phase_step=lo * step, n_samples=n_samples, lambdas=tuple(lambdas))
 
 
 def _scaled_g(embedding: CylindricalEmbedding, factor: float):
@@ -440,6 +487,7 @@ def build_gait(
     n_harmonics: int = 4,
     reducer: str | Any = "pca",
     phase_clock: bool = False,
+    phase_plane: str = "leading",
 ) -> GaitModel:
     """Steps 1-2: eigenposes and the cylindrical embedding of a joint-angle cycle (T, J).
 
@@ -449,10 +497,16 @@ def build_gait(
     default ``lateral="sway"`` retargeting it measured no better (walk clip,
     3 seeds: largest stable scale 0.35-0.475 with it, 0.40-0.45 without);
     it helps the ``"lipm-steps"`` retargeting (see :mod:`lfdkit.bench.walk`).
+
+    ``n_components > 3`` gives the hyperdimensional embedding (several
+    cylindrical frames sharing ``phi``: ``[r, h_1..h_{n-2}] = g(phi)``);
+    ``phase_plane="fundamental"`` takes ``phi`` in the plane of the cycle's first
+    harmonic (:func:`~lfdkit.subspace.cylindrical.fundamental_plane_basis`), which
+    keeps it monotone where the leading-eigenpose angle steps backwards.
     """
     eig = Eigenposes(n_components=n_components, reducer=reducer).fit(angles)
     Y = eig.transform(angles)
-    emb = CylindricalEmbedding(n_harmonics=n_harmonics).fit(Y)
+    emb = CylindricalEmbedding(n_harmonics=n_harmonics, phase_plane=phase_plane).fit(Y)
     clock = fit_phase_clock(emb.to_cylindrical(Y)[:, 0]) if phase_clock else None
     return GaitModel(eig, emb, float(period_s), clock)
 

@@ -13,7 +13,7 @@ episode) and ``summary.json``.  Everything is plain arrays / JSON (no pickle).
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -24,18 +24,116 @@ from .cylindrical import CylindricalEmbedding
 from .eigenposes import Eigenposes
 from .learning import EpisodeRecord, GaitModel, LearningConfig, LearningResult, NominalController, build_gait, learn_gait, run_episode
 
-__all__ = ["RETARGET_PRESETS", "WalkResult", "prepare_gait", "learn_walk", "load_walk", "play_walk", "ReplayController"]
+__all__ = [
+    "GaitPreset",
+    "PRESETS",
+    "DEFAULT_PRESET",
+    "RETARGET_PRESETS",
+    "WalkResult",
+    "prepare_gait",
+    "make_spec",
+    "preset_space",
+    "learn_walk",
+    "load_walk",
+    "play_walk",
+    "ReplayController",
+]
 
 FORMAT_VERSION = 1
 
-RETARGET_PRESETS: dict[str, tuple[dict, bool]] = {
-    # the default: the human's lateral sway on the robot's stance width, uniform phase
-    "sway": ({"lateral": "sway"}, False),
+
+@dataclass(frozen=True)
+class GaitPreset:
+    """A named pipeline setting: retargeting, subspace and the robot's servo settings.
+
+    Attributes
+    ----------
+    retarget : dict
+        Keyword arguments of :func:`lfdkit.robots.humanoid.retarget_deepmimic`.
+    phase_clock : bool
+        Give the gait the clip's phase clock (:func:`lfdkit.subspace.clock.fit_phase_clock`).
+    n_components : int
+        Eigenposes (> 3: the hyperdimensional embedding).
+    n_harmonics : int
+        Harmonics of the embedding function ``g``.
+    phase_plane : {"leading", "fundamental"}
+        See :class:`lfdkit.subspace.cylindrical.CylindricalEmbedding`.
+    spec : dict
+        :class:`lfdkit.robots.humanoid.HumanoidSpec` overrides (servo dynamics, friction).
+    phase_step_range : (float, float)
+        Phase steps the optimiser may take, as multiples of the nominal step
+        (:func:`lfdkit.subspace.learning.default_space`).
+    """
+
+    retarget: dict
+    phase_clock: bool = False
+    n_components: int = 3
+    n_harmonics: int = 4
+    phase_plane: str = "leading"
+    spec: dict = field(default_factory=dict)
+    phase_step_range: tuple = (0.5, 2.0)
+
+
+PRESETS: dict[str, GaitPreset] = {
+    # the human's lateral sway on the robot's stance width, uniform phase, 3 eigenposes
+    "sway": GaitPreset({"lateral": "sway"}),
     # inverted-pendulum CoM, clean footholds (no skating, one swing per foot), constant
     # knee bend (exact double support), the pelvis yaw wobble folded into the hips, phase clock
-    "lipm-steps": ({"lateral": "lipm", "knee_bend": 0.5, "footsteps": True, "fold_pelvis_yaw": True}, True),
+    "lipm-steps": GaitPreset({"lateral": "lipm", "knee_bend": 0.5, "footsteps": True, "fold_pelvis_yaw": True}, True),
+    # the default: a dynamically balanced pattern (LIPM CoM, clean footholds that keep the
+    # clip's heading change per cycle, 0.8 rad knee bend, hip yaw held at its mean apart from
+    # the turn, 6 harmonics so the servos can follow), 6 eigenposes with the phase in the
+    # fundamental-harmonic plane, and servos that can follow it (low joint damping plus a
+    # velocity gain, more friction against yaw spin)
+    "balanced": GaitPreset(
+        {"lateral": "lipm", "footsteps": True, "fold_pelvis_yaw": True, "knee_bend": 0.8, "hip_yaw": "constant", "smooth_harmonics": 6},
+        False,
+        6,
+        8,
+        "fundamental",
+        {"leg_damping": 0.3, "leg_kv": 1.0, "friction": 1.5},
+        (0.9, 1.1),
+    ),
 }
-"""Named retargeting options for :func:`prepare_gait`: name -> (retarget_deepmimic kwargs, phase clock)."""
+"""Named pipeline settings for :func:`prepare_gait` / :func:`learn_walk`."""
+
+DEFAULT_PRESET = "balanced"
+
+RETARGET_PRESETS: dict[str, tuple[dict, bool]] = {k: (p.retarget, p.phase_clock) for k, p in PRESETS.items()}
+"""Name -> (retarget_deepmimic kwargs, phase clock) of each preset (kept for older callers)."""
+
+
+def _preset(retarget: str) -> GaitPreset:
+    if retarget not in PRESETS:
+        raise ValueError(f"retarget must be one of {sorted(PRESETS)}, got {retarget!r}")
+    return PRESETS[retarget]
+
+
+def make_spec(retarget: str = DEFAULT_PRESET, **overrides):
+    """The :class:`~lfdkit.robots.humanoid.HumanoidSpec` of a preset (plus ``overrides``)."""
+    from lfdkit.robots.humanoid import HumanoidSpec
+
+    return HumanoidSpec(**{**_preset(retarget).spec, **overrides})
+
+
+def preset_space(gait: GaitModel, retarget: str = DEFAULT_PRESET, control_dt: float = 0.02, **kwargs):
+    """The default search space of a preset (:func:`lfdkit.subspace.learning.default_space` with its phase-step range)."""
+    from .learning import default_space
+
+    return default_space(gait, control_dt, phase_step_range=_preset(retarget).phase_step_range, **kwargs)
+
+
+def _spec_to_json(spec) -> dict:
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(spec).items()}
+
+
+def _spec_from_json(d: dict | None):
+    from lfdkit.robots.humanoid import HumanoidSpec
+
+    if not d:
+        return HumanoidSpec()
+    known = {f.name for f in fields(HumanoidSpec)}
+    return HumanoidSpec(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items() if k in known})
 
 
 @dataclass
@@ -48,17 +146,21 @@ class WalkResult:
     retarget: Any
     wall_s: float
     out: Path | None = None
+    spec: Any = None
+    preset: str = DEFAULT_PRESET
 
     def summary(self) -> dict:
         best = self.learning.best
         ev = self.gait.eigenposes.explained_variance_ratio_
         return {
             "clip": self.clip,
+            "preset": self.preset,
             "max_stable_scale": float(self.learning.max_stable_scale),
             "episodes": len(self.learning.episodes),
             "best_episode": self.learning.best_episode,
             "distance_m": None if best is None else best.distance,
             "forward_m": None if best is None else best.forward_distance,
+            "heading_change_deg": None if best is None else best.heading_change_deg,
             "best_gyro_rms": None if best is None else best.gyro_rms,
             "variance_explained": None if ev is None else [float(v) for v in ev],
             "period_s": self.gait.period_s,
@@ -70,24 +172,28 @@ class WalkResult:
 def prepare_gait(
     clip: str = "walk",
     period_s: float | None = None,
-    n_components: int = 3,
-    n_harmonics: int = 4,
+    n_components: int | None = None,
+    n_harmonics: int | None = None,
     reducer: str | Any = "pca",
     spec=None,
-    retarget: str = "sway",
+    retarget: str = DEFAULT_PRESET,
     phase_clock: bool | None = None,
+    phase_plane: str | None = None,
 ):
     """Load, retarget and embed a clip: returns ``(GaitModel, RetargetedMotion)``.
 
     ``period_s`` defaults to the clip's own cycle duration.  ``retarget`` names a
-    preset of :func:`lfdkit.robots.humanoid.retarget_deepmimic` options
-    (:data:`RETARGET_PRESETS`); ``phase_clock`` (default: the preset's) gives the
-    gait the clip's phase clock (:func:`lfdkit.subspace.clock.fit_phase_clock`).
+    preset (:data:`PRESETS`: retargeting options of
+    :func:`lfdkit.robots.humanoid.retarget_deepmimic`, subspace size, phase
+    plane); ``n_components``, ``n_harmonics``, ``phase_clock`` and
+    ``phase_plane`` default to the preset's.
     """
-    if retarget not in RETARGET_PRESETS:
-        raise ValueError(f"retarget must be one of {sorted(RETARGET_PRESETS)}, got {retarget!r}")
-    kwargs, clock_default = RETARGET_PRESETS[retarget]
-    clock = clock_default if phase_clock is None else bool(phase_clock)
+    preset = _preset(retarget)
+    kwargs = preset.retarget
+    clock = preset.phase_clock if phase_clock is None else bool(phase_clock)
+    n_components = preset.n_components if n_components is None else int(n_components)
+    n_harmonics = preset.n_harmonics if n_harmonics is None else int(n_harmonics)
+    phase_plane = preset.phase_plane if phase_plane is None else phase_plane
     import warnings
 
     from lfdkit.datasets.mocap import load_deepmimic_clip
@@ -98,7 +204,7 @@ def prepare_gait(
         warnings.simplefilter("ignore", UserWarning)  # unmapped joints are reported in the result
         motion = retarget_deepmimic(mocap, spec, **kwargs)
     period = float(period_s) if period_s is not None else motion.dt * len(motion.angles)
-    return build_gait(motion.angles, period, n_components, n_harmonics, reducer, phase_clock=clock), motion
+    return build_gait(motion.angles, period, n_components, n_harmonics, reducer, phase_clock=clock, phase_plane=phase_plane), motion
 
 
 def learn_walk(
@@ -107,23 +213,32 @@ def learn_walk(
     config: LearningConfig | None = None,
     seed: int = 0,
     period_s: float | None = None,
-    n_components: int = 3,
+    n_components: int | None = None,
     progress: bool = True,
     spec=None,
     control_dt: float = 0.02,
     log=None,
-    retarget: str = "sway",
+    retarget: str = DEFAULT_PRESET,
 ) -> WalkResult:
-    """Learn a walk by imitation: retarget ``clip``, build the subspace and run :func:`learn_gait`."""
+    """Learn a walk by imitation: retarget ``clip``, build the subspace and run :func:`learn_gait`.
+
+    ``spec`` defaults to the preset's robot (:func:`make_spec`).
+    """
     import time
 
     from lfdkit.robots.humanoid import HumanoidSim
 
     t0 = time.perf_counter()
+    spec = make_spec(retarget) if spec is None else spec
     gait, motion = prepare_gait(clip, period_s, n_components, spec=spec, retarget=retarget)
-    sim = HumanoidSim(spec) if spec is not None else HumanoidSim(control_dt=control_dt)
+    sim = HumanoidSim(spec, control_dt=control_dt)
+    config = config or LearningConfig()
+    if config.space is None:
+        from dataclasses import replace
+
+        config = replace(config, space=preset_space(gait, retarget, sim.control_dt))
     learning = learn_gait(sim, gait, config, rng=seed, progress=progress, log=log)
-    result = WalkResult(clip, gait, learning, motion, time.perf_counter() - t0)
+    result = WalkResult(clip, gait, learning, motion, time.perf_counter() - t0, spec=spec, preset=retarget)
     if out is not None:
         result.out = save_walk(result, out)
     return result
@@ -148,6 +263,7 @@ def save_walk(result: WalkResult, out: str | Path) -> Path:
         best_actions=np.zeros((0, g.embedding.n_dims_)) if best is None else best.actions,
         retargeted_angles=result.retarget.angles,
         clock_coef=np.zeros(0) if g.clock is None else g.clock.coef,
+        basis=emb_a.get("basis", np.zeros((0, 0))),
     )
     eps = result.learning.episodes
     arrays = {}
@@ -164,6 +280,7 @@ def save_walk(result: WalkResult, out: str | Path) -> Path:
         "eigenposes": eig_p,
         "embedding": emb_p,
         "control_dt": eps[0].control_dt if eps else 0.02,
+        "spec": None if result.spec is None else _spec_to_json(result.spec),
         "best_scale": None if best is None else best.scale,
         "episode_meta": [{"scale": e.scale, "mode": e.mode, "fell": e.fell} for e in eps],
     }
@@ -182,7 +299,7 @@ def load_walk(folder: str | Path) -> tuple[GaitModel, CylindricalEmbedding, dict
     with np.load(folder / "gait.npz", allow_pickle=False) as z:
         arrays = {k: z[k] for k in z.files}
     eig = Eigenposes.from_dict(meta["eigenposes"], arrays)
-    emb = CylindricalEmbedding.from_dict(meta["embedding"], {"coef": arrays["coef"]})
+    emb = CylindricalEmbedding.from_dict(meta["embedding"], {"coef": arrays["coef"], "basis": arrays.get("basis")})
     opt = emb.with_coefficients(arrays["coef_optimised"])
     coef = arrays.get("clock_coef", np.zeros(0))
     clock = PhaseClock(coef) if coef.size else None
@@ -214,7 +331,7 @@ def play_walk(folder: str | Path, scale: float | None = None, duration_s: float 
     from lfdkit.robots.humanoid import HumanoidSim
 
     gait, _, meta, arrays = load_walk(folder)
-    sim = HumanoidSim(control_dt=float(meta.get("control_dt", 0.02)))
+    sim = HumanoidSim(_spec_from_json(meta.get("spec")), control_dt=float(meta.get("control_dt", 0.02)))
     if scale is None:
         if arrays["best_actions"].shape[0] < 2:
             raise ValueError(f"{folder} holds no stable episode to replay; pass scale= to play the unoptimised pattern")
