@@ -146,11 +146,21 @@ def test_wsaqf_objective_gradient_matches_finite_differences():
     U = rng.normal(size=(40, 2))
     U /= np.linalg.norm(U, axis=1, keepdims=True)
     th = rng.normal(size=3 + 3 * 5)
-    J, g = wsaqf_objective(th, Y, U, 3)
-    h = 1e-6
-    fd = np.array([(wsaqf_objective(th + e, Y, U, 3)[0] - wsaqf_objective(th - e, Y, U, 3)[0]) / (2 * h)
-                   for e in h * np.eye(len(th))])
-    assert np.allclose(g, fd, atol=1e-7)
+    for lam in (0.0, 0.3):  # without and with the shape penalty
+        J, g = wsaqf_objective(th, Y, U, 3, shape_penalty=lam)
+        h = 1e-6
+        fd = np.array([(wsaqf_objective(th + e, Y, U, 3, shape_penalty=lam)[0]
+                        - wsaqf_objective(th - e, Y, U, 3, shape_penalty=lam)[0]) / (2 * h)
+                       for e in h * np.eye(len(th))])
+        assert np.allclose(g, fd, atol=1e-7)
+    # the penalty is lam (tr(P0) tr(P0^-1) + sum_l (tr(P_l)^2 + |P_l mu_l|^2) / tr(P0))
+    from lfdkit.lpvds.clfdm import _params_from_theta
+
+    p = _params_from_theta(th, 2, 3, 1.0)
+    P0 = p.P0
+    pen = np.trace(P0) * np.trace(np.linalg.inv(P0)) + sum(
+        np.trace(P) ** 2 + np.sum((P @ m) ** 2) for P, m in zip(p.P, p.mu)) / np.trace(P0)
+    assert np.isclose(wsaqf_objective(th, Y, U, 3, shape_penalty=0.3)[0] - wsaqf_objective(th, Y, U, 3)[0], 0.3 * pen)
 
 
 def test_clfdm_lyapunov_function_and_corrected_field(tmp_path):
@@ -178,9 +188,13 @@ def test_clfdm_lyapunov_function_and_corrected_field(tmp_path):
     assert np.all(vdot <= -m._rate(X) * V + 1e-9 * np.abs(V).max())
     # the asymmetric terms fit the demonstrations better than the quadratic part alone
     quad = CLFDM(n_components=4, n_terms=0, rng=0).fit(ds)
-    assert m.lyapunov_objective_ < 0.7 * quad.lyapunov_objective_
+    assert m.lyapunov_objective_ < 0.95 * quad.lyapunov_objective_
+    # ... by far without the curvature penalty (which trades some fit for well-shaped level sets)
+    free = CLFDM(n_components=4, n_terms=3, shape_penalty=0.0, rng=0).fit(ds)
+    quad_free = CLFDM(n_components=4, n_terms=0, shape_penalty=0.0, rng=0).fit(ds)
+    assert free.lyapunov_objective_ < 0.7 * quad_free.lyapunov_objective_
     res = m.rollout(np.array([[-50.0, 20.0], [30.0, -40.0]]), dt=0.01, n_steps=4000)
-    assert np.all(np.linalg.norm(res.final() - m.attractor_, axis=1) < 0.5)
+    assert np.all(np.linalg.norm(res.final() - m.attractor_, axis=1) < 0.05)
     m2 = load(m.save(tmp_path / "clf.npz"))
     assert np.allclose(m2.velocity(X[:500]), m.velocity(X[:500]))
 
@@ -195,3 +209,15 @@ def test_clfdm_bad_input():
         CLFDM(n_terms=-1).fit(ds)
     with pytest.raises(ValueError, match="rho"):
         CLFDM(rho=0.0).fit(ds)
+
+
+def test_clfdm_converges_from_random_starts_on_a_lasa_shape():
+    # JShape_2: without the shape penalty the WSAQF gets creased level sets near the attractor and
+    # the Euler-integrated corrected field chatters there (about a quarter of the starts stall)
+    from lfdkit.datasets import load_lasa
+    from lfdkit.eval.lasa_protocol import converged_fraction, dsopt_split
+    from lfdkit.lpvds import CLFDM
+
+    train, _ = dsopt_split(load_lasa("JShape_2"))
+    m = CLFDM(rng=0).fit(train)  # with shape_penalty=0 this fit reaches the attractor from 74 % of the starts
+    assert converged_fraction(m, train, n_starts=300, rng=0, progress=False) == 1.0

@@ -38,8 +38,9 @@ __all__ = [
 
 def fit_lasa_lpvds(train, rng=None):
     """Stable DS for the LASA benchmark (dsopt protocol): the candidate of
-    :data:`~lfdkit.lpvds.selection.LASA_CANDIDATES` (CLF-DM or P-QLF LPV-DS) with the
-    smallest mean of training and perturbed-start DTWD."""
+    :data:`~lfdkit.lpvds.selection.LASA_CANDIDATES` (CLF-DM, P-QLF LPV-DS K=12, or LPV-DS
+    with a degree-2 polynomial V) with the smallest mean of training and perturbed-start DTWD,
+    among those that reach the attractor from 100 random starts."""
     from .selection import fit_select_by_training_dtw
 
     return fit_select_by_training_dtw(train, rng=rng)

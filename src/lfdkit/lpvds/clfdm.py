@@ -18,8 +18,12 @@ stability of dynamical system-based robot reaching motions".  Notation: ``x~ = x
   critical point is the attractor.  Its parameters minimise
   ``mean_i h(psi_i)``, ``psi_i = grad V(y_i) . u_i / |grad V(y_i)|``
   (``u_i`` the unit demonstrated velocity), ``h(psi) = psi^2`` for ``psi > 0``
-  and ``-w psi^2`` otherwise (the paper's objective), by L-BFGS with the
-  analytic gradient (:func:`wsaqf_objective`).
+  and ``-w psi^2`` otherwise (the paper's objective), plus a scale-free
+  penalty on the condition number of ``P0`` and on the curvature of the
+  asymmetric terms relative to ``P0`` (our addition: without it the fit can
+  return near-flat valleys or creased level sets on which the explicitly
+  integrated corrected field crawls or chatters short of the attractor), by
+  L-BFGS with the analytic gradient (:func:`wsaqf_objective`).
 * Run-time correction (closed form, the minimal-norm ``u``): with
   ``c = grad V . f + rho(x) V``, ``xdot = f - max(0, c) grad V / |grad V|^2``,
   so ``dV/dt <= -rho(x) V`` everywhere: ``x*`` is globally asymptotically stable
@@ -111,11 +115,18 @@ def wsaqf(X: np.ndarray, params: WSAQFParams, attractor: np.ndarray) -> tuple[np
     return V, G / params.scale
 
 
-def wsaqf_objective(theta: np.ndarray, Y: np.ndarray, U: np.ndarray, n_terms: int, w: float = 1e-4):
+def wsaqf_objective(theta: np.ndarray, Y: np.ndarray, U: np.ndarray, n_terms: int, w: float = 1e-4,
+                    shape_penalty: float = 0.0):
     """Violation objective of the WSAQF and its gradient with respect to the flat parameters.
 
-    ``J = mean_i h(psi_i)``, ``psi_i = grad V(y_i) . u_i / |grad V(y_i)|``,
-    ``h(psi) = psi^2`` (psi > 0) or ``-w psi^2`` (psi <= 0).
+    ``J = mean_i h(psi_i) + lam [tr(P0) tr(P0^-1) + sum_l (tr(P_l)^2 + |P_l mu_l|^2) / tr(P0)]``,
+    ``psi_i = grad V(y_i) . u_i / |grad V(y_i)|``, ``h(psi) = psi^2`` (psi > 0) or
+    ``-w psi^2`` (psi <= 0).  The penalty (``lam = shape_penalty``, invariant
+    to the scale of V) bounds the condition number of ``P0`` and the
+    curvature of the asymmetric terms relative to the quadratic part: without
+    it the fit may produce flat valleys or level sets with near-corners
+    (creases along ``s_l = 0``) where the explicitly integrated corrected
+    field crawls or chatters instead of converging.
 
     Parameters
     ----------
@@ -127,6 +138,8 @@ def wsaqf_objective(theta: np.ndarray, Y: np.ndarray, U: np.ndarray, n_terms: in
         Unit demonstrated velocities.
     n_terms : int
     w : float
+    shape_penalty : float, default 0
+        ``lam``.
 
     Returns
     -------
@@ -153,7 +166,32 @@ def wsaqf_objective(theta: np.ndarray, Y: np.ndarray, U: np.ndarray, n_terms: in
             "n,ni,nj->ij", sp[:, j], R, 2.0 * Y - mus[j])
         grads.append(((M + M.T) @ Ls[j])[ti])
         grads.append(-2.0 * P[j] @ (c[:, j] @ Y + sp[:, j] @ R))
-    return J, np.concatenate(grads)
+    grad = np.concatenate(grads)
+    if shape_penalty > 0:
+        # lam tr(P0) tr(P0^-1) (>= D^2, ~ the condition number of P0): no flat valleys in V
+        lam = float(shape_penalty)
+        P0i = np.linalg.inv(P0)
+        t0, ti0 = float(np.trace(P0)), float(np.trace(P0i))
+        J += lam * t0 * ti0
+        G0 = ti0 * np.eye(d) - t0 * P0i @ P0i
+        grad[: _n_tril(d)] += (lam * 2.0 * G0 @ L0)[ti]
+    if shape_penalty > 0 and n_terms > 0:
+        # lam sum_l (tr(P_l)^2 + |P_l mu_l|^2) / tr(P0): the far (quartic) and near (quadratic) curvature
+        lam = float(shape_penalty)
+        tr0 = float(np.trace(P0))
+        trl = np.einsum("lii->l", P)
+        a = np.einsum("lij,lj->li", P, mus)
+        num = float(np.sum(trl**2) + np.sum(a**2))
+        J += lam * num / tr0
+        nt = _n_tril(d)
+        grad[:nt] -= (lam * num / tr0**2 * 2.0 * L0)[ti]
+        o = nt
+        for j in range(n_terms):
+            Gp = 2.0 * trl[j] * np.eye(d) + np.outer(a[j], mus[j]) + np.outer(mus[j], a[j])
+            grad[o : o + nt] += (lam / tr0 * 2.0 * Gp @ Ls[j])[ti]
+            grad[o + nt : o + nt + d] += lam / tr0 * 2.0 * P[j] @ a[j]
+            o += nt + d
+    return J, grad
 
 
 def fit_wsaqf(
@@ -165,6 +203,7 @@ def fit_wsaqf(
     n_init: int = 3,
     w: float = 1e-4,
     max_iter: int = 500,
+    shape_penalty: float = 1e-4,
 ) -> tuple[WSAQFParams, float]:
     """Learn a WSAQF from demonstrations (best of ``n_init`` L-BFGS runs).
 
@@ -180,12 +219,14 @@ def fit_wsaqf(
     n_init, max_iter : int
     w : float
         Weight of the reward for strongly negative ``psi``.
+    shape_penalty : float, default 1e-4
+        Curvature bound of the asymmetric terms (:func:`wsaqf_objective`).
 
     Returns
     -------
     params : WSAQFParams
     J : float
-        Final objective (0 when no sample violates the decrease).
+        Final violation objective, penalty excluded (0 when no sample violates the decrease).
     """
     rng = check_rng(rng)
     n, d = X.shape
@@ -202,19 +243,25 @@ def fit_wsaqf(
         th = [eye]
         for j in range(int(n_terms)):
             th += [eye * rng.uniform(0.1, 1.0), Y[idx[j]] * rng.uniform(0.5, 1.5)]
-        res = scipy.optimize.minimize(wsaqf_objective, np.concatenate(th), args=(Y, U, int(n_terms), w), jac=True,
+        res = scipy.optimize.minimize(wsaqf_objective, np.concatenate(th), args=(Y, U, int(n_terms), w, float(shape_penalty)), jac=True,
                                       method="L-BFGS-B", options={"maxiter": int(max_iter)})
         if best is None or res.fun < best.fun:
             best = res
-    return _params_from_theta(best.x, d, int(n_terms), s), float(best.fun)
+    J = wsaqf_objective(best.x, Y, U, int(n_terms), w)[0]  # the violation alone, without the penalty
+    return _params_from_theta(best.x, d, int(n_terms), s), float(J)
 
 
-def clf_correction(F: np.ndarray, V: np.ndarray, G: np.ndarray, rate: np.ndarray) -> np.ndarray:
-    """Minimal-norm correction: ``F - max(0, G.F + rate V) G / |G|^2``, shape (n, D).
+def clf_correction(F: np.ndarray, V: np.ndarray, G: np.ndarray, rate: np.ndarray, min_cos: float = 0.0) -> np.ndarray:
+    """Minimal-norm correction: ``F - max(0, G.F + rate V + c |G| |F|) G / |G|^2``, shape (n, D).
 
-    Afterwards ``G . xdot <= -rate V`` holds at every row (``G = grad V``).
+    Afterwards ``G . xdot <= -rate V - c |G| |F|`` holds at every row
+    (``G = grad V``, ``c = min_cos``): V decreases at least at ``rate``, and
+    the motion across the level sets is at least ``c`` times the speed of
+    ``F``, so explicit integration cannot stall sliding along a level set.
     """
     viol = np.einsum("nd,nd->n", G, F) + rate * V
+    if min_cos > 0:
+        viol = viol + float(min_cos) * np.linalg.norm(G, axis=1) * np.linalg.norm(F, axis=1)
     corr = np.maximum(viol, 0.0) / np.maximum(np.einsum("nd,nd->n", G, G), 1e-300)
     return F - corr[:, None] * G
 
@@ -241,6 +288,17 @@ class CLFDM(FirstOrderDS):
         Added to the GMM covariance diagonals (data units squared).
     n_init : int, default 3
         WSAQF restarts (the GMM gets ``n_init - 1``, at least 1).
+    shape_penalty : float, default 1e-4
+        Curvature bound of the WSAQF's asymmetric terms (:func:`wsaqf_objective`).
+    max_iter : int, default 500
+        L-BFGS iterations per WSAQF restart.
+    extrap_clip : float or None, default None
+        If set, each component's regression ``Sigma_oi Sigma_ii^-1 (x - mu_k)`` uses the
+        deviation shrunk to this Mahalanobis radius: far from the data the field is the
+        velocity at the components' edges instead of a linear extrapolation.
+    min_cos : float, default 0
+        ``c`` of :func:`clf_correction` (in [0, 1)): smallest share of the base speed
+        that must cross the level sets of V.
     rng : None, int or Generator
 
     Attributes
@@ -265,8 +323,16 @@ class CLFDM(FirstOrderDS):
         blend_gain: float = 1.0,
         reg_covar: float = 1e-3,
         n_init: int = 3,
+        shape_penalty: float = 1e-4,
+        min_cos: float = 0.0,
+        max_iter: int = 500,
+        extrap_clip: float | None = None,
         rng: Any = None,
     ) -> None:
+        self.extrap_clip = extrap_clip
+        self.max_iter = max_iter
+        self.shape_penalty = shape_penalty
+        self.min_cos = min_cos
         self.n_components = n_components
         self.n_terms = n_terms
         self.rho = rho
@@ -280,14 +346,18 @@ class CLFDM(FirstOrderDS):
         self.rng = rng
 
     def _check_params(self) -> None:
-        for name, low in (("n_components", 1), ("n_terms", 0), ("n_init", 1)):
+        for name, low in (("n_components", 1), ("n_terms", 0), ("n_init", 1), ("max_iter", 1)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
                 raise ValueError(f"{name} must be an integer >= {low}, got {v!r}")
         for name in ("rho", "att_radius", "blend_radius"):
             check_positive(getattr(self, name), name)
-        for name in ("rho_far", "rho_att", "blend_gain", "reg_covar"):
+        for name in ("rho_far", "rho_att", "blend_gain", "reg_covar", "shape_penalty", "min_cos"):
             check_positive(getattr(self, name), name, strict=False)
+        if self.extrap_clip is not None:
+            check_positive(self.extrap_clip, "extrap_clip")
+        if self.min_cos >= 1:
+            raise ValueError(f"min_cos must be in [0, 1), got {self.min_cos!r}")
 
     def fit(self, demos: DemoSet) -> CLFDM:
         """Fit the GMR and the WSAQF on demonstrations with velocities; returns self."""
@@ -306,7 +376,8 @@ class CLFDM(FirstOrderDS):
         rng = check_rng(self.rng)
         attractor = demos.attractor()
         gmm = GMM(k, reg_covar=float(self.reg_covar), n_init=max(1, int(self.n_init) - 1), rng=rng).fit(np.hstack([X, V]))
-        lyap, J = fit_wsaqf(X[::2], V[::2], attractor, n_terms=int(self.n_terms), rng=rng, n_init=int(self.n_init))
+        lyap, J = fit_wsaqf(X[::2], V[::2], attractor, n_terms=int(self.n_terms), rng=rng, n_init=int(self.n_init),
+                             shape_penalty=float(self.shape_penalty), max_iter=int(self.max_iter))
         self.gmm_ = gmm.params_
         self.lyapunov_ = lyap
         self.lyapunov_objective_ = J
@@ -317,40 +388,53 @@ class CLFDM(FirstOrderDS):
         return self
 
     def _prepare(self) -> None:
-        from ..stats.gmr import gmr_mean_precomputed, precompute_gmr
-
         d = self.n_dims_
-        self._pre = precompute_gmr(self.gmm_, np.arange(d), np.arange(d, 2 * d))
-        self._g0 = gmr_mean_precomputed(self._pre, self.attractor_[None])[0]
-        self._mu_in = self.gmm_.means[:, :d]
-        self._prec_in = np.linalg.inv(self.gmm_.covs[:, :d, :d])
+        covs, means = self.gmm_.covs, self.gmm_.means
+        s_ii, s_oi = covs[:, :d, :d], covs[:, d:, :d]
+        self._mu_in, self._mu_out = means[:, :d], means[:, d:]
+        self._prec_in = np.linalg.inv(s_ii)
+        self._slope = s_oi @ self._prec_in  # (K, D, D): Sigma_oi Sigma_ii^-1
+        self._logw = np.log(np.maximum(self.gmm_.priors, 1e-300)) - 0.5 * np.linalg.slogdet(s_ii)[1]
+        self._g0 = self._gmr(self.attractor_[None])[0][0]
+
+    def _gmr(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """GMR mean (n, D) with the deviations clipped at Mahalanobis radius ``extrap_clip``, and the smallest
+        squared Mahalanobis distance to a component (n,)."""
+        Dv = X[:, None, :] - self._mu_in[None]
+        m2 = np.einsum("nki,kij,nkj->nk", Dv, self._prec_in, Dv)
+        logp = self._logw[None] - 0.5 * m2
+        h = np.exp(logp - logp.max(axis=1, keepdims=True))
+        h /= h.sum(axis=1, keepdims=True)
+        if self.extrap_clip is not None:
+            c = float(self.extrap_clip)
+            Dv = Dv * np.minimum(1.0, c / np.sqrt(np.maximum(m2, 1e-300)))[:, :, None]
+        comp = self._mu_out[None] + np.einsum("kij,nkj->nki", self._slope, Dv)
+        return np.einsum("nk,nki->ni", h, comp), m2.min(axis=1)
 
     def base_velocity(self, X: Any) -> np.ndarray:
         """The uncorrected field ``f(x)`` (GMR blended at the attractor), shape (n, D)."""
         check_is_fitted(self, "n_dims_")
-        return self._base(check_array(X, "X", shape=(None, self.n_dims_)))
+        return self._base(check_array(X, "X", shape=(None, self.n_dims_)))[0]
 
-    def _base(self, X: np.ndarray) -> np.ndarray:
-        from ..stats.gmr import gmr_mean_precomputed
-
-        g = gmr_mean_precomputed(self._pre, X)
+    def _base(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        g, m2 = self._gmr(X)
         Xt = X - self.attractor_
         r0 = float(self.blend_radius) * self.lyapunov_.scale
         phi = np.exp(-np.sum(Xt**2, axis=1) / (2.0 * r0**2))[:, None]
-        return (1.0 - phi) * (g - phi * self._g0) - phi * float(self.blend_gain) * Xt
+        return (1.0 - phi) * (g - phi * self._g0) - phi * float(self.blend_gain) * Xt, m2
 
-    def _rate(self, X: np.ndarray) -> np.ndarray:
-        D = X[:, None, :] - self._mu_in[None]
-        m2 = np.einsum("nki,kij,nkj->nk", D, self._prec_in, D).min(axis=1)
+    def _rate(self, X: np.ndarray, m2: np.ndarray | None = None) -> np.ndarray:
+        if m2 is None:
+            m2 = self._gmr(X)[1]
         w = np.exp(-m2 / 50.0)
         y2 = np.sum((X - self.attractor_) ** 2, axis=1) / self.lyapunov_.scale**2
         return (float(self.rho) + (float(self.rho_far) - float(self.rho)) * (1.0 - w)
                 + float(self.rho_att) * np.exp(-y2 / (2.0 * float(self.att_radius) ** 2)))
 
     def _velocity(self, X: np.ndarray) -> np.ndarray:
-        F = self._base(X)
+        F, m2 = self._base(X)
         V, G = wsaqf(X, self.lyapunov_, self.attractor_)
-        return clf_correction(F, V, G, self._rate(X))
+        return clf_correction(F, V, G, self._rate(X, m2), float(self.min_cos))
 
     def lyapunov_value(self, X: Any) -> np.ndarray:
         """The learned Lyapunov function ``V(x)``, shape (n,)."""
@@ -365,10 +449,11 @@ class CLFDM(FirstOrderDS):
     # --- serialization -------------------------------------------------------
     def to_dict(self) -> tuple[dict, dict[str, np.ndarray]]:
         check_is_fitted(self, "n_dims_")
-        params = {name: (int(getattr(self, name)) if name in ("n_components", "n_terms", "n_init")
+        params = {name: (int(getattr(self, name)) if name in ("n_components", "n_terms", "n_init", "max_iter")
                          else float(getattr(self, name)))
                   for name in ("n_components", "n_terms", "rho", "rho_far", "rho_att", "att_radius", "blend_radius",
-                               "blend_gain", "reg_covar", "n_init")}
+                               "blend_gain", "reg_covar", "n_init", "shape_penalty", "min_cos", "max_iter")}
+        params["extrap_clip"] = None if self.extrap_clip is None else float(self.extrap_clip)
         params["n_dims"] = int(self.n_dims_)
         arrays = {"priors": self.gmm_.priors, "means": self.gmm_.means, "covs": self.gmm_.covs,
                   "attractor": self.attractor_, "P0": self.lyapunov_.P0, "P": self.lyapunov_.P,

@@ -25,6 +25,7 @@ __all__ = ["LASA_CANDIDATES", "POLY_CANDIDATES", "training_dtw", "perturbed_dtw"
 LASA_CANDIDATES: tuple[dict, ...] = (
     {"model": "clfdm", "n_components": 10, "n_terms": 4},
     {"lyapunov": "pqlf", "n_components": 12},
+    {"lyapunov": "poly", "poly_degree": 2, "poly_grid": 0},
 )
 """Configurations tried by :func:`fit_select_by_training_dtw` for the LASA benchmark
 (``model="clfdm"`` selects :class:`~lfdkit.lpvds.clfdm.CLFDM`, otherwise :class:`LPVDS`)."""
@@ -69,7 +70,7 @@ def training_dtw(model: Any, train: DemoSet) -> tuple[float, bool]:
 
 
 def fit_select_by_training_dtw(
-    train: DemoSet, candidates: tuple[dict, ...] = LASA_CANDIDATES, rng: Any = None, time_budget_s: float = 9.0,
+    train: DemoSet, candidates: tuple[dict, ...] = LASA_CANDIDATES, rng: Any = None, time_budget_s: float = 6.0,
     perturbed: bool = True,
     check_starts: int = 100,
 ) -> Any:
@@ -82,8 +83,8 @@ def fit_select_by_training_dtw(
     candidates : tuple of dict
         Keyword arguments of :class:`LPVDS` (the first one is always tried).
     rng : None, int or Generator
-    time_budget_s : float, default 9
-        Candidates are skipped once this much time has passed.
+    time_budget_s : float, default 6
+        Later candidates are skipped once this much time has passed.
     perturbed : bool, default True
         Score by the mean of the training DTWD and :func:`perturbed_dtw` (else the training DTWD alone).
     check_starts : int, default 100
