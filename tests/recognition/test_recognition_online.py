@@ -134,3 +134,41 @@ def test_predictive_rule_needs_a_scale(recognizer):
         OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8, window=1)
     with pytest.raises(ValueError, match="calibrate needs the predictive rule"):
         OnlineRecognizer(recognizer.library, recognizer.objects).calibrate({"up": _action_demos(1.0)})
+
+
+def test_first_state_distances_vanish_for_the_models_own_rollout(recognizer):
+    from lfdkit.recognition import first_state_distances
+
+    model = recognizer.library["up"]
+    traj = model.rollout(np.array([1.0, 0.05]), np.zeros(2), dt=0.01, n_steps=60).x[0]
+    d = first_state_distances(model, np.zeros(2), traj, 0.01)
+    assert d.shape == (61,) and np.all(d < 1e-12)
+    other = first_state_distances(recognizer.library["down"], np.zeros(2), traj, 0.01)
+    assert other[0] == 0.0 and other[-20:].mean() > 1e-3
+
+
+@pytest.mark.parametrize("name,side", [("up", 1.0), ("down", -1.0)])
+def test_predictive_rule_with_first_state_evidence_and_log_margin(recognizer, name, side):
+    train = {a: _action_demos(s) for a, s in (("up", 1.0), ("down", -1.0), ("straight", 0.0))}
+    rec = OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8, first_weight=0.3,
+                           log_margin=3.0).calibrate(train)
+    assert 0.0 < rec.sigma_first_ < 0.05
+    obs = _action_demos(side, n=1, seed=11, noise=0.002)[0]
+    res = rec.recognize(obs.x, dt=0.01)
+    assert (res.action, res.object) == (name, "origin")
+    assert res.decided and res.fraction_observed < 0.5
+    ll_gap = np.sort(np.log(res.posterior[res.step]))[-2:]
+    assert ll_gap[1] - ll_gap[0] >= 3.0 - 1e-9  # the margin held at the decision (posterior ratio = likelihood ratio)
+    if res.step > 2:
+        prev = np.sort(np.log(res.posterior[res.step - 1]))[-2:]
+        assert prev[1] - prev[0] < 3.0  # and not one sample earlier
+
+
+def test_first_weight_and_log_margin_validation(recognizer):
+    with pytest.raises(ValueError, match="first_weight"):
+        OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8, first_weight=-1.0)
+    with pytest.raises(ValueError, match="log_margin"):
+        OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8, log_margin=0.0)
+    rec = OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8, sigma=0.01, first_weight=1.0)
+    with pytest.raises(ValueError, match="first-rollout scale"):
+        rec.recognize(_action_demos(1.0, n=1)[0].x, dt=0.01)

@@ -4,6 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 
+LASA_K = 10.0
+LASA_FIRST_WEIGHT = 1.0
+LASA_LOG_MARGIN = 3.0
+"""LASA settings: stiffness of the closed-loop DMPs and the predictive rule's options, chosen by
+leave-one-out on the training demonstrations 1-4 (models trained on three, the fourth recognised;
+never on the test demonstrations 5-7)."""
+
 HELP = "online action recognition: reaching (3 actions x 2 objects) and LASA (30 shapes); accuracy, fraction observed"
 
 
@@ -23,6 +30,13 @@ def add_arguments(parser) -> None:
                         help="first rule: accumulated-evidence threshold (unit-free); 0 uses the ratio --margin rule")
     parser.add_argument("--margin", type=float, default=0.5, help="first rule: ratio margin (with --evidence 0)")
     parser.add_argument("--lasa", default="all", help="LASA shapes: all, none, or comma-separated names")
+    parser.add_argument("--lasa-k", type=float, default=LASA_K,
+                        help="LASA: stiffness K of the closed-loop DMPs (0 = Algorithm 1, which picks K = 2 on most shapes)")
+    parser.add_argument("--lasa-first-weight", type=float, default=LASA_FIRST_WEIGHT,
+                        help="LASA, predictive rule: weight of the first-state rollout evidence (0 = off)")
+    parser.add_argument("--lasa-log-margin", type=float, default=LASA_LOG_MARGIN,
+                        help="LASA, predictive rule: log-likelihood margin over the runner-up to decide "
+                             "(0 = use --confidence like the reaching part)")
     add_selection_arguments(parser, hidden="5,10,15", restarts=2)
 
 
@@ -36,12 +50,13 @@ def _summary(results, truths) -> dict:
             "median_fraction_observed": float(np.median(frac))}
 
 
-def _recognizer(library, objects, args, training):
+def _recognizer(library, objects, args, training, first_weight=0.0, log_margin=0.0):
     from lfdkit.recognition import OnlineRecognizer
 
     if args.rule == "predictive":
         rec = OnlineRecognizer(library, objects, predictive=args.predictive, temperature=args.temperature,
-                               confidence=args.confidence, min_steps=3)
+                               confidence=args.confidence, min_steps=3, first_weight=first_weight,
+                               log_margin=log_margin if log_margin > 0 else None)
         return rec.calibrate(training)
     if args.evidence > 0:
         return OnlineRecognizer(library, objects, metric=args.metric, evidence=args.evidence, min_steps=3)
@@ -88,8 +103,9 @@ def _lasa(args) -> dict:
     names = lasa_names() if args.lasa == "all" else args.lasa.split(",")
     data = {n: load_lasa(n) for n in names}
     train = {n: d.select(range(4)).subsample(10) for n, d in data.items()}
-    library = {n: fit_lasa_cldmp(d.select(range(4)), args).model for n, d in data.items()}
-    rec = _recognizer(library, {"origin": np.zeros(2)}, args, train)
+    library = {n: fit_lasa_cldmp(d.select(range(4)), args, K=args.lasa_k if args.lasa_k > 0 else None).model for n, d in data.items()}
+    rec = _recognizer(library, {"origin": np.zeros(2)}, args, train, first_weight=args.lasa_first_weight,
+                      log_margin=args.lasa_log_margin)
     results, truths = [], []
     for n, d in data.items():
         for demo in d.demos[4:]:
@@ -97,8 +113,16 @@ def _lasa(args) -> dict:
             results.append(rec.recognize(obs.x, dt=float(d.dt) * 10, xdot0=obs.xdot[0]))
             truths.append((n, "origin"))
     out = _summary(results, truths)
+    if args.rule == "predictive":
+        out["settings"] = {"K": args.lasa_k, "first_weight": args.lasa_first_weight, "log_margin": args.lasa_log_margin}
     if getattr(rec, "sigma_", None) is not None:
         out["sigma_mm"] = rec.sigma_
+        out["sigma_first_mm"] = rec.sigma_first_
+    multi = [(r.action, r.object) == t for r, t in zip(results, truths) if t[0].startswith("Multi_Models")]
+    if multi:  # their demonstrations 5-7 mostly start where demonstrations 1-4 never went
+        out["accuracy_multi_models"] = float(np.mean(multi))
+        single = [(r.action, r.object) == t for r, t in zip(results, truths) if not t[0].startswith("Multi_Models")]
+        out["accuracy_single_pattern"] = float(np.mean(single))
     print(f"LASA ({len(names)} classes): accuracy {out['accuracy']:.3f}, decided at "
           f"{100 * out['mean_fraction_observed']:.1f} % observed on average ({100 * out['decided']:.0f} % decided)",
           flush=True)

@@ -5,10 +5,19 @@
   by a margin and below a threshold;
   with ``predictive=H``, continuations of H samples are imagined from the *current* observed
   state at every sample and scored by a running Gaussian log-likelihood (posterior over pairs);
-* :func:`causal_state_estimate`, :func:`continuation_distances` -- the pieces of that rule;
+* :func:`causal_state_estimate`, :func:`continuation_distances`, :func:`first_state_distances` -- the
+  pieces of that rule (``first_weight`` adds the first-state rollout, ``log_margin`` a two-best margin);
 * :class:`RecognitionResult` -- the decision, when it was made and with what confidence.
 """
 
-from .online import OnlineRecognizer, RecognitionResult, causal_state_estimate, continuation_distances, path_distances
+from .online import (
+    OnlineRecognizer,
+    RecognitionResult,
+    causal_state_estimate,
+    continuation_distances,
+    first_state_distances,
+    path_distances,
+)
 
-__all__ = ["OnlineRecognizer", "RecognitionResult", "path_distances", "causal_state_estimate", "continuation_distances"]
+__all__ = ["OnlineRecognizer", "RecognitionResult", "path_distances", "causal_state_estimate", "continuation_distances",
+           "first_state_distances"]

@@ -46,6 +46,18 @@ the best pair is accepted once its posterior reaches ``confidence``.  Re-launchi
 the current state stops the error of one long imagined path from accumulating (the model
 is only asked to predict the next H samples), and the goal enters every prediction through
 ``g - x``, which separates the same action towards different objects.
+
+Two options of the predictive rule (added for the LASA part of the benchmark, where 30
+shapes share one goal and differ by their start and early path):
+
+* ``first_weight=w`` adds the evidence of the seed's original imagined path: the
+  time-aligned squared distance of every observation to the rollout of each pair from the
+  *first* observed state, ``w d_first^2 / (2 sigma_first^2)`` per sample (``sigma_first_``
+  from :meth:`OnlineRecognizer.calibrate`).  It carries where a motion starts and how it
+  unfolds from there, which the local continuations forget;
+* ``log_margin=m`` decides once the best pair's (tempered) log-likelihood exceeds the
+  runner-up's by ``m`` (Wald's test between the two best pairs) instead of a posterior
+  ``confidence`` over all pairs, whose value depends on how many pairs there are.
 """
 
 from __future__ import annotations
@@ -58,7 +70,8 @@ import numpy as np
 
 from lfdkit.core.validation import check_array, check_positive
 
-__all__ = ["RecognitionResult", "OnlineRecognizer", "path_distances", "causal_state_estimate", "continuation_distances"]
+__all__ = ["RecognitionResult", "OnlineRecognizer", "path_distances", "causal_state_estimate", "continuation_distances",
+           "first_state_distances"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -129,6 +142,15 @@ class OnlineRecognizer:
         Posterior probability at which the predictive rule decides.
     window : int, default 7
         Samples of the causal state estimate (:func:`causal_state_estimate`).
+    first_weight : float, default 0.0
+        Weight of the first-state rollout evidence in the predictive rule (module docstring);
+        needs ``sigma_first`` or :meth:`calibrate`.
+    sigma_first : float, optional
+        Standard deviation per coordinate of the time-aligned distances to the rollout from the
+        first observed state (data units); :meth:`calibrate` sets ``sigma_first_``.
+    log_margin : float, optional
+        Predictive rule: decide when the best log-likelihood exceeds the runner-up's by this
+        much (instead of the posterior ``confidence``).
     """
 
     def __init__(
@@ -148,6 +170,9 @@ class OnlineRecognizer:
         temperature: float = 10.0,
         confidence: float = 0.999,
         window: int = 7,
+        first_weight: float = 0.0,
+        sigma_first: float | None = None,
+        log_margin: float | None = None,
     ) -> None:
         if not library:
             raise ValueError("library must hold at least one action model, got none")
@@ -179,6 +204,9 @@ class OnlineRecognizer:
         if not 0.0 < float(confidence) < 1.0:
             raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
         self.confidence = float(confidence)
+        self.first_weight = check_positive(first_weight, "first_weight", strict=False)
+        self.sigma_first = None if sigma_first is None else check_positive(sigma_first, "sigma_first")
+        self.log_margin = None if log_margin is None else check_positive(log_margin, "log_margin")
 
     def _pairs(self, actions: Iterable[str] | None) -> list[tuple[str, str]]:
         names = list(self.library) if actions is None else list(actions)
@@ -220,11 +248,13 @@ class OnlineRecognizer:
         -------
         self, with ``sigma_`` = RMS per coordinate of the distances of
         :func:`continuation_distances` over every action (one pooled value, so that
-        no action is favoured by a smaller noise model).
+        no action is favoured by a smaller noise model), and ``sigma_first_`` = RMS per
+        coordinate of the time-aligned distances of each demonstration to its own model's
+        rollout from its first state (:func:`first_state_distances`), pooled likewise.
         """
         if self.predictive is None:
             raise ValueError("calibrate needs the predictive rule: construct the recognizer with predictive=H")
-        total, count = 0.0, 0.0
+        total, count, total_f, count_f = 0.0, 0.0, 0.0, 0.0
         for action, demos in training.items():
             if action not in self.library:
                 raise ValueError(f"unknown action name {action!r}; the library has {sorted(self.library)}")
@@ -238,10 +268,15 @@ class OnlineRecognizer:
                 sq, cov = continuation_distances(model, g, demo.x, X, V, float(demos.dt), self.predictive, self.launch_every)
                 total += float(sq.sum())
                 count += float(cov.sum())
+                x0dot = None if demo.xdot is None else demo.xdot[0]
+                df = first_state_distances(model, g, demo.x, float(demos.dt), x0dot)
+                total_f += float(np.sum(df[1:] ** 2))
+                count_f += float(df.shape[0] - 1)
         if count == 0:
             raise ValueError("calibrate got no training samples: pass DemoSets with at least 2 samples per demo")
         d = next(iter(training.values())).n_dims
         self.sigma_ = float(np.sqrt(total / count / d))
+        self.sigma_first_ = float(np.sqrt(total_f / count_f / d))
         return self
 
     def recognize(self, observed: Any, dt: float, xdot0: Any = None, actions: Iterable[str] | None = None) -> RecognitionResult:
@@ -309,13 +344,28 @@ class OnlineRecognizer:
             sq[:, j], cov = continuation_distances(model, goal, obs, X, V, dt, self.predictive, self.launch_every)
         per_sample = sq / np.maximum(cov, 1.0)[:, None]  # mean squared distance of the continuations covering i
         errors = np.cumsum(np.sqrt(per_sample), axis=0) / np.arange(1, n + 1)[:, None]
-        loglik = -0.5 * np.cumsum(per_sample, axis=0) / (sigma * sigma * self.temperature)
+        nll = per_sample / (sigma * sigma)
+        if self.first_weight > 0:
+            sigma_f = self.sigma_first if self.sigma_first is not None else getattr(self, "sigma_first_", None)
+            if sigma_f is None:
+                raise ValueError("first_weight > 0 needs the first-rollout scale: pass sigma_first=... or call calibrate(training)")
+            for j, (action, obj) in enumerate(pairs):
+                model = self.library[action]
+                pos = self.objects[obj]
+                goal = model.goal_for(pos) if hasattr(model, "goal_for") else pos
+                nll[:, j] += self.first_weight * first_state_distances(model, goal, obs, dt, xdot0) ** 2 / (sigma_f * sigma_f)
+        loglik = -0.5 * np.cumsum(nll, axis=0) / self.temperature
         post = np.exp(loglik - loglik.max(axis=1, keepdims=True))
         post /= post.sum(axis=1, keepdims=True)
         thr = self.threshold * sigma if self.relative else self.threshold
         for k in range(self.min_steps - 1, n):
             best = int(np.argmax(post[k]))
-            if post[k, best] >= self.confidence and errors[k, best] < thr:
+            if self.log_margin is not None:
+                gap = np.inf if len(pairs) == 1 else loglik[k, best] - np.partition(loglik[k], -2)[-2]
+                accept = gap >= self.log_margin
+            else:
+                accept = post[k, best] >= self.confidence
+            if accept and errors[k, best] < thr:
                 return self._result(pairs, best, True, k, n, post[k, best], errors, post)
         best = int(np.argmax(post[-1]))
         return self._result(pairs, best, False, n - 1, n, post[-1, best], errors, post)
@@ -432,3 +482,25 @@ def continuation_distances(model: Any, goal: np.ndarray, observed: np.ndarray, X
         sq[s + 1 : hi] += np.maximum(d2.min(axis=1), 0.0)
         cov[s + 1 : hi] += 1.0
     return sq, cov
+
+
+def first_state_distances(model: Any, goal: np.ndarray, observed: np.ndarray, dt: float, xdot0: Any = None) -> np.ndarray:
+    """Time-aligned distances of the observations to the model's rollout from the first observed state.
+
+    The seed's imagined trajectory (§5.7): ``model`` is rolled out from ``observed[0]`` with
+    velocity ``xdot0`` (default 0) towards ``goal`` for ``N - 1`` samples of ``dt``
+    (integration steps no longer than the model's training period ``model.dt_``).
+
+    Parameters
+    ----------
+    model : fitted model with ``rollout``; goal : (D,); observed : (N, D); dt : float;
+    xdot0 : (D,), optional.
+
+    Returns
+    -------
+    ndarray (N,), ``|x_obs(t_i) - x_imagined(t_i)|`` (0 at i = 0).
+    """
+    n = observed.shape[0]
+    sub = max(1, int(np.ceil(dt / float(getattr(model, "dt_", dt)) - 1e-9)))
+    path = model.rollout(x0=observed[0], goal=goal, xdot0=xdot0, dt=dt / sub, n_steps=max(1, (n - 1) * sub)).x[0, ::sub]
+    return np.linalg.norm(path[:n] - observed, axis=1)
