@@ -156,3 +156,34 @@ def test_seed_preprocessing_pipeline():
     assert out.has_velocities and max(len(d) for d in out) <= 60
     model = SEDS(1, n_restarts=1, rng=0, progress=False).fit(out, attractor=np.zeros(2))
     assert np.allclose(model.attractor_, 0.0)
+
+
+def test_compiled_velocity_matches_numpy_reference(curved_model):
+    from lfdkit.seds import model as _m
+
+    X = np.random.default_rng(3).normal(scale=4.0, size=(500, 2))
+    t = curved_model._terms
+    assert np.allclose(_m.velocity_fast(X, t), _m.seds_velocity(X, t), rtol=1e-12, atol=1e-14)
+    assert np.allclose(curved_model.velocity(X + curved_model.attractor_), _m.seds_velocity(X, t), rtol=1e-12, atol=1e-14)
+
+
+def test_auto_margin_keeps_smallest_margin_that_reaches_and_ridge_shrinks_gains():
+    from lfdkit.seds.estimator import AUTO_MARGINS
+
+    demos = _curved_demos()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        m = SEDS(2, n_restarts=1, rng=0, progress=False, stability_margin="auto",
+                 solver_options={"max_iter": 30}).fit(demos)
+        ridge = SEDS(2, n_restarts=1, rng=0, progress=False, regularization=1.0,
+                     solver_options={"max_iter": 30}).fit(demos)
+        plain = SEDS(2, n_restarts=1, rng=0, progress=False, solver_options={"max_iter": 30}).fit(demos)
+    trials = m.margin_trials_
+    assert m.stability_margin_ == trials[-1]["margin"] and m.stability_margin_ in AUTO_MARGINS
+    assert trials[-1]["reached"] == 1.0 or m.stability_margin_ == AUTO_MARGINS[-1]
+    assert all(t["reached"] < 1.0 for t in trials[:-1])
+    assert np.sum(ridge.params_.A ** 2) < np.sum(plain.params_.A ** 2)
+    with pytest.raises(ValueError, match="stability_margin"):
+        SEDS(1, stability_margin="big", progress=False).fit(demos)
+    with pytest.raises(ValueError, match="regularization"):
+        SEDS(1, regularization=-1.0, progress=False).fit(demos)

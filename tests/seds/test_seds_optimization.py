@@ -113,3 +113,51 @@ def test_solvers_decrease_cost_and_respect_bounds(solver):
     p = opt.unpack_theta(prob, res.theta)
     w = np.linalg.eigvalsh(p["covs"])
     assert w.min() > 1e-2 * (1 - 1e-5) and w.max() < 0.5 * (1 + 1e-5)
+
+
+def _residuals(prob, X, Y, th):
+    c, U, nu, A = opt.components_from_theta(prob, th)[:4]
+    Z = np.einsum("kij,nj->nki", U, X) - nu
+    L = c - 0.5 * np.sum(Z * Z, axis=-1)
+    H = np.exp(L - L.max(axis=1, keepdims=True))
+    H /= H.sum(axis=1, keepdims=True)
+    return (np.einsum("nk,nki->ni", H, np.einsum("kij,nj->nki", A, X)) - Y).ravel()
+
+
+@pytest.mark.parametrize("reg", [0.0, 1e-2])
+def test_direct_cost_gradient_and_gauss_newton_matrix(reg):
+    rng = np.random.default_rng(6)
+    X, Y = _data(rng, 50, 3)
+    prob = opt.build_problem(3, 3, X.shape[0], "mse", (None, None), 0.01, reg)
+    th = 0.5 * rng.normal(size=prob.n_theta)
+    f_ca, g_ca = opt.CostFunctions(prob, X, Y).cost_grad(th)
+    f, g = opt.mse_value_and_grad(prob, X, Y, th)
+    assert abs(f - float(f_ca)) < 1e-13 and np.allclose(g, np.asarray(g_ca).ravel(), rtol=1e-10, atol=1e-14)
+    f2, g2, H = opt.mse_gauss_newton_theta(prob, X, Y, th)
+    assert abs(f2 - f) < 1e-13 and np.allclose(g2, g, rtol=1e-10, atol=1e-14)
+    # oracle: (2/N) J^T J of the finite-difference residual Jacobian (+ the ridge's exact Hessian)
+    J = np.empty((X.size, th.size))
+    for i in range(th.size):
+        e = np.zeros_like(th)
+        e[i] = 1e-6
+        J[:, i] = (_residuals(prob, X, Y, th + e) - _residuals(prob, X, Y, th - e)) / 2e-6
+    H_ref = 2.0 / X.shape[0] * J.T @ J
+    if reg:
+        Afun = lambda t: opt.components_from_theta(prob, t)[3].ravel()  # noqa: E731
+        JA = np.stack([(Afun(th + e) - Afun(th - e)) / 2e-6 for e in 1e-6 * np.eye(th.size)], axis=1)
+        H_ref += 2.0 * reg * JA.T @ JA
+    assert np.allclose(H, H_ref, rtol=1e-6, atol=1e-8)
+
+
+def test_levenberg_marquardt_decreases_cost_and_rejects_bounds():
+    rng = np.random.default_rng(7)
+    X, Y = _data(rng, 150)
+    prob = opt.build_problem(3, 2, X.shape[0], "mse", (None, None), 0.01)
+    th0 = _theta(prob, rng)
+    c0 = opt.mse_value_and_grad(prob, X, Y, th0)[0]
+    lm = opt.solve(prob, X, Y, th0, solver="lm", solver_options={"max_iter": 30})
+    assert lm.cost < 0.2 * c0 and lm.n_iter == 30 and lm.status == "Maximum_Iterations_Exceeded"
+    assert abs(lm.cost - opt.mse_value_and_grad(prob, X, Y, lm.theta)[0]) < 1e-14
+    bounded = opt.build_problem(2, 2, X.shape[0], "mse", (1e-2, 0.5))
+    with pytest.raises(ValueError, match="ipopt"):
+        opt.solve(bounded, X, Y, np.zeros(bounded.n_theta), solver="lm")

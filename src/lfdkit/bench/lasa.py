@@ -26,7 +26,8 @@ import numpy as np
 
 HELP = "LASA shapes, ds-opt protocol: test/train RMSE, e_dot, DTWD, fit time and convergence of a DS method"
 
-PUBLISHED = {"seds": {"rmse_test": 6.34, "edot_test": 0.099, "dtwd_test": 3954.0}}
+PUBLISHED = {"seds": {"rmse_test": 6.34, "edot_test": 0.099, "dtwd_test": 3954.0},
+             "lpvds": {"rmse_test": 5.19, "edot_test": 0.062, "dtwd_test": 1749.0}}
 """Means over 26 shapes x 10 repetitions from ds-opt's result files (the anchor)."""
 
 
@@ -36,9 +37,13 @@ def _fit_seds(train, args: argparse.Namespace, seed: int):
 
     k = bic_n_components(train, args.max_components, rng=seed) if args.components == "bic" else int(args.components)
     opts = {"max_iter": args.max_iter} if args.max_iter else None
+    margin = getattr(args, "stability_margin", None)
+    if margin is not None and margin != "auto":
+        margin = float(margin)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
-        return SEDS(k, n_restarts=args.restarts, solver_options=opts, rng=seed, progress=False).fit(train)
+        return SEDS(k, n_restarts=args.restarts, solver_options=opts, rng=seed, progress=False,
+                    stability_margin=margin, regularization=getattr(args, "regularization", None)).fit(train)
 
 
 def _fit_lpvds(train, args: argparse.Namespace, seed: int):
@@ -59,6 +64,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-components", type=int, default=15)
     parser.add_argument("--restarts", type=int, default=1, help="SEDS restarts per fit (default 1)")
     parser.add_argument("--max-iter", type=int, default=None, help="optimiser iterations per restart (default: the solver's)")
+    parser.add_argument("--stability-margin", default="auto",
+                        help="SEDS stability margin eps (normalised units), or 'auto' (default)")
+    parser.add_argument("--regularization", type=float, default=1e-4,
+                        help="SEDS ridge weight on the A_k (normalised units; default 1e-4)")
     parser.add_argument("--n-starts", type=int, default=1000, help="random starts of the convergence test (default 1000)")
     parser.add_argument("--jobs", type=int, default=1, help="shapes evaluated in parallel (default 1)")
 
@@ -84,6 +93,8 @@ def _one(job, args):
     rec = {k: float(scores[k]) for k in ("rmse_test", "edot_test", "dtwd_test", "rmse_train", "edot_train", "dtwd_train")}
     rec.update(shape=shape, repetition=rep, K=int(getattr(model, "n_components", -1)), fit_s=fit_s,
                converged_fraction=float(conv))
+    if getattr(model, "stability_margin_", None) is not None:
+        rec["stability_margin"] = float(model.stability_margin_)
     return rec
 
 

@@ -4,12 +4,16 @@
 
 Training: K = 35 (``--components``) on the 3-D ``3D_Cshape_bottom`` demonstrations
 (15 demos, about 6,500 samples after :func:`~lfdkit.core.preprocessing.shift_to_origin`),
-IPOPT with the seed's settings (§5.1.4; ``--max-iter`` overrides the 2000
-iterations).  Seed 000 reports 57 min in MATLAB for K = 35.
+the estimator's default solver (Levenberg-Marquardt for this unconstrained
+problem; ``--solver ipopt`` for IPOPT with the seed's settings, §5.1.4;
+``--max-iter`` overrides the iteration limit).  Seed 000 reports 57 min in
+MATLAB for K = 35.
 
 Evaluation (K = 10 on the same data, 3-D): median time of one velocity query
 ``model.velocity(x)`` with ``x`` of shape (3,), of acceleration + jerk at one
-state (``model.derivatives(x, 3)``), and of 10^5 batched velocity queries.
+state (``model.derivatives(x, 3)``), and of 10^5 batched velocity queries
+(wall time, and the CPU time of this process: on a shared machine the wall
+time also counts the time other processes hold the cores).
 """
 
 from __future__ import annotations
@@ -30,18 +34,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--components", type=int, default=35, help="K of the training-time run (default 35)")
     parser.add_argument("--restarts", type=int, default=1, help="restarts of the training run (default 1)")
     parser.add_argument("--jobs", type=int, default=1, help="parallel restarts (default 1)")
-    parser.add_argument("--max-iter", type=int, default=None, help="IPOPT iterations (default: seed's 2000)")
+    parser.add_argument("--max-iter", type=int, default=None, help="solver iterations (default: the solver's)")
+    parser.add_argument("--solver", default="auto", choices=("auto", "lm", "ipopt", "trust-constr"),
+                        help="SEDS solver (default auto: LM without bounds, IPOPT with them)")
     parser.add_argument("--eig-lower", type=float, default=None, help="lower eigenvalue bound (upper = 100 x lower)")
     parser.add_argument("--skip-training", action="store_true", help="only the evaluation speeds")
 
 
-def _median_time(fn, n: int, repeats: int = 5) -> float:
+def _median_time(fn, n: int, repeats: int = 5, clock=time.perf_counter) -> float:
     best = []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = clock()
         for _ in range(n):
             fn()
-        best.append((time.perf_counter() - t0) / n)
+        best.append((clock() - t0) / n)
     return float(np.median(best))
 
 
@@ -61,11 +67,13 @@ def run(args: argparse.Namespace) -> dict:
             t0 = time.perf_counter()
             c0 = time.process_time()
             model = SEDS(args.components, eig_bounds=bounds, n_restarts=args.restarts, n_jobs=args.jobs,
-                         solver_options=opts, rng=0).fit(demos)
+                         solver=args.solver, solver_options=opts, rng=0).fit(demos)
             train_s = time.perf_counter() - t0
             train_cpu = time.process_time() - c0
         stab = model.check_stability(100_000)
-        out["training"] = {"K": args.components, "restarts": args.restarts, "jobs": args.jobs, "seconds": train_s, "cpu_seconds_this_process": train_cpu,
+        out["training"] = {"K": args.components, "restarts": args.restarts, "jobs": args.jobs, "seconds": train_s,
+                           "cpu_seconds_this_process": train_cpu, "solver": args.solver,
+                           "stability_margin": model.stability_margin_,
                            "status": model.solver_status_, "iterations": model.n_iter_, "cost": model.cost_,
                            "stability_violations": stab["n_violations"], "seed_matlab_seconds": 57 * 60}
         print(f"training K={args.components} on {demos.n_samples} samples ({args.restarts} restart(s)): "
@@ -81,9 +89,10 @@ def run(args: argparse.Namespace) -> dict:
     v_us = _median_time(lambda: m10.velocity(x), 2000) * 1e6
     aj_us = _median_time(lambda: m10.derivatives(x, 3), 1000) * 1e6
     batch_ms = _median_time(lambda: m10.velocity(Xb), 3, repeats=5) * 1e3
+    batch_cpu_ms = _median_time(lambda: m10.velocity(Xb), 3, repeats=5, clock=time.process_time) * 1e3
     out["evaluation"] = {"K": 10, "D": 3, "velocity_single_us": v_us, "acc_jerk_single_us": aj_us,
-                         "velocity_batch_1e5_ms": batch_ms,
+                         "velocity_batch_1e5_ms": batch_ms, "velocity_batch_1e5_cpu_ms": batch_cpu_ms,
                          "targets": {"velocity_single_us": 50, "acc_jerk_single_us": 200, "velocity_batch_1e5_ms": 50}}
     print(f"K=10, 3-D: one velocity query {v_us:.1f} us (target 50), acceleration + jerk {aj_us:.1f} us "
-          f"(target 200), 1e5 batched velocities {batch_ms:.1f} ms (target 50)")
+          f"(target 200), 1e5 batched velocities {batch_ms:.1f} ms wall, {batch_cpu_ms:.1f} ms CPU (target 50)")
     return out

@@ -27,6 +27,14 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+SKIP_LOG = -50.0
+"""Log-activations more than 50 below the largest of a sample (``h_k < 2e-22 h_max``) are
+treated as 0 in the cost kernel: their contributions are far below double-precision rounding."""
+
+GN_SKIP_LOG = -20.0
+"""Pairs of components enter the Gauss-Newton matrix only when both have ``h_k > 2e-9 h_max``
+(the matrix only steers the step; cost and gradient stay exact)."""
+
 
 @njit(cache=True, fastmath=False)
 def _mse_pass(X, Y, c, Binv, Bmu, A, want_grad):  # pragma: no cover - compiled
@@ -36,6 +44,7 @@ def _mse_pass(X, Y, c, Binv, Bmu, A, want_grad):  # pragma: no cover - compiled
     g = np.empty((K, D))
     lk = np.empty(K)
     h = np.empty(K)
+    act = np.empty(K, dtype=np.int64)
     f = np.empty(D)
     dc = np.zeros(K)
     dBinv = np.zeros((K, D, D))
@@ -49,26 +58,37 @@ def _mse_pass(X, Y, c, Binv, Bmu, A, want_grad):  # pragma: no cover - compiled
             q = 0.0
             for i in range(D):
                 s = -Bmu[k, i]
-                t = 0.0
                 for j in range(D):
                     s += Binv[k, i, j] * X[n, j]
-                    t += A[k, i, j] * X[n, j]
                 z[k, i] = s
-                g[k, i] = t
                 q += s * s
             lk[k] = c[k] - 0.5 * q
             if lk[k] > m:
                 m = lk[k]
+        # components whose activation is below 1e-22 of the largest one
+        # (relative contributions far below rounding) are skipped entirely
         tot = 0.0
+        na = 0
         for k in range(K):
-            h[k] = np.exp(lk[k] - m)
-            tot += h[k]
-        for k in range(K):
+            e = lk[k] - m
+            if e > SKIP_LOG:
+                act[na] = k
+                na += 1
+                h[k] = np.exp(e)
+                tot += h[k]
+        for a in range(na):
+            k = act[a]
             h[k] /= tot
+            for i in range(D):
+                t = 0.0
+                for j in range(D):
+                    t += A[k, i, j] * X[n, j]
+                g[k, i] = t
         r2 = 0.0
         for i in range(D):
             s = 0.0
-            for k in range(K):
+            for a in range(na):
+                k = act[a]
                 s += h[k] * g[k, i]
             f[i] = s - Y[n, i]
             r2 += f[i] * f[i]
@@ -77,13 +97,15 @@ def _mse_pass(X, Y, c, Binv, Bmu, A, want_grad):  # pragma: no cover - compiled
             for i in range(D):
                 f[i] *= 2.0 * inv_n  # rho_n
             bbar = 0.0
-            for k in range(K):
+            for a in range(na):
+                k = act[a]
                 s = 0.0
                 for i in range(D):
                     s += f[i] * g[k, i]
                 lk[k] = s  # beta_nk
                 bbar += h[k] * s
-            for k in range(K):
+            for a in range(na):
+                k = act[a]
                 gam = h[k] * (lk[k] - bbar)
                 dc[k] += gam
                 for i in range(D):
@@ -269,3 +291,193 @@ def flow_kernel(X, Linv, Lmu, log_w, A, b, order, out):  # pragma: no cover - co
             for k in range(K):
                 s += h3[k] * g[k, i] + 3.0 * h2[k] * Av[k, i] + 3.0 * h1[k] * Aa[k, i] + h[k] * Aj[k, i]
             out[3, n, i] = s
+
+
+@njit(cache=True, fastmath=False)
+def _mse_gn_pass(X, Y, c, Binv, Bmu, A):  # pragma: no cover - compiled
+    """Cost, gradient and Gauss-Newton matrix of the MSE cost in the component quantities.
+
+    Per component the local parameter vector is ``s_k = [c_k, vec(Binv_k), Bmu_k, vec(A_k)]``
+    (``S = 1 + 2 D^2 + D`` entries, row-major matrices).  With ``r_n = f_n - xi_dot_n``,
+    ``u_nk = h_nk (g_nk - f_n)`` and ``phi_nk = [1, -vec(z_nk xi_n^T), z_nk]``, the residual's
+    Jacobian is ``dr_n / d(c, Binv, Bmu)_k = u_nk phi_nk^T`` and
+    ``dr_n / dA_k[i, j] = h_nk xi_nj e_i``; the outputs are ``J``, ``(2/N) sum_n J_n^T r_n``
+    (K, S) and ``(2/N) sum_n J_n^T J_n`` (K, S, K, S), summed over the active components only.
+    """
+    N, D = X.shape
+    K = c.shape[0]
+    P = 1 + D * D + D
+    S = P + D * D
+    z = np.empty((K, D))
+    g = np.empty((K, D))
+    u = np.empty((K, D))
+    phi = np.empty((K, P))
+    lk = np.empty(K)
+    h = np.empty(K)
+    act = np.empty(K, dtype=np.int64)
+    act2 = np.empty(K, dtype=np.int64)
+    f = np.empty(D)
+    r = np.empty(D)
+    grad = np.zeros((K, S))
+    H = np.zeros((K, S, K, S))
+    cost = 0.0
+    w = 2.0 / N
+    for n in range(N):
+        m = -np.inf
+        for k in range(K):
+            q = 0.0
+            for i in range(D):
+                s = -Bmu[k, i]
+                for j in range(D):
+                    s += Binv[k, i, j] * X[n, j]
+                z[k, i] = s
+                q += s * s
+            lk[k] = c[k] - 0.5 * q
+            if lk[k] > m:
+                m = lk[k]
+        tot = 0.0
+        na = 0
+        for k in range(K):
+            e = lk[k] - m
+            if e > SKIP_LOG:
+                act[na] = k
+                na += 1
+                h[k] = np.exp(e)
+                tot += h[k]
+        for a in range(na):
+            k = act[a]
+            h[k] /= tot
+            for i in range(D):
+                t = 0.0
+                for j in range(D):
+                    t += A[k, i, j] * X[n, j]
+                g[k, i] = t
+        for i in range(D):
+            s = 0.0
+            for a in range(na):
+                k = act[a]
+                s += h[k] * g[k, i]
+            f[i] = s
+            r[i] = s - Y[n, i]
+            cost += r[i] * r[i]
+        for a in range(na):
+            k = act[a]
+            ur = 0.0
+            for i in range(D):
+                u[k, i] = h[k] * (g[k, i] - f[i])
+                ur += u[k, i] * r[i]
+            phi[k, 0] = 1.0
+            for i in range(D):
+                for j in range(D):
+                    phi[k, 1 + i * D + j] = -z[k, i] * X[n, j]
+                phi[k, 1 + D * D + i] = z[k, i]
+            for p in range(P):
+                grad[k, p] += w * ur * phi[k, p]
+            for i in range(D):
+                hr = w * h[k] * r[i]
+                for j in range(D):
+                    grad[k, P + i * D + j] += hr * X[n, j]
+        # Gauss-Newton matrix over the pairs of components with h > GN_SKIP h_max
+        # (an approximation of the Hessian anyway); upper block triangle, mirrored below
+        nb = 0
+        for a in range(na):
+            k = act[a]
+            if lk[k] - m > GN_SKIP_LOG:
+                act2[nb] = k
+                nb += 1
+        for a in range(nb):
+            k = act2[a]
+            for b in range(a, nb):
+                l = act2[b]
+                uu = 0.0
+                for i in range(D):
+                    uu += u[k, i] * u[l, i]
+                uu *= w
+                for p in range(P):
+                    wp = uu * phi[k, p]
+                    for q in range(P):
+                        H[k, p, l, q] += wp * phi[l, q]
+                hl = w * h[l]
+                hk = w * h[k]
+                for p in range(P):
+                    for i in range(D):
+                        wpi = hl * phi[k, p] * u[k, i]
+                        for j in range(D):
+                            H[k, p, l, P + i * D + j] += wpi * X[n, j]
+                if l != k:
+                    for p in range(P):
+                        for i in range(D):
+                            wpi = hk * phi[l, p] * u[l, i]
+                            for j in range(D):
+                                H[l, p, k, P + i * D + j] += wpi * X[n, j]
+                hh = w * h[k] * h[l]
+                for i in range(D):
+                    for j in range(D):
+                        xj = hh * X[n, j]
+                        for jj in range(D):
+                            H[k, P + i * D + j, l, P + i * D + jj] += xj * X[n, jj]
+    # complete the matrix: blocks (l, k), l > k, are the transposes of (k, l), except the
+    # (c, U, nu)_l x A_k parts, filled directly above (they give the A_k x (c, U, nu)_l parts)
+    for k in range(K):
+        for l in range(k, K):
+            for p in range(S):
+                for q in range(S):
+                    if p >= P and q < P:
+                        H[k, p, l, q] = H[l, q, k, p]
+                    elif l > k:
+                        H[l, q, k, p] = H[k, p, l, q]
+    return cost / N, grad, H
+
+
+def mse_gauss_newton(X, Y, c, Binv, Bmu, A):
+    """``(J, grad (K, S), GN matrix (K, S, K, S))`` of the MSE cost (see :func:`_mse_gn_pass`)."""
+    return _mse_gn_pass(X, Y, c, Binv, Bmu, A)
+
+
+@njit(cache=True, fastmath=False)
+def velocity_kernel(X, Linv, Lmu, log_w, A, b, has_b, out):  # pragma: no cover - compiled
+    """Velocity ``out[n] = sum_k h_k(X[n]) (A_k X[n] + b_k)`` (eq. 4.4, 4.5) per state.
+
+    The linear parts are evaluated only for components with ``h_k > 2e-22 h_max``
+    (see :data:`SKIP_LOG`); the others change no bit of the result beyond rounding.
+    """
+    N, D = X.shape
+    K = log_w.shape[0]
+    lk = np.empty(K)
+    act = np.empty(K, dtype=np.int64)
+    x = np.empty(D)
+    for n in range(N):
+        for i in range(D):
+            x[i] = X[n, i]
+        m = -np.inf
+        for k in range(K):
+            q = 0.0
+            for i in range(D):
+                s = -Lmu[k, i]
+                for c in range(D):
+                    s += Linv[k, i, c] * x[c]
+                q += s * s
+            e = log_w[k] - 0.5 * q
+            lk[k] = e
+            if e > m:
+                m = e
+        na = 0
+        tot = 0.0
+        for k in range(K):
+            e = lk[k] - m
+            if e > SKIP_LOG:
+                e = np.exp(e)
+                lk[k] = e
+                tot += e
+                act[na] = k
+                na += 1
+        for i in range(D):
+            out[n, i] = 0.0
+        for a in range(na):
+            k = act[a]
+            w = lk[k] / tot
+            for i in range(D):
+                t = b[k, i] if has_b else 0.0
+                for c in range(D):
+                    t += A[k, i, c] * x[c]
+                out[n, i] += w * t

@@ -34,6 +34,19 @@ __all__ = ["SEDS", "ATTRACTOR_TOLERANCE"]
 ATTRACTOR_TOLERANCE = 1e-2
 """Largest accepted spread of the demonstrations' end points, relative to the data's extent."""
 
+DEFAULT_REGULARIZATION = 0.0
+"""Default weight of the ridge term on the ``A_k`` (normalised units)."""
+
+AUTO_MARGINS = (1e-3, 1e-2, 0.05, 0.2)
+"""Stability margins tried in turn by ``stability_margin="auto"`` (normalised units)."""
+
+AUTO_HORIZON = 10.0
+"""``stability_margin="auto"``: every test start must reach the attractor within this many
+times the longest demonstration's duration (explicit Euler at the data's time step)."""
+
+AUTO_CHECK_STARTS = 1000
+"""Random starts (plus the box's corners) of the ``stability_margin="auto"`` reach test."""
+
 
 def _check_int(value: Any, name: str, minimum: int) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
@@ -58,29 +71,58 @@ def check_eig_bounds(bounds: Any) -> tuple[float | None, float | None] | None:
     return (lower, upper)
 
 
-def _fit_one(job: tuple, X: np.ndarray, Y: np.ndarray, K: int, objective: str, bounds: tuple, solver: str, solver_options: dict | None):
-    """One restart: GMM initialisation, projection onto the feasible set, optimisation."""
+def _resolve_solver(solver: str, objective: str, bounds: tuple) -> str:
+    """``"auto"``: Levenberg-Marquardt for the unconstrained MSE problem, IPOPT otherwise."""
+    if solver != "auto":
+        return solver
+    return "lm" if objective == "mse" and bounds == (None, None) else "ipopt"
+
+
+def _fit_one(job: tuple, X: np.ndarray, Y: np.ndarray, K: int, objective: str, bounds: tuple, solver: str,
+             solver_options: dict | None, eps: float, init: dict | None = None, reg: float = 0.0):
+    """One restart: GMM initialisation, projection onto the feasible set, optimisation.
+
+    Runs with single-threaded BLAS: the matrices are small, and threaded BLAS on a
+    loaded machine spends more time synchronising than computing.
+    """
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover - threadpoolctl ships with scikit-learn
+        return _fit_one_impl(job, X, Y, K, objective, bounds, solver, solver_options, eps, init, reg)
+    with threadpool_limits(1):
+        return _fit_one_impl(job, X, Y, K, objective, bounds, solver, solver_options, eps, init, reg)
+
+
+def _fit_one_impl(job: tuple, X: np.ndarray, Y: np.ndarray, K: int, objective: str, bounds: tuple, solver: str,
+                  solver_options: dict | None, eps: float, init: dict | None, reg: float):
     from ..stats.gmm import GMM
     from . import optimization as opt
 
+    solver = _resolve_solver(solver, objective, bounds)
     index, seed = job
     D = X.shape[1]
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        gmm = GMM(K, reg_covar=1e-6, max_iter=100, rng=seed).fit(np.hstack([X, Y]))
-    p = gmm.params_
-    priors = np.maximum(p.priors, 1e-8)
-    priors /= priors.sum()
-    Sxx = p.covs[:, :D, :D]
-    Syx = p.covs[:, D:, :D]
-    A0 = _wls_linear_systems(X, Y, priors, p.means[:, :D], Sxx)
-    cond = p.covs[:, D:, D:] - np.einsum("kij,kjl,kml->kim", A0, Sxx, A0)
-    cond = 0.5 * (cond + cond.transpose(0, 2, 1)) + 1e-6 * np.eye(D)
-    cond = np.stack([_spd(C) for C in cond])
-    prob = opt.build_problem(K, D, X.shape[0], objective, bounds)
-    theta0 = opt.pack_theta(prob, priors, p.means[:, :D], Sxx, A0, cond)
-    costs = opt.CostFunctions(prob, X, Y)
-    cost0 = float(costs.cost(theta0))
+    if init is not None:  # warm start from a previous solution (normalised units)
+        priors, means, Sxx, A0 = init["priors"], init["means"], init["covs"], init["A"]
+        cond = init.get("cond_covs", np.stack([np.eye(D)] * K))
+    else:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ConvergenceWarning)
+            gmm = GMM(K, reg_covar=1e-6, max_iter=100, rng=seed).fit(np.hstack([X, Y]))
+        p = gmm.params_
+        priors = np.maximum(p.priors, 1e-8)
+        priors /= priors.sum()
+        means = p.means[:, :D]
+        Sxx = p.covs[:, :D, :D]
+        A0 = _wls_linear_systems(X, Y, priors, means, Sxx)
+        cond = p.covs[:, D:, D:] - np.einsum("kij,kjl,kml->kim", A0, Sxx, A0)
+        cond = 0.5 * (cond + cond.transpose(0, 2, 1)) + 1e-6 * np.eye(D)
+        cond = np.stack([_spd(C) for C in cond])
+    prob = opt.build_problem(K, D, X.shape[0], objective, bounds, eps, reg if objective == "mse" else 0.0)
+    theta0 = opt.pack_theta(prob, priors, means, Sxx, A0, cond)
+    if objective == "mse":
+        cost0 = opt.mse_value_and_grad(prob, X, Y, theta0)[0]
+    else:
+        cost0 = float(opt.CostFunctions(prob, X, Y).cost(theta0))
     try:
         res = opt.solve(prob, X, Y, theta0, solver=solver, solver_options=solver_options)
     except RuntimeError as exc:  # IPOPT missing or failed: fall back to trust-constr
@@ -117,6 +159,24 @@ def _spd(C: np.ndarray, floor: float = 1e-6) -> np.ndarray:
     return (V * np.maximum(w, floor * max(1.0, w.max()))) @ V.T
 
 
+def _reaches(terms: _m.SEDSTerms, X: np.ndarray, dt: float, n_steps: int, tol: float) -> np.ndarray:
+    """Which of the shifted starts ``X`` (n, D) come within ``tol`` of the origin in ``n_steps`` Euler steps."""
+    X = np.array(X, dtype=np.float64)
+    done = np.linalg.norm(X, axis=1) < tol
+    idx = np.flatnonzero(~done)
+    x = X[idx]
+    buf = np.empty_like(x)
+    for _ in range(n_steps):
+        if not idx.size:
+            break
+        x += dt * _m.velocity_fast(x, terms, buf[: len(x)])
+        hit = np.einsum("nd,nd->n", x, x) < tol * tol
+        if hit.any():
+            done[idx[hit]] = True
+            idx, x = idx[~hit], x[~hit]
+    return done
+
+
 def _clip_eigs(S: np.ndarray, lower: float | None, upper: float | None) -> np.ndarray:
     w, V = np.linalg.eigh(0.5 * (S + S.T))
     w = np.clip(w, lower if lower is not None else -np.inf, upper if upper is not None else np.inf)
@@ -138,10 +198,25 @@ class SEDS(FirstOrderDS):
         squared; seed 000 eq. 4.33-4.34).  Either side may be None.
     n_restarts : int, default 4
         Random GMM initialisations; the best optimised model is kept (§4.6.1).
-    solver : {"ipopt", "trust-constr"}, default "ipopt"
+    solver : {"auto", "lm", "ipopt", "trust-constr"}, default "auto"
+        ``"auto"``: Levenberg-Marquardt (``"lm"``, Gauss-Newton matrix of the
+        velocity residuals) when the problem is unconstrained (MSE objective, no
+        eigenvalue bounds: stability holds by construction), IPOPT otherwise.
     solver_options : dict, optional
-        Overrides of :data:`lfdkit.seds.optimization.IPOPT_DEFAULTS` (or scipy
-        options for trust-constr), e.g. ``{"max_iter": 300}``.
+        Overrides of :data:`lfdkit.seds.optimization.LM_DEFAULTS` or
+        :data:`~lfdkit.seds.optimization.IPOPT_DEFAULTS` (or scipy options for
+        trust-constr), e.g. ``{"max_iter": 300}``.
+    stability_margin : float, default :data:`~lfdkit.seds.optimization.STABILITY_EPS`
+        ``eps`` of ``A_k + A_k^T <= -2 eps I`` in normalised units (positions
+        divided by their largest magnitude, velocities likewise): a guaranteed
+        contraction rate of ``|x - x*|^2``.  ``"auto"``: the smallest of
+        :data:`AUTO_MARGINS` whose model brings every test start of the enlarged
+        workspace to the attractor within :data:`AUTO_HORIZON` times the longest
+        demonstration's duration (each larger margin warm-started from the last).
+    regularization : float, default :data:`DEFAULT_REGULARIZATION`
+        Weight of the ridge term ``sum_k |A_k|_F^2`` (normalised units) added to the
+        MSE cost; keeps Gaussians that collapse across nearly degenerate data from
+        carrying unbounded gains.  0 disables it.
     n_jobs : int, default 1
         Parallel restarts through :func:`lfdkit.core.parallel.sweep`.
     attractor_tol : float, default 1e-2
@@ -173,12 +248,14 @@ class SEDS(FirstOrderDS):
         objective: str = "mse",
         eig_bounds: tuple[float | None, float | None] | None = None,
         n_restarts: int = 4,
-        solver: str = "ipopt",
+        solver: str = "auto",
         solver_options: dict | None = None,
         n_jobs: int = 1,
         attractor_tol: float = ATTRACTOR_TOLERANCE,
         rng: Any = None,
         progress: bool = True,
+        stability_margin: float | str | None = None,
+        regularization: float | None = None,
     ) -> None:
         self.n_components = n_components
         self.objective = objective
@@ -190,6 +267,8 @@ class SEDS(FirstOrderDS):
         self.attractor_tol = attractor_tol
         self.rng = rng
         self.progress = progress
+        self.stability_margin = stability_margin
+        self.regularization = regularization
         self.params_: _m.SEDSParams | None = None
 
     # ------------------------------------------------------------------ fitting
@@ -199,12 +278,43 @@ class SEDS(FirstOrderDS):
             raise ValueError(f"objective must be 'mse' or 'likelihood', got {self.objective!r}")
         bounds = check_eig_bounds(self.eig_bounds)
         n_restarts = _check_int(self.n_restarts, "n_restarts", 1)
-        if self.solver not in ("ipopt", "trust-constr"):
-            raise ValueError(f"solver must be 'ipopt' or 'trust-constr', got {self.solver!r}")
+        if self.solver not in ("auto", "lm", "ipopt", "trust-constr"):
+            raise ValueError(f"solver must be 'auto', 'lm', 'ipopt' or 'trust-constr', got {self.solver!r}")
         if self.solver_options is not None and not isinstance(self.solver_options, dict):
             raise ValueError(f"solver_options must be a dict or None, got {type(self.solver_options).__name__}")
         tol = check_positive(self.attractor_tol, "attractor_tol")
-        return K, bounds, n_restarts, tol
+        reg = DEFAULT_REGULARIZATION if self.regularization is None else check_positive(
+            self.regularization, "regularization", strict=False)
+        return K, bounds, n_restarts, tol, self._margin(), reg
+
+    def _margin(self) -> float | str:
+        from .optimization import STABILITY_EPS
+
+        if self.stability_margin is None:
+            return STABILITY_EPS
+        if isinstance(self.stability_margin, str):
+            if self.stability_margin != "auto":
+                raise ValueError(f"stability_margin must be a positive float or 'auto', got {self.stability_margin!r}")
+            return "auto"
+        return check_positive(self.stability_margin, "stability_margin")
+
+    def _reach_fraction(self, demos: DemoSet, rng: np.random.Generator) -> float:
+        """Fraction of test starts reaching the attractor in time (``stability_margin="auto"``).
+
+        Starts: :data:`AUTO_CHECK_STARTS` uniform in :meth:`workspace` plus its
+        ``2^D`` corners (up to D = 10); explicit Euler at the data's time step for
+        :data:`AUTO_HORIZON` times the longest demonstration's duration; reached
+        when within 1 % of the training positions' largest extent of the attractor.
+        """
+        box = self.workspace()
+        starts = rng.uniform(box[0], box[1], size=(AUTO_CHECK_STARTS, self.n_dims_))
+        if self.n_dims_ <= 10:
+            corners = np.array(np.meshgrid(*box.T, indexing="ij")).reshape(self.n_dims_, -1).T
+            starts = np.vstack([starts, corners])
+        dt = float(demos.dt) if demos.dt else float(np.median(np.diff(demos[0].t)))
+        n_steps = int(np.ceil(AUTO_HORIZON * max(d.duration for d in demos) / dt))
+        tol = 0.01 * float(np.max(self.bbox_[1] - self.bbox_[0]))
+        return float(np.mean(_reaches(self._terms, starts - self.attractor_, dt, n_steps, tol)))
 
     def fit(self, demos: DemoSet, attractor: Any = None) -> "SEDS":
         """Learn the model from demonstrations with velocities that end at one attractor.
@@ -227,7 +337,7 @@ class SEDS(FirstOrderDS):
         from ..core.parallel import sweep
 
         t_start = time.perf_counter()
-        K, bounds, n_restarts, tol = self._check_hyperparameters()
+        K, bounds, n_restarts, tol, eps, reg = self._check_hyperparameters()
         if not isinstance(demos, DemoSet):
             raise ValueError(f"demos must be a DemoSet, got {type(demos).__name__}")
         if not demos.has_velocities:
@@ -269,35 +379,52 @@ class SEDS(FirstOrderDS):
             None if bounds is None or bounds[0] is None else bounds[0] / sx**2,
             None if bounds is None or bounds[1] is None else bounds[1] / sx**2,
         )
-        seeds = check_rng(self.rng).spawn(n_restarts)
-        fn = partial(
-            _fit_one, X=Xn, Y=Yn, K=K, objective=self.objective, bounds=nbounds,
-            solver=self.solver, solver_options=self.solver_options,
-        )
-        results = sweep(
-            fn, list(enumerate(seeds)), n_jobs=self.n_jobs, desc=f"SEDS K={K} restarts",
-            progress=self.progress and n_restarts > 1,
-        )
-        costs = [r[0].cost for r in results]
-        best = int(np.argmin(costs))
-        res, p = results[best]
-        covs = np.stack([_clip_eigs(S, nbounds[0], nbounds[1]) for S in p["covs"]])
-        self.params_ = _m.SEDSParams(
-            priors=p["priors"] / p["priors"].sum(),
-            means=p["means"] * sx,
-            covs=covs * sx**2,
-            A=p["A"] * (sv / sx),
-            b=np.zeros((K, D)),
-        )
-        self._terms = _m.precompute(self.params_)
+        rng = check_rng(self.rng)
+        seeds = rng.spawn(n_restarts)
+        margins = AUTO_MARGINS if eps == "auto" else (eps,)
         self.attractor_ = attractor
         self.n_dims_ = D
+        self.bbox_ = np.stack([Xd.min(axis=0), Xd.max(axis=0)])
+        self.margin_trials_ = []
+        init = None
+        for trial, margin in enumerate(margins):
+            fn = partial(
+                _fit_one, X=Xn, Y=Yn, K=K, objective=self.objective, bounds=nbounds,
+                solver=self.solver, solver_options=self.solver_options, eps=margin, init=init, reg=reg,
+            )
+            jobs = list(enumerate(seeds)) if init is None else [(0, seeds[0])]
+            results = sweep(
+                fn, jobs, n_jobs=self.n_jobs, desc=f"SEDS K={K} restarts",
+                progress=self.progress and len(jobs) > 1,
+            )
+            costs = [r[0].cost for r in results]
+            best = int(np.argmin(costs))
+            res, p = results[best]
+            # eigenvalue floor 1e-12 (normalised): a Gaussian collapsed to the box's limit
+            # must still have a numerically positive definite covariance
+            lower = 1e-12 if nbounds[0] is None else nbounds[0]
+            covs = np.stack([_clip_eigs(S, lower, nbounds[1]) for S in p["covs"]])
+            self.params_ = _m.SEDSParams(
+                priors=p["priors"] / p["priors"].sum(),
+                means=p["means"] * sx,
+                covs=covs * sx**2,
+                A=p["A"] * (sv / sx),
+                b=np.zeros((K, D)),
+            )
+            self._terms = _m.precompute(self.params_)
+            self.stability_margin_ = float(margin)
+            if len(margins) == 1:
+                break
+            reached = self._reach_fraction(demos, rng.spawn(1)[0])
+            self.margin_trials_.append({"margin": float(margin), "cost": float(res.cost), "reached": reached})
+            if reached == 1.0:
+                break
+            init = p  # warm start of the next, larger margin (projected onto its stable set)
         self.cost_ = float(res.cost)
         self.restart_costs_ = [float(c) for c in costs]
         self.converged_ = bool(res.success)
         self.solver_status_ = res.status
         self.n_iter_ = int(res.n_iter)
-        self.bbox_ = np.stack([Xd.min(axis=0), Xd.max(axis=0)])
         self.fit_time_ = time.perf_counter() - t_start
         if not res.success:
             warnings.warn(
@@ -323,11 +450,11 @@ class SEDS(FirstOrderDS):
                 raise ValueError(f"X must have shape ({self.n_dims_},) or (n, {self.n_dims_}), got shape {X.shape}")
             if not np.isfinite(X).all():
                 raise ValueError("X must be finite, got NaN or inf values")
-            return _m.flow_derivatives_fast((X - self.attractor_)[None, :], self._terms, 1)[0][0]
+            return _m.velocity_fast((X - self.attractor_)[None, :], self._terms)[0]
         return super().velocity(X)
 
     def _velocity(self, X: np.ndarray) -> np.ndarray:
-        return _m.flow_derivatives_fast(X - self.attractor_, self._terms, 1)[0]
+        return _m.velocity_fast(X - self.attractor_, self._terms)
 
     def derivatives(self, X: Any, order: int = 3) -> list[np.ndarray]:
         """Velocity and its time derivatives along the flow at ``X`` (eq. 4.4, 4.21, 4.25, 4.32).
@@ -446,10 +573,10 @@ class SEDS(FirstOrderDS):
             if not act.any():
                 break
             x = X[act]
-            k1 = _m.seds_velocity(x, t)
-            k2 = _m.seds_velocity(x + 0.5 * dt * k1, t)
-            k3 = _m.seds_velocity(x + 0.5 * dt * k2, t)
-            k4 = _m.seds_velocity(x + dt * k3, t)
+            k1 = _m.velocity_fast(x, t)
+            k2 = _m.velocity_fast(x + 0.5 * dt * k1, t)
+            k3 = _m.velocity_fast(x + 0.5 * dt * k2, t)
+            k4 = _m.velocity_fast(x + dt * k3, t)
             X[act] = x + (dt / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
             done[act] = np.linalg.norm(X[act], axis=1) < tol
         return float(np.mean(done))
@@ -469,7 +596,8 @@ class SEDS(FirstOrderDS):
 
     def _copy_with(self, params: _m.SEDSParams) -> "SEDS":
         new = SEDS(self.n_components, self.objective, self.eig_bounds, self.n_restarts, self.solver,
-                   self.solver_options, self.n_jobs, self.attractor_tol, None, self.progress)
+                   self.solver_options, self.n_jobs, self.attractor_tol, None, self.progress,
+                   self.stability_margin, self.regularization)
         for k, v in self.__dict__.items():
             if k.endswith("_") and not k.startswith("_"):
                 setattr(new, k, v)
@@ -486,6 +614,8 @@ class SEDS(FirstOrderDS):
             "eig_bounds": None if self.eig_bounds is None else [None if b is None else float(b) for b in self.eig_bounds],
             "n_restarts": int(self.n_restarts),
             "solver": self.solver,
+            "stability_margin": self.stability_margin if self.stability_margin in (None, "auto") else float(self.stability_margin),
+            "regularization": None if self.regularization is None else float(self.regularization),
             "cost": float(self.cost_),
             "converged": bool(self.converged_),
             "solver_status": str(self.solver_status_),
@@ -502,7 +632,8 @@ class SEDS(FirstOrderDS):
     def from_dict(cls, params: dict, arrays: dict[str, np.ndarray]) -> "SEDS":
         eb = params.get("eig_bounds")
         model = cls(int(params["n_components"]), params["objective"], None if eb is None else tuple(eb),
-                    int(params["n_restarts"]), params["solver"])
+                    int(params["n_restarts"]), params["solver"], stability_margin=params.get("stability_margin"),
+                    regularization=params.get("regularization"))
         p = _m.SEDSParams(*(np.asarray(arrays[k], dtype=np.float64) for k in ("priors", "means", "covs", "A", "b")))
         K, D = p.means.shape
         if p.priors.shape != (K,) or p.covs.shape != (K, D, D) or p.A.shape != (K, D, D) or p.b.shape != (K, D):

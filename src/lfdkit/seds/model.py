@@ -45,6 +45,7 @@ __all__ = [
     "seds_flow_derivatives",
     "velocity_single",
     "flow_derivatives_fast",
+    "velocity_fast",
     "lyapunov_derivative",
 ]
 
@@ -380,3 +381,17 @@ def activation_derivatives(X: np.ndarray, t: SEDSTerms, order: int = 3) -> list[
 def lyapunov_derivative(X: np.ndarray, t: SEDSTerms) -> np.ndarray:
     """``dV/dt = 2 xi^T f(xi)`` of the quadratic Lyapunov function ``V = xi^T xi`` (eq. 4.7), shape (n,)."""
     return 2.0 * np.einsum("nd,nd->n", X, seds_velocity(X, t))
+
+
+def velocity_fast(X: np.ndarray, t: SEDSTerms, out: np.ndarray | None = None) -> np.ndarray:
+    """Compiled (numba) velocity of eq. (4.4) at states ``X`` (n, D) in the shifted frame.
+
+    Same result as :func:`seds_velocity` to rounding; ``out`` (n, D), if given, receives it.
+    """
+    from ._kernels import velocity_kernel
+
+    X = np.ascontiguousarray(X, dtype=np.float64)
+    if out is None:
+        out = np.empty((X.shape[0], t.D))
+    velocity_kernel(X, t.Linv3, t.Lmu2, t.log_w, t.A3, t.b, t.has_b, out)
+    return out

@@ -65,6 +65,13 @@ __all__ = [
     "SEDSProblem",
     "SolverResult",
     "IPOPT_DEFAULTS",
+    "LM_DEFAULTS",
+    "STABILITY_EPS",
+    "components_from_theta",
+    "theta_gradient",
+    "mse_value_and_grad",
+    "mse_gauss_newton_theta",
+    "ridge_term",
     "build_problem",
     "CostFunctions",
     "pack_theta",
@@ -98,6 +105,14 @@ IPOPT_DEFAULTS: dict[str, Any] = {
 }
 """IPOPT options used by default (override any of them with ``solver_options``)."""
 
+LM_DEFAULTS: dict[str, Any] = {
+    "max_iter": 100,  # each iteration is a Gauss-Newton step: ~20 reach IPOPT's 2000-iteration cost (K=35)
+    "ftol": 1e-4,  # relative cost decrease below this on 3 accepted steps in a row: stalled
+    "gtol": 1e-10,  # |dJ/dtheta|_inf
+    "lambda0": 1e-3,  # initial Marquardt damping (relative to the scaled diagonal)
+}
+"""Options of the Levenberg-Marquardt solver (``solver="lm"``)."""
+
 
 def _ntri(D: int) -> int:
     return D * (D + 1) // 2
@@ -112,6 +127,8 @@ class SEDSProblem:
     N: int
     objective: str
     bounds: tuple[float | None, float | None]
+    eps: float
+    reg: float
     n_theta: int
     n_g: int
     offsets: dict
@@ -171,7 +188,7 @@ def _lower_inv(ca, B, D: int):
     return X
 
 
-def _param_graph(ca, theta, K: int, D: int, objective: str, bounds, offsets):
+def _param_graph(ca, theta, K: int, D: int, objective: str, bounds, offsets, eps: float):
     """SX expressions of the model parameters and constraints from ``theta``."""
     t = _ntri(D)
     ts = _triu_strict_indices(D)
@@ -195,7 +212,7 @@ def _param_graph(ca, theta, K: int, D: int, objective: str, bounds, offsets):
         o = offsets["W"][0] + k * nw
         for n, (i, j) in enumerate(ts):
             W[i, j] = theta[o + n]
-        A = -(Mf @ Mf.T + STABILITY_EPS * eye) + (W - W.T)
+        A = -(Mf @ Mf.T + eps * eye) + (W - W.T)
         diag_idx = [n for n, (i, j) in enumerate(_tril_indices(D)) if i == j]
         logdetS.append(-2.0 * sum(bvec[n] for n in diag_idx))
         mus.append(B @ mu)  # theta holds nu_k = U_k mu_k
@@ -242,7 +259,15 @@ def _sparse_dm(ca, M: np.ndarray):
 
 
 @lru_cache(maxsize=16)
-def build_problem(K: int, D: int, N: int, objective: str = "mse", bounds: tuple = (None, None)) -> SEDSProblem:
+def build_problem(
+    K: int,
+    D: int,
+    N: int,
+    objective: str = "mse",
+    bounds: tuple = (None, None),
+    eps: float = STABILITY_EPS,
+    reg: float = 0.0,
+) -> SEDSProblem:
     """Build (once per shape, cached) the CasADi graph of the SEDS problem.
 
     Parameters
@@ -252,6 +277,11 @@ def build_problem(K: int, D: int, N: int, objective: str = "mse", bounds: tuple 
     objective : {"mse", "likelihood"}
     bounds : (lower or None, upper or None)
         Eigenvalue bounds on ``S_k`` in normalised units.
+    eps : float
+        Stability margin: ``A_k + A_k^T <= -2 eps I`` (normalised units).
+    reg : float
+        Weight of the ridge term ``reg sum_k |A_k|_F^2`` added to the MSE cost
+        (normalised units; see :func:`ridge_term`).
     """
     import casadi as ca
 
@@ -259,7 +289,12 @@ def build_problem(K: int, D: int, N: int, objective: str = "mse", bounds: tuple 
         raise ValueError(f"objective must be 'mse' or 'likelihood', got {objective!r}")
     offsets, n_theta = _layout(K, D, objective, bounds)
     th = ca.SX.sym("theta", n_theta)
-    pg = _param_graph(ca, th, K, D, objective, bounds, offsets)
+    eps, reg = float(eps), float(reg)
+    if not eps > 0:
+        raise ValueError(f"eps must be > 0, got {eps!r}")
+    if not reg >= 0:
+        raise ValueError(f"reg must be >= 0, got {reg!r}")
+    pg = _param_graph(ca, th, K, D, objective, bounds, offsets, eps)
     # One SX function for all small per-component quantities.
     Binv_stack = ca.vertcat(*pg["Binvs"])  # (K D, D)
     Binv_mu = ca.vertcat(*pg["nus"])  # (K D, 1): U_k mu_k
@@ -315,6 +350,8 @@ def build_problem(K: int, D: int, N: int, objective: str = "mse", bounds: tuple 
         N=N,
         objective=objective,
         bounds=tuple(bounds),
+        eps=eps,
+        reg=reg,
         n_theta=n_theta,
         n_g=int(pg["g"].numel()),
         offsets=offsets,
@@ -460,12 +497,220 @@ class CostFunctions:
             res = prob.small(theta)
             s = ca.vertcat(res[0], ca.vec(res[1]), res[2], ca.vec(res[3]))
             J = self._cb(s)
+            if prob.reg > 0:
+                J = J + prob.reg * ca.sumsqr(res[3])
         else:
             self._cb = None
             J = prob.f_fun(theta, ca.DM(_data_matrix(X, Y)))
         self.expr = (theta, J)
         self.cost = ca.Function("seds_cost", [theta], [J])
         self.cost_grad = ca.Function("seds_cost_grad", [theta], [J, ca.gradient(J, theta)])
+
+
+# ----------------------------------------------------------------------------- direct MSE (no CasADi)
+def components_from_theta(prob: SEDSProblem, theta: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The kernel's component quantities of ``theta`` in plain numpy (MSE objective).
+
+    Returns
+    -------
+    c : ndarray (K,)
+        ``log pi_k + sum_i log U_k[i, i] - D/2 log 2 pi``.
+    U : ndarray (K, D, D)
+        Lower-triangular precision factors (``S_k^-1 = U_k^T U_k``).
+    nu : ndarray (K, D)
+        ``U_k mu_k``.
+    A : ndarray (K, D, D)
+        ``-(M_k M_k^T + eps I) + (W_k - W_k^T)``.
+    M : ndarray (K, D, D)
+        The lower-triangular factors (kept for the gradient).
+    """
+    K, D = prob.K, prob.D
+    t = _ntri(D)
+    theta = np.asarray(theta, dtype=np.float64)
+    ri, ci = np.tril_indices(D)  # row-major lower triangle, same order as _tril_indices
+    diag = ri == ci
+    lo, hi = prob.offsets["logits"]
+    logits = np.concatenate([[0.0], theta[lo:hi]])
+    m = logits.max()
+    log_pi = logits - (m + np.log(np.sum(np.exp(logits - m))))
+    bv = theta[prob.offsets["B"][0] : prob.offsets["B"][1]].reshape(K, t)
+    U = np.zeros((K, D, D))
+    U[:, ri, ci] = bv
+    with np.errstate(over="ignore"):  # a trial step may overflow: its cost is inf and it is rejected
+        U[:, ri[diag], ci[diag]] = np.exp(bv[:, diag])
+    c = log_pi + bv[:, diag].sum(axis=1) - 0.5 * D * np.log(2.0 * np.pi)
+    nu = theta[prob.offsets["mu"][0] : prob.offsets["mu"][1]].reshape(K, D).copy()
+    M = np.zeros((K, D, D))
+    M[:, ri, ci] = theta[prob.offsets["M"][0] : prob.offsets["M"][1]].reshape(K, t)
+    W = np.zeros((K, D, D))
+    ui, uj = np.triu_indices(D, 1)
+    W[:, ui, uj] = theta[prob.offsets["W"][0] : prob.offsets["W"][1]].reshape(K, len(ui))
+    A = -(M @ M.transpose(0, 2, 1)) - prob.eps * np.eye(D) + (W - W.transpose(0, 2, 1))
+    return c, U, nu, A, M, log_pi
+
+
+def theta_gradient(
+    prob: SEDSProblem,
+    comps: tuple[np.ndarray, ...],
+    dc: np.ndarray,
+    dU: np.ndarray,
+    dnu: np.ndarray,
+    dA: np.ndarray,
+) -> np.ndarray:
+    """Chain rule from the gradient w.r.t. ``(c, U, nu, A)`` to ``dJ/dtheta`` (MSE layout).
+
+    With ``G = dJ/dA_k``: ``dJ/dM_k = -(G + G^T) M_k``, ``dJ/dW_k[i, j] = G_ij - G_ji``
+    (``i < j``); the log-diagonal entries of ``U_k`` get ``U_k[i, i] dJ/dU_k[i, i] + dJ/dc_k``;
+    the logits get ``dc_j - pi_j sum_k dc_k``.
+    """
+    K, D = prob.K, prob.D
+    _, U, _, _, M, log_pi = comps
+    ri, ci = np.tril_indices(D)
+    diag = ri == ci
+    ui, uj = np.triu_indices(D, 1)
+    g = np.zeros(prob.n_theta)
+    lo, hi = prob.offsets["logits"]
+    g[lo:hi] = (dc - np.exp(log_pi) * dc.sum())[1:]
+    gb = dU[:, ri, ci]
+    gb[:, diag] = gb[:, diag] * U[:, ri[diag], ci[diag]] + dc[:, None]
+    g[prob.offsets["B"][0] : prob.offsets["B"][1]] = gb.ravel()
+    g[prob.offsets["mu"][0] : prob.offsets["mu"][1]] = dnu.ravel()
+    dM = -((dA + dA.transpose(0, 2, 1)) @ M)
+    g[prob.offsets["M"][0] : prob.offsets["M"][1]] = dM[:, ri, ci].ravel()
+    g[prob.offsets["W"][0] : prob.offsets["W"][1]] = (dA[:, ui, uj] - dA[:, uj, ui]).ravel()
+    return g
+
+
+def mse_value_and_grad(prob: SEDSProblem, X: np.ndarray, Y: np.ndarray, theta: np.ndarray) -> tuple[float, np.ndarray]:
+    """The MSE cost ``J(theta)`` and its exact gradient, shape (n_theta,), without CasADi.
+
+    The same function as :class:`CostFunctions` for ``objective="mse"`` (compiled kernel of
+    :mod:`lfdkit.seds._kernels` plus :func:`theta_gradient`); valid for any ``bounds`` (the
+    slack parameters do not enter the cost and get a zero gradient).
+    """
+    from ._kernels import mse_cost_grad
+
+    if prob.objective != "mse":
+        raise ValueError(f"mse_value_and_grad needs objective 'mse', got {prob.objective!r}")
+    comps = components_from_theta(prob, theta)
+    c, U, nu, A = comps[:4]
+    cost, dc, dU, dnu, dA = mse_cost_grad(X, Y, c, U, nu, A, True)
+    r, dr = ridge_term(prob, A)
+    return float(cost) + r, theta_gradient(prob, comps, dc, dU, dnu, dA + dr)
+
+
+def ridge_term(prob: SEDSProblem, A: np.ndarray) -> tuple[float, np.ndarray]:
+    """``reg sum_k |A_k|_F^2`` and its gradient ``2 reg A`` (K, D, D).
+
+    Without it, nearly degenerate demonstrations (a straight line) let a Gaussian
+    collapse across the data and its ``A_k`` grow without bound to fit the training
+    velocities exactly, which wrecks the velocities just beside the demonstrations.
+    """
+    return prob.reg * float(np.sum(A * A)), 2.0 * prob.reg * A
+
+
+def _component_jacobians(prob: SEDSProblem, comps: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``d s_k / d theta`` for the kernel's component vectors ``s_k = [c, vec(U), nu, vec(A)]``.
+
+    Returns
+    -------
+    T : ndarray (K, S, P)
+        Per-component Jacobians w.r.t. the component's own parameters
+        ``[nu_k (D), U_k entries (t), M_k entries (t), W_k entries (D(D-1)/2)]``.
+    idx : ndarray (K, P) of int
+        Where those parameters sit in ``theta``.
+    Lg : ndarray (K, K - 1)
+        ``d c_k / d logit_j = delta_kj - pi_j`` (only ``c_k`` depends on the logits).
+    """
+    K, D = prob.K, prob.D
+    _, U, _, _, M, log_pi = comps
+    t = _ntri(D)
+    tri = _tril_indices(D)
+    ts = _triu_strict_indices(D)
+    nw = len(ts)
+    S = 1 + 2 * D * D + D
+    P = D + 2 * t + nw
+    oU, onu, oA = 1, 1 + D * D, 1 + D * D + D
+    T = np.zeros((K, S, P))
+    for i in range(D):
+        T[:, onu + i, i] = 1.0
+    for n, (i, j) in enumerate(tri):
+        col = D + n
+        if i == j:
+            T[:, 0, col] = 1.0
+            T[:, oU + i * D + j, col] = U[:, i, i]
+        else:
+            T[:, oU + i * D + j, col] = 1.0
+        # dA[a, b] / dM[i, j] = -(delta_ai M[b, j] + delta_bi M[a, j])
+        col = D + t + n
+        for b in range(D):
+            T[:, oA + i * D + b, col] -= M[:, b, j]
+            T[:, oA + b * D + i, col] -= M[:, b, j]
+    for n, (i, j) in enumerate(ts):
+        col = D + 2 * t + n
+        T[:, oA + i * D + j, col] = 1.0
+        T[:, oA + j * D + i, col] = -1.0
+    idx = np.empty((K, P), dtype=np.int64)
+    for k in range(K):
+        idx[k, :D] = prob.offsets["mu"][0] + k * D + np.arange(D)
+        idx[k, D : D + t] = prob.offsets["B"][0] + k * t + np.arange(t)
+        idx[k, D + t : D + 2 * t] = prob.offsets["M"][0] + k * t + np.arange(t)
+        idx[k, D + 2 * t :] = prob.offsets["W"][0] + k * nw + np.arange(nw)
+    pi = np.exp(log_pi)
+    Lg = (np.eye(K) - pi[None, :])[:, 1:]
+    return T, idx, Lg
+
+
+def mse_gauss_newton_theta(
+    prob: SEDSProblem, X: np.ndarray, Y: np.ndarray, theta: np.ndarray
+) -> tuple[float, np.ndarray, np.ndarray]:
+    """MSE cost, exact gradient and Gauss-Newton matrix ``(2/N) J_theta^T J_theta`` in ``theta``.
+
+    ``J_theta = J_s ds/dtheta`` with ``J_s`` the residual Jacobian in the component
+    quantities (compiled, :func:`lfdkit.seds._kernels.mse_gauss_newton`) and ``ds/dtheta``
+    from :func:`_component_jacobians`; ``theta`` entries of the bound slacks (if any) get zeros.
+
+    Returns
+    -------
+    cost : float
+    grad : ndarray (n_theta,)
+    H : ndarray (n_theta, n_theta)
+    """
+    from ._kernels import mse_gauss_newton
+
+    comps = components_from_theta(prob, theta)
+    c, U, nu, A = comps[:4]
+    cost, gs, Hs = mse_gauss_newton(X, Y, c, U, nu, A)
+    K, D = prob.K, prob.D
+    if prob.reg > 0:  # the ridge term is quadratic in A: exact second derivative 2 reg I
+        P0 = gs.shape[1] - D * D
+        r, dr = ridge_term(prob, A)
+        cost += r
+        gs[:, P0:] += dr.reshape(K, D * D)
+        for k in range(K):
+            Hs[k, P0:, k, P0:] += 2.0 * prob.reg * np.eye(D * D)
+    T, idx, Lg = _component_jacobians(prob, comps)
+    # blocks T_k^T Hs[k, l] T_l, then the logits through the c rows
+    S, Pk = T.shape[1], T.shape[2]
+    Kp = K * Pk
+    TH = np.matmul(T.transpose(0, 2, 1), Hs.reshape(K, S, K * S))  # (K, P, K S): T_k^T Hs[k, l]
+    TH = TH.reshape(Kp, K, S).transpose(1, 0, 2)  # (K_l, K P, S)
+    Hc = np.matmul(TH, T).transpose(1, 0, 2)  # (K P, K_l, P): ... T_l
+    n = prob.n_theta
+    H = np.zeros((n, n))
+    flat = idx.ravel()
+    H[np.ix_(flat, flat)] = Hc.reshape(Kp, Kp)
+    grad = np.zeros(n)
+    grad[flat] = np.einsum("ksp,ks->kp", T, gs).ravel()
+    lo, hi = prob.offsets["logits"]
+    if hi > lo:
+        Hcs = Hs[:, 0]  # (K, K, S): rows c_k
+        cross = Lg.T @ np.matmul(Hcs.transpose(1, 0, 2), T).transpose(1, 0, 2).reshape(K, Kp)  # (K-1, K P)
+        H[lo:hi, flat] = cross
+        H[flat, lo:hi] = cross.T
+        H[lo:hi, lo:hi] = Lg.T @ Hs[:, 0, :, 0] @ Lg
+        grad[lo:hi] = Lg.T @ gs[:, 0]
+    return float(cost), grad, H
 
 
 # ----------------------------------------------------------------------------- packing
@@ -527,7 +772,7 @@ def pack_theta(
         th[o : o + t] = tri_vec(U, True)
         o = prob.offsets["mu"][0] + k * D
         th[o : o + D] = U @ np.asarray(means[k])
-        M, W = stable_A_factors(A[k])
+        M, W = stable_A_factors(A[k], eps=prob.eps)
         o = prob.offsets["M"][0] + k * t
         th[o : o + t] = tri_vec(M, False)
         o = prob.offsets["W"][0] + k * len(ts)
@@ -632,18 +877,27 @@ def solve(
         Normalised positions and velocities.
     theta0 : ndarray, shape (n_theta,)
         A feasible start (see :func:`pack_theta`).
-    solver : {"ipopt", "trust-constr"}
+    solver : {"lm", "ipopt", "trust-constr"}
+        ``"lm"``: Levenberg-Marquardt (:func:`_solve_lm`; MSE objective without
+        eigenvalue bounds only, where the problem is unconstrained).
     solver_options : dict, optional
-        IPOPT options (merged over :data:`IPOPT_DEFAULTS`) or scipy
-        ``minimize`` options for ``trust-constr``.
+        IPOPT options (merged over :data:`IPOPT_DEFAULTS`), :data:`LM_DEFAULTS`
+        overrides, or scipy ``minimize`` options for ``trust-constr``.
     """
-    costs = CostFunctions(prob, X, Y)
     opts = dict(solver_options or {})
+    if solver == "lm":
+        if prob.objective != "mse" or prob.n_g:
+            raise ValueError(
+                "solver 'lm' solves the unconstrained MSE problem; use 'ipopt' or 'trust-constr' with "
+                f"eigenvalue bounds or the likelihood objective (got objective={prob.objective!r}, bounds={prob.bounds})"
+            )
+        return _solve_lm(prob, X, Y, theta0, opts)
+    costs = CostFunctions(prob, X, Y)
     if solver == "ipopt":
         return _solve_ipopt(prob, costs, theta0, opts)
     if solver == "trust-constr":
         return _solve_trust_constr(prob, costs, theta0, opts)
-    raise ValueError(f"solver must be 'ipopt' or 'trust-constr', got {solver!r}")
+    raise ValueError(f"solver must be 'lm', 'ipopt' or 'trust-constr', got {solver!r}")
 
 
 def _max_violation(prob: SEDSProblem, theta: np.ndarray) -> float:
@@ -713,3 +967,80 @@ def _solve_trust_constr(prob: SEDSProblem, costs: CostFunctions, theta0: np.ndar
         solver="trust-constr",
         constraint_violation=_max_violation(prob, x),
     )
+
+
+def _solve_lm(prob: SEDSProblem, X: np.ndarray, Y: np.ndarray, theta0: np.ndarray, opts: dict) -> SolverResult:
+    """Levenberg-Marquardt on the MSE residuals (unconstrained problems: stability is built in).
+
+    Gauss-Newton matrix and exact gradient from :func:`mse_gauss_newton_theta`; Marquardt's
+    scaling by the running maximum of the matrix's diagonal (Moré 1978; on the 3-D
+    C-shape data, K = 35, it reaches in 20 iterations a cost the current diagonal needs
+    well over 40 for) and Nielsen's damping update.  Stability needs no constraint;
+    iterates are clipped into the wide box :func:`theta_bounds` only so that a Gaussian
+    cannot collapse without limit across degenerate data.  The problem
+    is unconstrained (no box: clipping steps at a box stalls Levenberg-Marquardt; the
+    damping keeps steps finite and the ridge term bounds the ``A_k``).  Stops when the cost's
+    relative decrease stays below ``ftol`` for 3 accepted steps, or ``|grad|_inf < gtol``.
+    """
+    from scipy.linalg import LinAlgError, cho_factor, cho_solve
+
+    from ._kernels import mse_cost_grad
+
+    opts = dict(opts)
+    max_iter = int(opts.pop("max_iter", opts.pop("maxiter", LM_DEFAULTS["max_iter"])))
+    ftol = float(opts.pop("ftol", LM_DEFAULTS["ftol"]))
+    gtol = float(opts.pop("gtol", LM_DEFAULTS["gtol"]))
+    lam = float(opts.pop("lambda0", LM_DEFAULTS["lambda0"]))
+    for ignored in ("tol", "acceptable_tol", "print_level"):
+        opts.pop(ignored, None)
+    if opts:
+        raise ValueError(f"unknown Levenberg-Marquardt options {sorted(opts)}; known: max_iter, ftol, gtol, lambda0")
+    lbx, ubx = theta_bounds(prob)
+    X = np.ascontiguousarray(X, dtype=np.float64)
+    Y = np.ascontiguousarray(Y, dtype=np.float64)
+
+    def cost_only(th):
+        c, U, nu, A = components_from_theta(prob, th)[:4]
+        return float(mse_cost_grad(X, Y, c, U, nu, A, False)[0]) + ridge_term(prob, A)[0]
+
+    th = np.clip(np.asarray(theta0, dtype=np.float64), lbx, ubx)
+    f, g, H = mse_gauss_newton_theta(prob, X, Y, th)
+    scale = np.zeros(prob.n_theta)
+    nu_up, n_small, it = 2.0, 0, 0
+    status, success = "Maximum_Iterations_Exceeded", False
+    while it < max_iter:
+        if np.max(np.abs(g)) < gtol:
+            status, success = "Solve_Succeeded", True
+            break
+        it += 1
+        scale = np.maximum(scale, np.diag(H))
+        damp = np.maximum(scale, 1e-12 * max(float(scale.max()), 1e-300))
+        try:
+            step = -cho_solve(cho_factor(H + lam * np.diag(damp)), g)
+        except LinAlgError:
+            lam *= nu_up
+            nu_up *= 2.0
+            continue
+        th_new = np.clip(th + step, lbx, ubx)
+        step = th_new - th
+        pred = -(g @ step + 0.5 * step @ H @ step)
+        f_new = cost_only(th_new)
+        rho = (f - f_new) / pred if pred > 0 else -1.0
+        if rho > 1e-4 and np.isfinite(f_new):
+            rel = (f - f_new) / max(abs(f), 1e-300)
+            th = th_new
+            f, g, H = mse_gauss_newton_theta(prob, X, Y, th)
+            lam *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
+            nu_up = 2.0
+            n_small = n_small + 1 if rel < ftol else 0
+            if n_small >= 3:
+                status, success = "Solve_Succeeded", True
+                break
+        else:
+            lam *= nu_up
+            nu_up *= 2.0
+            if lam > 1e16:
+                status, success = "Search_Direction_Becomes_Too_Small", True
+                break
+    return SolverResult(theta=th, cost=float(f), success=success, status=status, n_iter=it, solver="lm",
+                        constraint_violation=_max_violation(prob, th))
