@@ -130,3 +130,33 @@ def test_numba_kernel_equals_numpy_references():
                             *[min(1.0, kap * t) for kap in (6.0, 20.0, 50.0)])
     for x, y in zip(out, (ref.qdot, ref.qddot, ref.q3)):
         np.testing.assert_allclose(x, y, atol=1e-10)
+
+
+def test_torque_command_kernel_matches_references_and_tracking_torque():
+    """The fused per-period kernel = references_single (eq. 5.1-5.6, 5.10) + tracking_torque + clipping."""
+    from lfdkit.control._kernels import references_single, torque_command
+    from lfdkit.robots.sim import tracking_torque
+
+    rng = np.random.default_rng(3)
+    m, n = 6, 7
+    J, Jd, Jdd = rng.normal(size=(3, m, n))
+    sig = rng.normal(size=(3, m))
+    q, qd = rng.normal(size=(2, n))
+    null = np.vstack([np.full(n, 5.0), np.full(n, 1.0), rng.normal(size=n)])
+    A = rng.normal(size=(n, n))
+    M = A @ A.T + n * np.eye(n)
+    bias, Kv, dampj = rng.normal(size=n), np.full(n, 25.0), np.full(n, 0.5)
+    lim = np.full(n, 1e6)
+    for order in (1, 2, 3):
+        scal = np.array([1e-4, 0.7, 0.8, 0.9, 0.01, 0.0])
+        out = np.zeros((4, n))
+        sat = torque_command(J, Jd, Jdd, sig, order, q, qd, null, True, scal, M, bias, Kv, dampj, lim, out)
+        qdr, qddr, q3r = references_single(J, Jd, Jdd, sig[0], sig[1], sig[2], order, q, qd, null[0], null[1], null[2],
+                                           True, 1e-4, 0.7, 0.8, 0.9)
+        u = tracking_torque(M, bias, qd, qdr, Kv, qddr if order >= 2 else None, q3r if order >= 3 else None, 0.01, dampj)
+        np.testing.assert_allclose(out[:3], [qdr, qddr, q3r], rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(out[3], u, rtol=1e-10, atol=1e-10)
+        assert not sat
+    small = np.full(n, 1e-3)
+    assert torque_command(J, Jd, Jdd, sig, 3, q, qd, null, True, scal, M, bias, Kv, dampj, small, out)
+    assert np.all(np.abs(out[3]) <= 1e-3)

@@ -53,6 +53,7 @@ BENCH_PLUGINS: dict[str, str] = {
     "sim-target-perturbation": "lfdkit.bench.sim_target_perturbation",
     "sim-push": "lfdkit.bench.sim_push",
     "sim-icub": "lfdkit.bench.sim_icub",
+    "sim-pose": "lfdkit.bench.sim_pose",
     "robot-speed": "lfdkit.bench.robot_speed",
     "tpgmm-mic": "lfdkit.bench.tpgmm_mic",
     "tpgmm-speed": "lfdkit.bench.tpgmm_speed",

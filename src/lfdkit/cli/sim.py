@@ -4,6 +4,15 @@
 [--target X,Y,Z] [--start X,Y,Z] [--move-target T:DX,DY,DZ]... [--push T:FX,FY,FZ]... [--duration S]
 [--control-dt S] [--gif] --out DIR``
 
+Full pose (position + orientation, 7-DOF WAM, 6 x 7 Jacobian):
+``lfdkit sim reach --pose --model POS_MODEL --orientation-model QUAT_MODEL [--goal-orientation W,X,Y,Z]
+[--start-orientation W,X,Y,Z] [--orientation-scale S] ...``: POS_MODEL a 3-D first-order DS (SEDS,
+LPV-DS), QUAT_MODEL a ``lfdkit fit quat-ds`` model; the goal orientation defaults to the quaternion
+model's attractor, the start orientation to the goal.  ``--robot`` becomes ``wam7`` (all joints
+active) unless a D-H table is given; the default control period is 4 ms.  The figure shows the
+tool path and the position / orientation errors over time; summary.json adds the final
+orientation error (deg).
+
 MODEL is a file written by ``lfdkit fit``: a first-order DS (SEDS, GMR-DS: has
 ``velocity`` and an attractor) or a closed-loop DMP (has ``acceleration``).  The
 model's attractor (or the DMP's goal) is moved to ``--target`` (default: the
@@ -59,13 +68,77 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     r.add_argument("--push", action="append", default=[], metavar="T:FX,FY,FZ", help="push the tool for 0.1 s at T")
     r.add_argument("--duration", type=float, default=4.0, help="simulated seconds (default 4)")
     r.add_argument("--control-dt", type=float, default=None, help="control period in s (default 0.001; 0.01 on the iCub)")
+    r.add_argument("--pose", action="store_true", help="full-pose reach: position model + --orientation-model")
+    r.add_argument("--orientation-model", default=None, help="saved QuaternionDS (with --pose)")
+    r.add_argument("--orientation-scale", type=float, default=None, help="speed factor of the orientation DS (default --scale)")
+    r.add_argument("--goal-orientation", default=None, metavar="W,X,Y,Z", help="goal orientation (default the model's attractor)")
+    r.add_argument("--start-orientation", default=None, metavar="W,X,Y,Z", help="start orientation (default the goal)")
     r.add_argument("--gif", action="store_true", help="also write reach.gif")
     r.add_argument("--out", required=True, metavar="DIR")
     r.set_defaults(func=cmd_sim_reach)
     return p
 
 
+def _unit_quat(s: str, name: str) -> np.ndarray:
+    q = _vec(s, name, 4)
+    nrm = np.linalg.norm(q)
+    if not nrm > 0:
+        raise ValueError(f"{name} must be a non-zero quaternion W,X,Y,Z, got {s!r}")
+    return q / nrm
+
+
+def cmd_sim_pose(args: argparse.Namespace) -> int:
+    """``sim reach --pose``: SEDS / LPV-DS positions + QuaternionDS orientations on the 7-DOF WAM."""
+    import lfdkit
+    from lfdkit.robots.experiments import WAM_TARGET
+    from lfdkit.robots.render import plot_pose_reach
+    from lfdkit.robots.sim import (
+        ArmSimulation, MoveTarget, PosePolicy, arm_setup, inverse_kinematics, pose_inverse_kinematics, run_reach, settle_time,
+    )
+
+    if not args.orientation_model:
+        raise ValueError("--pose needs --orientation-model QUAT_MODEL (lfdkit fit quat-ds ...)")
+    pos = lfdkit.load(args.model)
+    ori = lfdkit.load(args.orientation_model)
+    if not hasattr(pos, "velocity"):
+        raise ValueError(f"{args.model}: a {type(pos).__name__} is not a first-order position DS (needs velocity)")
+    robot = "wam7" if args.robot == "wam" else args.robot
+    setup = arm_setup(robot)
+    goal = _unit_quat(args.goal_orientation, "--goal-orientation") if args.goal_orientation else None
+    policy = PosePolicy(pos, ori, scale=args.scale, orientation_scale=args.orientation_scale, goal_orientation=goal)
+    target = _vec(args.target, "--target") if args.target else WAM_TARGET.copy()
+    q_goal, _ = inverse_kinematics(setup.reduced("position"), target, setup.q_home)
+    x0 = _vec(args.start, "--start") if args.start else setup.reduced("position").kinematics(setup.q_home).position
+    quat0 = _unit_quat(args.start_orientation, "--start-orientation") if args.start_orientation else policy.goal
+    q0, pres, ares = pose_inverse_kinematics(setup.reduced("full"), x0, quat0, q_goal)
+    if pres > 1e-3 or ares > 0.5:
+        print(f"warning: start pose out of reach; starting {pres * 100:.1f} cm / {ares:.1f} deg from it")
+    perts = [MoveTarget(*_timed(s, "--move-target")) for s in args.move_target] if args.move_target else []
+    sim = ArmSimulation(setup)
+    cdt = args.control_dt or 0.004
+    r = run_reach(sim, policy, target, duration=args.duration, q0=q0, control_dt=cdt, refs=args.refs, perturbations=perts)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    np.savez(out / "run.npz", **{k: getattr(r, k) for k in ("t", "x", "xdot", "target", "v_ref", "a_ref", "j_ref", "q", "qdot",
+                                                            "qddot", "qdot_ref", "qddot_ref", "q3_ref", "tau", "saturated",
+                                                            "quat", "omega", "goal_quat")})
+    ang = r.orientation_error_deg
+    summary = {"model": args.model, "orientation_model": args.orientation_model, "robot": robot, "scale": args.scale,
+               "orientation_scale": policy.c_rot, "refs": args.refs, "control_dt": cdt, "target": target.tolist(),
+               "goal_orientation_wxyz": policy.goal.tolist(), "final_error_m": r.final_error,
+               "final_orientation_error_deg": float(ang[-1]), "start_orientation_error_deg": float(ang[0]),
+               "settle_time_s": settle_time(r), "peak_speed": r.peak_speed, "realtime_factor": r.realtime_factor,
+               "ik_start_residual_m": pres, "ik_start_residual_deg": ares,
+               "saturated_fraction": float(r.saturated.mean()), **r.joint_errors()}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    plot_pose_reach(r, path=out / "reach.png", title=f"{robot} pose reach, {args.refs} references")
+    print(f"final error {r.final_error * 100:.3f} cm, {ang[-1]:.3f} deg -> {out}")
+    return 0
+
+
 def cmd_sim_reach(args: argparse.Namespace) -> int:
+    if getattr(args, "pose", False):
+        return cmd_sim_pose(args)
     import lfdkit
     from lfdkit.bench.sim_icub import ICUB_OBJECT
     from lfdkit.robots.experiments import WAM_TARGET

@@ -49,3 +49,51 @@ def references_single(J, Jd, Jdd, v, a, j, order, q, qd, K, D, qn, use_null, dam
                 Ndd = -(Jpdd @ J + 2.0 * (Jpd @ Jd) + Jp @ Jdd)
                 q3r = np.linalg.solve(G, q3r + N @ (-K * qddr) + 2.0 * (Nd @ an) + Ndd @ vn)
     return qdr * psi_v, qddr * psi_a, q3r * psi_j
+
+
+@njit(cache=True)
+def torque_command(J, Jd, Jdd, sig, order, q, qd, null, use_null, scal, M, bias, Kv, dampj, lim, out):
+    """Joint references (seed 000 eq. 5.1-5.6, 5.10) and the tracking torque, for one control period.
+
+    Parameters
+    ----------
+    J, Jd, Jdd : (m, n) task Jacobian and derivatives; sig : (3, m) rows v, a, j (Cartesian references)
+    order : 1, 2 or 3; q, qd : (n,) measured; null : (3, n) rows K, D, q_nominal; use_null : bool
+    scal : (6,) damping, psi_v, psi_a, psi_j, actuator lag, (unused)
+    M : (n, n) inertia; bias : (n,) gravity + Coriolis; Kv, dampj, lim : (n,) velocity gain, joint
+    damping, torque limits
+    out : (4, n) receives qdot_ref, qddot_ref, q3_ref and the clipped command
+
+    Returns
+    -------
+    saturated : bool -- some command was clipped.
+    ``u = bias + dampj qd + M (qddot_ref + Kv (qdot_ref - qd)) + lag M q3_ref`` (qddot_ref and q3_ref
+    zero below ``order`` 2 / 3).
+    """
+    n = q.shape[0]
+    qdr, qddr, q3r = references_single(J, Jd, Jdd, sig[0], sig[1], sig[2], order, q, qd, null[0], null[1], null[2],
+                                       use_null, scal[0], scal[1], scal[2], scal[3])
+    lag = scal[4]
+    acc = np.empty(n)
+    for i in range(n):
+        acc[i] = Kv[i] * (qdr[i] - qd[i])
+        if order >= 2:
+            acc[i] += qddr[i]
+        if order >= 3 and lag > 0.0:
+            acc[i] += lag * q3r[i]
+    sat = False
+    for i in range(n):
+        u = bias[i] + dampj[i] * qd[i]
+        for c in range(n):
+            u += M[i, c] * acc[c]
+        if u > lim[i]:
+            u = lim[i]
+            sat = True
+        elif u < -lim[i]:
+            u = -lim[i]
+            sat = True
+        out[0, i] = qdr[i]
+        out[1, i] = qddr[i]
+        out[2, i] = q3r[i]
+        out[3, i] = u
+    return sat

@@ -143,3 +143,69 @@ def kinematics_single(table, modified, base, tool, q, qd, qdd, order):
         Jdd[0, i], Jdd[1, i], Jdd[2, i] = a0 + 2.0 * b0 + c0, a1 + 2.0 * b1 + c1, a2 + 2.0 * b2 + c2
         Jdd[3, i], Jdd[4, i], Jdd[5, i] = zdd[i, 0], zdd[i, 1], zdd[i, 2]
     return T, J, Jd, Jdd
+
+
+@njit(cache=True)
+def task_kinematics(table, modified, base, tool, act, qf, qdf, qddf, q, qd, qdd, m, order):
+    """Kinematics of the active joints for the closed loop, one call per control period.
+
+    ``q, qd, qdd`` (n_active,) are scattered into the full vectors ``qf, qdf, qddf``
+    (n,) (buffers holding the locked values); returns the tool pose (4, 4), the first
+    ``m`` rows (3: position, 6: position + orientation) of ``J``, ``J_dot``, ``J_ddot``
+    at the active columns (m, n_active), contiguous, and the task velocity ``J qd`` (m,).
+    """
+    na = act.shape[0]
+    for i in range(na):
+        qf[act[i]] = q[i]
+        qdf[act[i]] = qd[i]
+        qddf[act[i]] = qdd[i]
+    T, Jf, Jdf, Jddf = kinematics_single(table, modified, base, tool, qf, qdf, qddf, order)
+    J = np.empty((m, na))
+    Jd = np.empty((m, na))
+    Jdd = np.empty((m, na))
+    xd = np.zeros(m)
+    for r in range(m):
+        s = 0.0
+        for i in range(na):
+            c = act[i]
+            J[r, i] = Jf[r, c]
+            Jd[r, i] = Jdf[r, c]
+            Jdd[r, i] = Jddf[r, c]
+            s += Jf[r, c] * qd[i]
+        xd[r] = s
+    return T, J, Jd, Jdd, xd
+
+
+@njit(cache=True)
+def quat_from_rotation(R, ref):
+    """Unit quaternion (w, x, y, z) of a rotation matrix (3, 3), sign chosen so that ``q . ref >= 0``."""
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    q = np.empty(4)
+    if tr > 0.0:
+        s = 2.0 * np.sqrt(tr + 1.0)
+        q[0] = 0.25 * s
+        q[1] = (R[2, 1] - R[1, 2]) / s
+        q[2] = (R[0, 2] - R[2, 0]) / s
+        q[3] = (R[1, 0] - R[0, 1]) / s
+    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
+        s = 2.0 * np.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
+        q[0] = (R[2, 1] - R[1, 2]) / s
+        q[1] = 0.25 * s
+        q[2] = (R[0, 1] + R[1, 0]) / s
+        q[3] = (R[0, 2] + R[2, 0]) / s
+    elif R[1, 1] > R[2, 2]:
+        s = 2.0 * np.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
+        q[0] = (R[0, 2] - R[2, 0]) / s
+        q[1] = (R[0, 1] + R[1, 0]) / s
+        q[2] = 0.25 * s
+        q[3] = (R[1, 2] + R[2, 1]) / s
+    else:
+        s = 2.0 * np.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
+        q[0] = (R[1, 0] - R[0, 1]) / s
+        q[1] = (R[0, 2] + R[2, 0]) / s
+        q[2] = (R[1, 2] + R[2, 1]) / s
+        q[3] = 0.25 * s
+    q /= np.sqrt(q[0] ** 2 + q[1] ** 2 + q[2] ** 2 + q[3] ** 2)
+    if q[0] * ref[0] + q[1] * ref[1] + q[2] * ref[2] + q[3] * ref[3] < 0.0:
+        q *= -1.0
+    return q

@@ -26,6 +26,10 @@ Pieces
   :class:`AccelerationPolicy` (second-order policies such as
   :class:`lfdkit.dmp.ClosedLoopDMP`: the acceleration is integrated to a
   Cartesian velocity, seed 003 §5.8).
+* :class:`PosePolicy` -- full pose: a position DS plus an orientation DS
+  (:class:`lfdkit.lpvds.QuaternionDS`) give 6-D references (linear and
+  world-frame angular velocity, acceleration, jerk) executed with the full
+  6 x n Jacobian (preset ``"wam7"``: all 7 WAM joints, :func:`pose_inverse_kinematics`).
 * :func:`run_reach` -- the closed loop: measured joint state -> FK, Jacobian and
   its derivatives (:mod:`lfdkit.robots.derivatives`) -> policy -> joint references
   (:func:`lfdkit.control.references.cartesian_to_joint_references`) -> torques ->
@@ -41,12 +45,12 @@ from typing import Any
 
 import numpy as np
 
-from ..control._kernels import references_single
+from ..control._kernels import torque_command
 from ..control.references import DLS_DAMPING, RAMP_FACTORS, NullSpaceGains
 from ..core.validation import check_array, check_positive
 from .chains import ICUB_LINK_MASSES, WAM_LINK_MASSES, ReducedChain, get_robot
 from .dh import DHChain
-from ._kernels import kinematics_single
+from ._kernels import quat_from_rotation, task_kinematics
 from .mjcf import build_model
 
 __all__ = [
@@ -56,6 +60,9 @@ __all__ = [
     "tracking_torque",
     "DSPolicy",
     "AccelerationPolicy",
+    "PosePolicy",
+    "orientation_error_deg",
+    "pose_inverse_kinematics",
     "flow_derivatives_fd",
     "MoveTarget",
     "Push",
@@ -63,6 +70,7 @@ __all__ = [
     "run_reach",
     "inverse_kinematics",
     "settle_time",
+    "WAM7_HOME",
 ]
 
 
@@ -132,6 +140,10 @@ def arm_setup(robot: str | DHChain = "wam", **overrides: Any) -> ArmSetup:
 
     Presets
     -------
+    ``"wam7"``: the same WAM with all 7 joints active (no locked joints), for
+    full-pose (position + orientation) tasks with the 6 x 7 Jacobian; home
+    :data:`WAM7_HOME`, null-space gains of :meth:`NullSpaceGains.for_joints` (7).
+
     ``"wam"``: Barrett WAM (7-DOF, standard D-H, tool 0.12 m past the wrist
     plate), joints 6-7 locked at 0 (seed 000 §5.2: "joints 6 and 7 had to be kept
     constant"), the seed's null-space gains (eq. 5.7-5.8) with :data:`WAM_HOME`
@@ -159,6 +171,14 @@ def arm_setup(robot: str | DHChain = "wam", **overrides: Any) -> ArmSetup:
             gravity=np.array([0, 0, -9.81]), link_masses=WAM_LINK_MASSES + np.array([0, 0, 0, 0, 0, 0, 0.5]),
             torque_limits=np.array([60.0, 60.0, 30.0, 30.0, 10.0, 10.0, 3.0]), damping=np.full(7, 0.5),
             armature=np.array([0.2, 0.2, 0.1, 0.1, 0.02, 0.02, 0.005]), name="wam",
+        )
+    elif robot == "wam7":
+        chain = get_robot("wam", tool_length=0.12)
+        base = dict(
+            chain=chain, active=np.arange(7), q_locked=np.zeros(7), q_home=WAM7_HOME.copy(),
+            gravity=np.array([0, 0, -9.81]), link_masses=WAM_LINK_MASSES + np.array([0, 0, 0, 0, 0, 0, 0.5]),
+            torque_limits=np.array([60.0, 60.0, 30.0, 30.0, 10.0, 10.0, 3.0]), damping=np.full(7, 0.5),
+            armature=np.array([0.2, 0.2, 0.1, 0.1, 0.02, 0.02, 0.005]), name="wam7",
         )
     elif robot in ("icub-right", "icub-left"):
         chain = get_robot(robot)
@@ -188,6 +208,10 @@ def arm_setup(robot: str | DHChain = "wam", **overrides: Any) -> ArmSetup:
 WAM_HOME = np.deg2rad([0.0, 25.0, 0.0, 100.0, 0.0])
 """Home of the 5 active WAM joints: the seed's ``q_nominal`` (eq. 5.9) is neoDavid's and would leave
 the WAM almost stretched (smallest singular value of J 0.08), so the elbow is bent to 100 deg."""
+
+WAM7_HOME = np.deg2rad([0.0, 25.0, 0.0, 100.0, 0.0, -30.0, 0.0])
+"""Home of the 7-joint WAM (``"wam7"``, full-pose tasks): :data:`WAM_HOME` with the wrist pitched by
+-30 deg, away from the wrist singularity at 0."""
 
 ICUB_HOME = np.deg2rad([-20.0, 20.0, 10.0, 50.0])
 """Home of the 4 iCub arm joints in the seed's table convention (hand in front of the chest)."""
@@ -318,12 +342,18 @@ class DSPolicy:
         self.attractor = check_array(att, "attractor", ndim=1)
         self.n_dims = self.attractor.shape[0]
         self._exact = hasattr(model, "derivatives")
+        self._powers = self.scale ** np.arange(1, 5, dtype=float)[:, None]
+        self._seds = _seds_fast_path(model, self.attractor)
 
     def reset(self, x0: np.ndarray, xdot0: np.ndarray) -> None:
         pass
 
     def step(self, x: np.ndarray, xdot: np.ndarray, t: float, dt: float, target: np.ndarray, order: int = 3):
         """``[v, a, j][:order]`` at measured position ``x`` for the current ``target``."""
+        if self._seds is not None:  # lean single-state path: no validation, one compiled call
+            fn, terms, shift = self._seds
+            out = fn((x - target + shift)[None, :], terms, order)
+            return [out[k][0] * self._powers[k, 0] for k in range(order)]
         y = x - target + self.attractor
         if self._exact:
             out = self.model.derivatives(y, order)
@@ -331,6 +361,34 @@ class DSPolicy:
             out = flow_derivatives_fd(lambda z: np.asarray(self.model.velocity(z), dtype=float), y, order)
         c = self.scale
         return [np.asarray(o, dtype=float) * c ** (k + 1) for k, o in enumerate(out)]
+
+
+def _seds_fast_path(model: Any, attractor: np.ndarray):
+    """``(flow_derivatives_fast, terms, shift)`` of a fitted SEDS (public :mod:`lfdkit.seds.model` API), or None.
+
+    The shifted-frame state is ``x - target + shift`` (``shift`` = policy attractor minus
+    the model's, usually 0); the path is checked once against
+    ``model.derivatives`` and dropped (the validated method is used) if anything differs.
+    """
+    params = getattr(model, "params_", None)
+    if params is None or not hasattr(model, "derivatives"):
+        return None
+    try:
+        from ..seds.model import SEDSParams, flow_derivatives_fast, precompute
+
+        if not isinstance(params, SEDSParams):
+            return None
+        terms = precompute(params)
+        att = np.asarray(getattr(model, "attractor_", attractor), dtype=float)
+        probe = att + 0.1 * np.linspace(-1.0, 1.0, att.shape[0])
+        fast = flow_derivatives_fast((probe - att)[None, :], terms, 3)
+        ref = model.derivatives(probe, 3)
+        for f, r in zip(fast, ref):
+            if not np.allclose(f[0], r, rtol=1e-9, atol=1e-12):
+                return None
+        return flow_derivatives_fast, terms, attractor - att
+    except Exception:  # any change of the SEDS internals: fall back to the public method
+        return None
 
 
 class AccelerationPolicy:
@@ -380,6 +438,129 @@ class AccelerationPolicy:
         return [self._v.copy(), a, j][:order]
 
 
+def _qmul(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Hamilton products of quaternions (w, x, y, z), broadcasting over leading axes."""
+    pw, px, py, pz = p[..., 0], p[..., 1], p[..., 2], p[..., 3]
+    qw, qx, qy, qz = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    return np.stack([pw * qw - px * qx - py * qy - pz * qz, pw * qx + px * qw + py * qz - pz * qy,
+                     pw * qy - px * qz + py * qw + pz * qx, pw * qz + px * qy - py * qx + pz * qw], axis=-1)
+
+
+def _qconj(q: np.ndarray) -> np.ndarray:
+    return q * np.array([1.0, -1.0, -1.0, -1.0])
+
+
+def _qexp(r: np.ndarray) -> np.ndarray:
+    """Quaternions of rotation vectors ``r (..., 3)``."""
+    a = np.linalg.norm(r, axis=-1, keepdims=True)
+    k = np.where(a > 1e-12, np.sin(0.5 * a) / np.maximum(a, 1e-300), 0.5)
+    return np.concatenate([np.cos(0.5 * a), k * r], axis=-1)
+
+
+def _qrotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``R(q) v`` for quaternions (..., 4) and vectors (..., 3)."""
+    w, u = q[..., :1], q[..., 1:]
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
+
+
+def orientation_error_deg(q: Any, goal: Any) -> np.ndarray:
+    """Rotation angle (degrees) between orientations ``q (..., 4)`` and ``goal (4,)``: ``2 acos |q . goal|``."""
+    q = np.asarray(q, dtype=float)
+    g = np.asarray(goal, dtype=float)
+    c = np.abs(q @ g) / (np.linalg.norm(q, axis=-1) * np.linalg.norm(g))
+    return np.degrees(2.0 * np.arccos(np.clip(c, 0.0, 1.0)))
+
+
+class PosePolicy:
+    """Full-pose policy: a position DS and an orientation DS giving 6-D references ``[v; omega]``.
+
+    The position part is a :class:`DSPolicy` (SEDS, LPV-DS, ...; exact SEDS
+    derivatives).  The orientation part is a
+    :class:`lfdkit.lpvds.QuaternionDS` (seed 000 §4.5, Algorithm 1: body-frame
+    ``omega_b(q)``).  Its attractor ``q_att`` is moved to ``goal_orientation``
+    by left multiplication, ``q -> C q`` with ``C = q_att goal*`` (body-frame
+    angular velocities are unchanged by it), and the reference is the
+    world-frame angular velocity ``omega = R(q) c_r omega_b(C q)`` that the
+    angular rows of the geometric Jacobian produce.  The angular acceleration
+    along the orientation flow is a central difference along ``q -> exp(s omega) q``
+    (step ``fd_step`` rad), as in :func:`flow_derivatives_fd`; the angular jerk
+    reference is zero (see :meth:`rotation_derivatives`).
+
+    Parameters
+    ----------
+    position_model : object with ``velocity`` (and ``attractor_``), or a DSPolicy
+    orientation_model : object with ``angular_velocity(Q (n, 4)) -> (n, 3)`` and ``q_att_``
+    scale : float
+        Speed factor of the position DS (seed 000 §5.3.1).
+    orientation_scale : float, optional
+        Speed factor of the orientation DS (default ``scale``).
+    goal_orientation : array_like (4,), optional
+        Goal (w, x, y, z) in the robot base frame (default the model's ``q_att_``).
+    """
+
+    order = 1
+    task = "pose"
+    n_dims = 6
+
+    def __init__(self, position_model: Any, orientation_model: Any, scale: float = 1.0,
+                 orientation_scale: float | None = None, goal_orientation: Any = None, attractor: Any = None,
+                 fd_step: float = 1e-3) -> None:
+        self.position = position_model if isinstance(position_model, DSPolicy) else DSPolicy(position_model, scale, attractor)
+        if self.position.n_dims != 3:
+            raise ValueError(f"the position model must be 3-D, got {self.position.n_dims}-D")
+        if not hasattr(orientation_model, "angular_velocity"):
+            raise ValueError(f"orientation_model must have angular_velocity(q), got {type(orientation_model).__name__}")
+        q_att = getattr(orientation_model, "q_att_", None)
+        if q_att is None:
+            raise ValueError("orientation_model has no q_att_ (is it fitted?)")
+        self.orientation = orientation_model
+        self.q_att = np.asarray(q_att, dtype=float) / np.linalg.norm(q_att)
+        goal = self.q_att if goal_orientation is None else check_array(goal_orientation, "goal_orientation", shape=(4,))
+        nrm = np.linalg.norm(goal)
+        if not abs(nrm - 1.0) < 1e-6:
+            raise ValueError(f"goal_orientation must be a unit quaternion (w, x, y, z), got norm {nrm:.6g}")
+        self.goal = goal / nrm
+        self._C = _qmul(self.q_att, _qconj(self.goal))
+        self.c_rot = check_positive(self.position.scale if orientation_scale is None else orientation_scale,
+                                    "orientation_scale")
+        self.h = check_positive(fd_step, "fd_step")
+
+    def reset(self, x0: np.ndarray, xdot0: np.ndarray) -> None:
+        pass
+
+    def angular_velocity(self, Q: np.ndarray) -> np.ndarray:
+        """World-frame angular-velocity references (n, 3) at orientations ``Q (n, 4)``."""
+        wb = np.asarray(self.orientation.angular_velocity(_qmul(self._C, Q)), dtype=float).reshape(-1, 3)
+        return _qrotate(Q, self.c_rot * wb)
+
+    def rotation_derivatives(self, quat: np.ndarray, order: int) -> list[np.ndarray]:
+        """``[omega, omega_dot, 0][:order]`` (3,) along the orientation flow at ``quat (4,)``.
+
+        ``omega_dot`` is the central difference of ``omega`` between
+        ``exp(+-s omega) q`` (``s |omega| = fd_step``; the trajectory's curvature
+        cancels in the difference), one batched model call of 3 orientations.
+        The angular jerk reference is 0 (the orientation DS is queried once per
+        period; its second difference along the geodesic would be biased).
+        """
+        Q = quat[None, :]
+        if order == 1:
+            return [self.angular_velocity(Q)[0]]
+        W0 = self.angular_velocity(Q)[0]  # sets the difference step
+        s = self.h / max(float(np.linalg.norm(W0)), 1e-12)
+        W = self.angular_velocity(np.vstack([Q, _qmul(_qexp(s * W0), quat), _qmul(_qexp(-s * W0), quat)]))
+        out = [W[0], (W[1] - W[2]) / (2.0 * s)]
+        if order == 3:
+            out.append(np.zeros(3))
+        return out
+
+    def step_pose(self, x: np.ndarray, quat: np.ndarray, t: float, dt: float, target: np.ndarray, order: int = 3):
+        """6-D ``[v; omega]``, ``[a; omega_dot]``, ``[j; omega_ddot]`` (first ``order``) at the measured pose."""
+        lin = self.position.step(x, None, t, dt, target, order)
+        rot = self.rotation_derivatives(quat, order)
+        return [np.concatenate([a, b]) for a, b in zip(lin, rot)]
+
+
 # --------------------------------------------------------------------------- perturbations
 @dataclass(frozen=True)
 class MoveTarget:
@@ -406,11 +587,14 @@ class SimResult:
     Attributes
     ----------
     t : (T,); x, xdot : (T, 3) measured tool position / velocity; target : (T, 3);
-    v_ref, a_ref, j_ref : (T, 3) Cartesian references from the policy;
+    v_ref, a_ref, j_ref : (T, m) task references from the policy (m = 3, or 6 for a pose
+    policy: linear then world-frame angular);
     q, qdot, qddot : (T, n) measured; qdot_ref, qddot_ref, q3_ref : (T, n) joint references;
     tau : (T, n) motor commands; saturated : (T,) bool, any command clipped;
     wall_time : float seconds; refs : str; final_error : float (m); residual : float
     (distance left at the end, reported when the target is unreachable).
+    quat : (T, 4) measured tool orientation (w, x, y, z), omega : (T, 3) measured angular
+    velocity, goal_quat : (4,) -- pose runs only (else None).
     """
 
     t: np.ndarray
@@ -431,6 +615,22 @@ class SimResult:
     wall_time: float
     refs: str
     control_dt: float
+    quat: np.ndarray | None = None
+    omega: np.ndarray | None = None
+    goal_quat: np.ndarray | None = None
+
+    @property
+    def orientation_error_deg(self) -> np.ndarray | None:
+        """Angle (deg) between the tool orientation and the goal orientation, (T,) (pose runs only)."""
+        if self.quat is None or self.goal_quat is None:
+            return None
+        return orientation_error_deg(self.quat, self.goal_quat)
+
+    @property
+    def final_orientation_error_deg(self) -> float | None:
+        """Orientation error at the end, degrees (pose runs only)."""
+        e = self.orientation_error_deg
+        return None if e is None else float(e[-1])
 
     @property
     def final_error(self) -> float:
@@ -476,7 +676,7 @@ def _check_refs(refs: str) -> str:
 
 def run_reach(
     sim: ArmSimulation,
-    policy: DSPolicy | AccelerationPolicy,
+    policy: DSPolicy | AccelerationPolicy | PosePolicy,
     target: Any,
     duration: float = 3.0,
     q0: Any = None,
@@ -492,17 +692,21 @@ def run_reach(
     Parameters
     ----------
     sim : ArmSimulation
-    policy : DSPolicy or AccelerationPolicy
-        Queried every ``control_dt`` with the measured tool position (and velocity).
+    policy : DSPolicy, AccelerationPolicy or PosePolicy
+        Queried every ``control_dt`` with the measured tool position (and
+        velocity); a :class:`PosePolicy` (``task = "pose"``) also gets the measured
+        tool orientation and gives 6-D references, executed with the full 6 x n
+        Jacobian (position and orientation rows).
     target : array_like (3,)
-        Attractor / goal in the robot's base frame (metres).
+        Attractor / goal position in the robot's base frame (metres); a pose
+        policy holds its goal orientation itself.
     duration : float
         Simulated seconds.
     q0 : array_like (n_active,), optional
         Start configuration (default ``setup.q_home``).
     control_dt : float
         Control period, a multiple of the physics step (1 ms default; 10 ms for
-        the seed 003 set-up).
+        the seed 003 set-up): the physics takes ``control_dt / timestep`` steps per period.
     refs : {"velocity", "velocity+acc", "full"}
         Reference signals given to the controller: velocity only (seed 000
         §5.3.2), velocity and acceleration, or velocity, acceleration and jerk (§5.3.3).
@@ -517,17 +721,32 @@ def run_reach(
     Returns
     -------
     SimResult
+
+    Notes
+    -----
+    One control period is ``mj_step1`` (kinematics, inertia, bias forces at
+    the measured state), two compiled kernels around the policy query
+    (:func:`lfdkit.robots._kernels.task_kinematics`;
+    :func:`lfdkit.control._kernels.torque_command`: eq. 5.1-5.6, 5.10 and
+    :func:`tracking_torque`), ``mj_step2`` and, for ``control_dt`` longer than
+    the physics step, one ``mj_step`` call for the remaining sub-steps.  The
+    measured acceleration is MuJoCo's ``qacc`` of the last physics step.
     """
     refs = _check_refs(refs)
     setup = sim.setup
     target = check_array(target, "target", ndim=1).copy()
-    task = setup.reduced("position")
-    if target.shape[0] != task.n_rows:
-        raise ValueError(f"target must have {task.n_rows} entries (the task space of {setup.name}), got {target.shape[0]}")
-    if policy.n_dims != task.n_rows:
+    pose_task = getattr(policy, "task", "position") == "pose"
+    m = 6 if pose_task else 3
+    if target.shape[0] != 3:
+        raise ValueError(f"target must have 3 entries (the task space of {setup.name}), got {target.shape[0]}")
+    if policy.n_dims != m:
         raise ValueError(
-            f"the policy works in {policy.n_dims}-D but the robot's task space is {task.n_rows}-D (Cartesian position)"
+            f"the policy works in {policy.n_dims}-D but the robot's task space is {m}-D "
+            f"({'position and orientation' if pose_task else 'Cartesian position'})"
         )
+    n = sim.n
+    if pose_task and n < 6:
+        raise ValueError(f"a pose task needs at least 6 active joints, {setup.name} has {n}")
     check_positive(duration, "duration")
     check_positive(control_dt, "control_dt")
     if not damping > 0:
@@ -543,31 +762,42 @@ def run_reach(
     moves = sorted((float(p.t), check_array(p.delta, "MoveTarget.delta", shape=(3,))) for p in perturbations if isinstance(p, MoveTarget))
     pushes = [(float(p.t), check_array(p.force, "Push.force", shape=(3,)), check_positive(p.duration, "Push.duration")) for p in perturbations if isinstance(p, Push)]
 
+    mj, model = sim._mj, sim.model
     sim.reset(q0)
     d = sim.data
     T = int(round(duration / control_dt)) + 1
-    n = sim.n
-    rec = {k: np.zeros((T, 3)) for k in ("x", "xdot", "target", "v_ref", "a_ref", "j_ref")}
-    recn = {k: np.zeros((T, n)) for k in ("q", "qdot", "qddot", "qdot_ref", "qddot_ref", "q3_ref", "tau")}
+    rec = {k: np.zeros((T, 3)) for k in ("x", "xdot", "target")}
+    recm = np.zeros((3, T, m))  # v_ref, a_ref, j_ref
+    recn = np.zeros((T, 7, n))  # q, qdot, qddot | qdot_ref, qddot_ref, q3_ref, tau
+    quats = np.zeros((T, 4)) if pose_task else None
+    omegas = np.zeros((T, 3)) if pose_task else None
     sat = np.zeros(T, dtype=bool)
     gains = setup.null_gains if null_space else None
     order = {"velocity": 1, "velocity+acc": 2, "full": 3}[refs]
-    lag = setup.actuator_lag
-    lim = sim.torque_limits
-    started = False
     chain = setup.chain
     table, modified = chain.table, chain.convention == "modified"
     base, tool = np.ascontiguousarray(chain.base), np.ascontiguousarray(chain.tool)
-    act = np.asarray(setup.active)
+    act = np.ascontiguousarray(setup.active, dtype=np.int64)
     qf = setup.q_locked.copy()
     qdf, qddf = np.zeros(chain.n_joints), np.zeros(chain.n_joints)
     use_null = gains is not None
+    null = np.zeros((3, n))
     if use_null:
         if gains.n_joints != n:
             raise ValueError(f"null-space gains are for {gains.n_joints} joints, the arm has {n} active joints")
-        K_null, D_null, qn = gains.K, gains.D, gains.q_nominal
-    else:
-        K_null = D_null = qn = np.zeros(n)
+        null[0], null[1], null[2] = gains.K, gains.D, gains.q_nominal
+    Kv = np.ascontiguousarray(setup.Kv, dtype=float)
+    dampj = np.ascontiguousarray(sim.damping, dtype=float)
+    lim = np.ascontiguousarray(sim.torque_limits, dtype=float)
+    scal = np.array([float(damping), 1.0, 1.0, 1.0, float(setup.actuator_lag), 0.0])
+    kv, ka, kj = ramp if ramp is not None else (np.inf, np.inf, np.inf)
+    sig = np.zeros((3, m))
+    M = sim._M
+    qpos, qvel, qacc, ctrl, qfrc_applied = d.qpos, d.qvel, d.qacc, d.ctrl, d.qfrc_applied
+    quat = np.array([1.0, 0.0, 0.0, 0.0])
+    step1, step2, mj_step, fullM = mj.mj_step1, mj.mj_step2, mj.mj_step, mj.mj_fullM
+    kin_order = 2 if order >= 2 else 1
+    started = False
     t0 = time.perf_counter()
     mi = 0
     for k in range(T):
@@ -575,50 +805,60 @@ def run_reach(
         while mi < len(moves) and t >= moves[mi][0] - 1e-12:
             target = target + moves[mi][1]
             mi += 1
-        sim.forward()
-        q, qd, qdd = d.qpos.copy(), d.qvel.copy(), d.qacc.copy()
-        qf[act], qdf[act], qddf[act] = q, qd, qdd
-        pose, Jf, Jdf, Jddf = kinematics_single(table, modified, base, tool, qf, qdf, qddf, 2 if order >= 2 else 1)
-        J = np.ascontiguousarray(Jf[:3, act])
-        Jd = np.ascontiguousarray(Jdf[:3, act])
-        Jdd = np.ascontiguousarray(Jddf[:3, act])
+        step1(model, d)
+        fullM(model, d, M)
+        q, qd, qdd = qpos.copy(), qvel.copy(), qacc.copy()
+        pose, J, Jd, Jdd, xd6 = task_kinematics(table, modified, base, tool, act, qf, qdf, qddf, q, qd, qdd, m, kin_order)
         x = pose[:3, 3].copy()
-        xd = J @ qd
+        xd = xd6[:3]
         if not started:
             policy.reset(x, xd)
             started = True
-        sig = policy.step(x, xd, t, control_dt, target, order=order)
-        v = np.asarray(sig[0], dtype=float)
-        a = np.asarray(sig[1], dtype=float) if len(sig) > 1 else np.zeros(3)
-        j = np.asarray(sig[2], dtype=float) if len(sig) > 2 else np.zeros(3)
-        if ramp is None:
-            psi = (1.0, 1.0, 1.0)
+        if pose_task:
+            quat = quat_from_rotation(pose[:3, :3], quat)
+            out = policy.step_pose(x, quat, t, control_dt, target, order=order)
+            quats[k], omegas[k] = quat, xd6[3:]
         else:
-            psi = tuple(min(1.0, max(0.0, kap * t)) for kap in ramp)
-        jr_qdot, jr_qddot, jr_q3 = references_single(
-            J, Jd, Jdd, v, a, j, order, q, qd, K_null, D_null, qn, use_null, float(damping), *psi
-        )
-        M = sim.mass_matrix()
-        u = tracking_torque(
-            M, d.qfrc_bias, qd, jr_qdot, setup.Kv, jr_qddot if order >= 2 else None, jr_q3 if order >= 3 else None,
-            lag, sim.damping,
-        )
-        uc = np.clip(u, -lim, lim)
-        sat[k] = bool(np.any(uc != u))
+            out = policy.step(x, xd, t, control_dt, target, order=order)
+        for i in range(len(out)):
+            sig[i] = out[i]
+        if ramp is not None:
+            scal[1], scal[2], scal[3] = min(1.0, kv * t), min(1.0, ka * t), min(1.0, kj * t)
+        row = recn[k]
+        row[0], row[1], row[2] = q, qd, qdd
+        sat[k] = torque_command(J, Jd, Jdd, sig, order, q, qd, null, use_null, scal, M, d.qfrc_bias, Kv, dampj, lim, row[3:])
         rec["x"][k], rec["xdot"][k], rec["target"][k] = x, xd, target
-        rec["v_ref"][k], rec["a_ref"][k], rec["j_ref"][k] = v, a, j
-        recn["q"][k], recn["qdot"][k], recn["qddot"][k] = q, qd, qdd
-        recn["qdot_ref"][k], recn["qddot_ref"][k], recn["q3_ref"][k], recn["tau"][k] = jr_qdot, jr_qddot, jr_q3, uc
+        recm[:, k] = sig
         if k == T - 1:
             break
+        ctrl[:] = row[6]
         push = None
         for tp, f, dur in pushes:
             if tp - 1e-12 <= t < tp + dur:
                 push = (f, tp + dur)
-        sim.step(uc, n_sub, push)
+        if push is None:
+            step2(model, d)
+            if n_sub > 1:
+                mj_step(model, d, n_sub - 1)
+        else:
+            for s_ in range(n_sub):
+                qfrc_applied[:] = 0.0
+                if d.time < push[1]:
+                    mj.mj_applyFT(model, d, push[0], np.zeros(3), d.site_xpos[sim.site].copy(), sim.tool_body, qfrc_applied)
+                if s_ == 0:
+                    step2(model, d)
+                else:
+                    mj_step(model, d)
+            qfrc_applied[:] = 0.0
     wall = time.perf_counter() - t0
+    extra = {}
+    if pose_task:
+        extra = {"quat": quats, "omega": omegas, "goal_quat": np.asarray(policy.goal, dtype=float).copy()}
     return SimResult(
-        t=np.arange(T) * control_dt, saturated=sat, wall_time=wall, refs=refs, control_dt=control_dt, **rec, **recn
+        t=np.arange(T) * control_dt, saturated=sat, wall_time=wall, refs=refs, control_dt=control_dt,
+        v_ref=recm[0], a_ref=recm[1], j_ref=recm[2],
+        q=recn[:, 0], qdot=recn[:, 1], qddot=recn[:, 2], qdot_ref=recn[:, 3], qddot_ref=recn[:, 4],
+        q3_ref=recn[:, 5], tau=recn[:, 6], **rec, **extra,
     )
 
 
@@ -646,3 +886,54 @@ def inverse_kinematics(
             q = np.clip(q, lim[:, 0], lim[:, 1])
     res = float(np.linalg.norm(x_target - task.kinematics(q).position))
     return q, res
+
+
+def pose_inverse_kinematics(
+    task: ReducedChain, x_target: Any, quat_target: Any, q0: Any, max_iter: int = 300, tol: float = 1e-7,
+    damping: float = 1e-3, joint_limits: bool = True,
+) -> tuple[np.ndarray, float, float]:
+    """Damped least-squares IK for the full tool pose (position and orientation).
+
+    Parameters
+    ----------
+    task : ReducedChain
+        With ``rows="full"`` (6 x n Jacobian).
+    x_target : array_like (3,)
+    quat_target : array_like (4,)
+        Goal orientation (w, x, y, z) in the base frame.
+    q0 : array_like (n_active,)
+
+    Returns
+    -------
+    q : ndarray (n_active,)
+    position_residual : float (m)
+    orientation_residual : float (degrees)
+    """
+    if task.n_rows != 6:
+        raise ValueError(f"pose IK needs a task with all 6 Jacobian rows (rows='full'), got {task.n_rows} rows")
+    x_target = check_array(x_target, "x_target", shape=(3,))
+    qt = check_array(quat_target, "quat_target", shape=(4,))
+    qt = qt / np.linalg.norm(qt)
+    q = check_array(q0, "q0", shape=(task.n_joints,)).copy()
+    lim = task.joint_limits if joint_limits else None
+    ref = qt.copy()
+
+    def error(qq):
+        k = task.kinematics(qq)
+        qc = quat_from_rotation(np.ascontiguousarray(k.pose[:3, :3]), ref)
+        dq = _qmul(qt, _qconj(qc))  # world-frame rotation from current to target
+        dq = dq if dq[0] >= 0 else -dq
+        ang = 2.0 * np.arctan2(np.linalg.norm(dq[1:]), dq[0])
+        axis = dq[1:] / max(np.linalg.norm(dq[1:]), 1e-300)
+        return np.concatenate([x_target - k.position, ang * axis]), k.J
+
+    for _ in range(max_iter):
+        e, J = error(q)
+        if np.linalg.norm(e) < tol:
+            break
+        dq = J.T @ np.linalg.solve(J @ J.T + damping * np.eye(6), e)
+        q = q + np.clip(dq, -0.2, 0.2)
+        if lim is not None:
+            q = np.clip(q, lim[:, 0], lim[:, 1])
+    e, _ = error(q)
+    return q, float(np.linalg.norm(e[:3])), float(np.degrees(np.linalg.norm(e[3:])))
