@@ -34,6 +34,14 @@ seeds):
   next to the same distances of the recordings themselves (their own spread);
 * the mean distance to the held-out recording (time-indexed).
 
+The TP-GMM gets a covariance floor after EM, with standard deviation
+``frame_floor * r^2`` at distance ``r`` from each frame (``--frame-floor 1`` /m,
+``--floor-power 2``; :func:`lfdkit.tpgmm.distance_covariance_floor`): the training
+recordings never move cone 1, so without it cone 1's frame is falsely precise
+near cone 2 and, in test situation 9 (both cones moved), pulls the reference
+up to 8 cm off cone 2's entry.  The value was chosen on generator seeds 3-7,
+not on the reported seeds 0-2; ``--frame-floor 0`` gives the plain model.
+
 The same distances are also reported for the training situations (the model
 must pass the frames there at least as well as the recordings do).
 """
@@ -42,6 +50,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -62,6 +71,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="track [q_hat; qdot_hat] with feed-forward (default) or eq. (4) literally")
     parser.add_argument("--cone1-turn", type=float, default=0.25,
                         help="pan/tilt range (rad) of cone 1's moves in recordings 9-10 (default 0.25)")
+    parser.add_argument("--frame-floor", type=float, default=1.0,
+                        help="covariance floor of the cone frames, added after EM: standard deviation "
+                             "frame_floor * r^floor_power at distance r (m) from each frame (TPGMM distance_floor; "
+                             "default 1 /m with power 2, chosen on generator seeds 3-7, not on the reported seeds; "
+                             "0: none)")
+    parser.add_argument("--floor-power", type=float, default=2.0,
+                        help="power of the distance in the floor's standard deviation (default 2; 1: a fixed "
+                             "angular uncertainty of frame_floor rad)")
+    parser.add_argument("--infinite-feedforward", choices=("none", "acceleration"), default="none",
+                        help="feed-forward of the infinite-horizon LQR: none (default, pure error feedback as the "
+                             "module doc describes) or the reference acceleration (central differences of the "
+                             "reference velocity; removes the lag but roughly doubles the commands: measured on "
+                             "seeds 3-7, accelerations only 3-8 %% below the baseline and jerks 22-29 %% above it)")
     parser.add_argument("--plot", default=None, help="PNG: Fig. 4-style summary for the first seed")
 
 
@@ -91,12 +113,16 @@ def run_seed(
     cone1_turn: float = 0.25,
     keep: bool = False,
     situations: str = "test",
+    frame_floor: float = 0.0,
+    floor_power: float = 1.0,
+    infinite_ff: str = "none",
 ) -> dict:
     """One synthetic task: fit, reproduce the situations, track with the 3 controllers in joint space."""
     from lfdkit.control import (
         cumulated_acceleration_jerk,
         precision_from_covariance,
         pullback_precision,
+        reference_velocity,
         simulate_law,
         track_task_reference,
         tracking_law,
@@ -106,7 +132,8 @@ def run_seed(
 
     exit_length = 0.08
     task = peg_transport_task(rng=seed, exit_length=exit_length, cone1_turn=cone1_turn)
-    model = TPGMM(components, rng=seed).fit(task.train)
+    model = TPGMM(components, rng=seed, distance_floor=frame_floor, floor_dims=(1, 2, 3),
+                  floor_power=floor_power).fit(task.train)
     chain = wam()
     fn = wam_peg_task_fn(chain)
     dt = float(task.demos.dt)
@@ -131,6 +158,8 @@ def run_seed(
         out["reference"]["keys"].append(frame_passing_distances(y_ref[:, :3], c1, c2, exit_length))
         for c in CONTROLLER_NAMES:
             law = tracking_law(q_ref, dt, Q=None if c == "pd" else Qq, controller=c, R=R, reference=reference)
+            if c == "lqr-infinite" and infinite_ff == "acceleration" and reference == "velocity":
+                law = replace(law, u_ff=reference_velocity(law.xdot_ref, dt))  # xddot_hat, cf. the module doc
             sim = simulate_law(law, dt)
             acc, jerk = cumulated_acceleration_jerk(sim.u, dt)
             out[c]["acc"].append(acc)
@@ -199,8 +228,12 @@ def run(args: argparse.Namespace) -> dict:
         raise ValueError(f"--R must be positive, got {args.R}")
     t0 = time.perf_counter()
     common = (args.components, args.R, args.null_reg, args.reference, args.cone1_turn)
-    results = [run_seed(s, *common, keep=(k == 0 and bool(args.plot))) for k, s in enumerate(seeds)]
-    train = [run_seed(s, *common, situations="train") for s in seeds]
+    floor = float(args.frame_floor)
+    if not floor >= 0.0:
+        raise ValueError(f"--frame-floor must be >= 0 rad, got {args.frame_floor}")
+    opts = {"frame_floor": floor, "floor_power": args.floor_power, "infinite_ff": args.infinite_feedforward}
+    results = [run_seed(s, *common, keep=(k == 0 and bool(args.plot)), **opts) for k, s in enumerate(seeds)]
+    train = [run_seed(s, *common, situations="train", **opts) for s in seeds]
     rec = {
         "task": "synthetic peg transport (seed 002 §III set-up), test recordings 7-10; metres, radians",
         "seeds": seeds,
@@ -208,6 +241,8 @@ def run(args: argparse.Namespace) -> dict:
         "R": args.R,
         "reference": args.reference,
         "cone1_turn": args.cone1_turn,
+        "frame_floor_rad": floor,
+        "infinite_feedforward": args.infinite_feedforward,
         "distances": "geometric frame passing: start/end to the cone origins, exit/entry = closest approach "
                      "to the point exit_length along each cone axis",
     }

@@ -24,13 +24,14 @@ from .frames import (
     rotation_from_pan_tilt,
     tensor_dataset,
 )
-from .model import TPGMM, TPGMMParams, shrink_covariances, tpgmm_bic, tpgmm_e_step, tpgmm_em, tpgmm_m_step
+from .model import TPGMM, TPGMMParams, distance_covariance_floor, shrink_covariances, tpgmm_bic, tpgmm_e_step, tpgmm_em, tpgmm_m_step
 from .mic import CONTROLLERS, MICResult, minimal_intervention_rollout
 from .reproduction import OnlineReproducer, Reproduction, gmr_per_step, product_of_transformed_gaussians, reproduce
 from .tasks import ConePose, FrameTask, frame_passing_distances, lasa_frame_task, moved_start_frames, peg_transport_task
 
 __all__ = [
     "shrink_covariances",
+    "distance_covariance_floor",
     "demo_tpgmm",
     "parse_frames_spec",
     "rollout_command_tpgmm",

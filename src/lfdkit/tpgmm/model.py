@@ -32,6 +32,7 @@ __all__ = [
     "tpgmm_log_joint",
     "tpgmm_e_step",
     "shrink_covariances",
+    "distance_covariance_floor",
     "tpgmm_m_step",
     "tpgmm_initialize",
     "tpgmm_em",
@@ -183,7 +184,11 @@ def shrink_covariances(covs: np.ndarray, shrinkage: float, n_inputs: int = 0) ->
 
 
 def tpgmm_m_step(
-    X: np.ndarray, gamma: np.ndarray, reg: np.ndarray, shrinkage: float = 0.0, n_inputs: int = 0
+    X: np.ndarray,
+    gamma: np.ndarray,
+    reg: np.ndarray,
+    shrinkage: float = 0.0,
+    n_inputs: int = 0,
 ) -> TPGMMParams:
     """M-step of eq. (1) with covariance regularisation.
 
@@ -204,7 +209,6 @@ def tpgmm_m_step(
         Leading input dimensions whose cross-covariances are kept (1 for time
         input: only the conditional covariance given time is shrunk); 0 shrinks
         the whole matrix.
-
     Returns
     -------
     params : TPGMMParams
@@ -222,6 +226,48 @@ def tpgmm_m_step(
     if shrinkage:
         covs = shrink_covariances(covs, shrinkage, n_inputs)
     return TPGMMParams(priors, means, covs)
+
+
+def distance_covariance_floor(
+    means: np.ndarray, covs: np.ndarray, angle: float, dims: Sequence[int] | None = None, power: float = 1.0
+) -> np.ndarray:
+    """Add an isotropic floor ``angle^2 ||mu_i^(j)[dims]||^2 I`` on ``dims`` to each frame's covariances.
+
+    A frame known only up to a small rotation of ``angle`` rad moves a point at
+    distance ``r`` from its origin by about ``angle * r``: a frame's precision
+    must degrade with the distance from it.  Without the floor, a frame that
+    the training situations never moved (cone 1 in the peg task, seed 002
+    §III) looks precise far from its origin in the directions the training
+    situations did not excite, and in a new situation that frame's false
+    precision pulls the product of eq. (2) away from the relevant frame.
+
+    Parameters
+    ----------
+    means : ndarray, shape (P, K, D)
+        Component centers in each frame's coordinates (origin = the frame).
+    covs : ndarray, shape (P, K, D, D)
+    angle : float
+        Angular uncertainty of the frames, rad (>= 0).
+    dims : sequence of int, optional
+        The position dimensions (those a rotation acts on); default: all.
+    power : float
+        The floor's standard deviation is ``angle * r^power``: 1 for a fixed
+        angular uncertainty; 2 for one growing with the distance (``angle`` is
+        then in rad per unit length), which keeps a frame precise close to
+        itself, where its own geometry decides the motion, and lets it lose
+        precision fast far away, where the training situations may not have
+        shown how the motion relates to it.
+
+    Returns
+    -------
+    covs : ndarray, shape (P, K, D, D)
+        A new array.
+    """
+    covs = np.array(covs, dtype=float)
+    idx = np.arange(means.shape[-1]) if dims is None else np.asarray(dims, dtype=np.intp)
+    r2 = np.sum(means[..., idx] ** 2, axis=-1)  # (P, K)
+    covs[..., idx, idx] += (float(angle) ** 2 * r2 ** float(power))[..., None]
+    return covs
 
 
 def tpgmm_initialize(
@@ -346,6 +392,25 @@ class TPGMM:
         by 30 degrees: the reference ends 18.6 mm from the end frame with joint
         shrinkage, 5.2 mm with conditional, 1.4 mm with the rest phase of
         :func:`lfdkit.tpgmm.lasa_frame_task` too).
+    distance_floor : float
+        Angular uncertainty (rad) of the frames: after EM, each component's
+        covariance in frame j gets ``distance_floor^2 ||mu_i^(j)[floor_dims]||^2``
+        on the diagonal of ``floor_dims``, so a frame cannot be precise far
+        from its own origin (:func:`distance_covariance_floor`; 0: none, the
+        plain eq. 1).  Applied after EM, not at every M-step: EM learns the
+        statistics the demonstrations support, the floor only limits how much
+        the product of eq. (2) trusts them far from each frame (inside EM it
+        also changes the clustering; on the synthetic peg task a floor at
+        every M-step above 0.12 rad broke the start and end of the motion).
+        ``log_likelihood_`` and ``bic_`` are those of the EM fit, before the floor.
+    floor_dims : sequence of int, optional
+        Datapoint dimensions the floor acts on (the frames' position
+        dimensions, e.g. ``(1, 2, 3)`` for ``[t, x, y, z, ...]``; default: all
+        output dimensions).
+    floor_power : float
+        The floor's standard deviation grows as ``distance_floor * r^floor_power``
+        (1: a fixed angular uncertainty; 2: one growing with the distance,
+        ``distance_floor`` in rad per unit length).
     max_iter, tol : int, float
         EM stopping rule on the mean log-likelihood.
     n_init : int
@@ -384,6 +449,9 @@ class TPGMM:
         reg_covar: float = 1e-4,
         shrinkage: float = 0.2,
         shrink: str = "joint",
+        distance_floor: float = 0.0,
+        floor_dims: Sequence[int] | None = None,
+        floor_power: float = 1.0,
         max_iter: int = 200,
         tol: float = 1e-6,
         n_init: int = 1,
@@ -396,6 +464,9 @@ class TPGMM:
         self.reg_covar = reg_covar
         self.shrinkage = shrinkage
         self.shrink = shrink
+        self.distance_floor = distance_floor
+        self.floor_dims = floor_dims
+        self.floor_power = floor_power
         self.max_iter = max_iter
         self.tol = tol
         self.n_init = n_init
@@ -417,6 +488,8 @@ class TPGMM:
             raise ValueError(f"shrinkage must be in [0, 1), got {self.shrinkage!r}")
         if self.shrink not in ("conditional", "joint"):
             raise ValueError(f"shrink must be 'conditional' or 'joint', got {self.shrink!r}")
+        check_positive(self.distance_floor, "distance_floor", strict=False)
+        check_positive(self.floor_power, "floor_power")
         check_positive(self.tol, "tol", strict=False)
         if int(self.max_iter) < 1 or int(self.n_init) < 1:
             raise ValueError(f"max_iter and n_init must be >= 1, got {self.max_iter}, {self.n_init}")
@@ -475,6 +548,12 @@ class TPGMM:
         rng = check_rng(self.rng)
         reg = _regularisation(X, float(self.reg_covar))
         n_in = len(self.in_idx_) if self.shrink == "conditional" else 0
+        if self.floor_dims is None:
+            fdims = list(range(len(self.in_idx_) if self.time_input else 0, d))
+        else:
+            fdims = [int(v) for v in self.floor_dims]
+            if not fdims or min(fdims) < 0 or max(fdims) >= d:
+                raise ValueError(f"floor_dims must be indices in 0..{d - 1}, got {list(self.floor_dims)}")
         best_by_k = {}
         for k in ks:
             best = None
@@ -491,6 +570,11 @@ class TPGMM:
             warnings.warn(
                 f"TP-GMM EM did not converge in {self.max_iter} iterations (K = {k_best}); "
                 "raise max_iter or tol", RuntimeWarning, stacklevel=3,
+            )
+        if self.distance_floor:
+            params = TPGMMParams(
+                params.priors, params.means,
+                distance_covariance_floor(params.means, params.covs, float(self.distance_floor), fdims, float(self.floor_power)),
             )
         self.params_ = params
         self.n_components_, self.n_frames_, self.n_dims_ = k_best, p, d
@@ -576,6 +660,9 @@ class TPGMM:
             "reg_covar": float(self.reg_covar),
             "shrinkage": float(self.shrinkage),
             "shrink": self.shrink,
+            "distance_floor": float(self.distance_floor),
+            "floor_dims": None if self.floor_dims is None else [int(v) for v in self.floor_dims],
+            "floor_power": float(self.floor_power),
             "max_iter": int(self.max_iter),
             "tol": float(self.tol),
             "n_init": int(self.n_init),
@@ -602,7 +689,9 @@ class TPGMM:
     def from_dict(cls, params: dict, arrays: dict[str, np.ndarray]) -> TPGMM:
         model = cls(
             params["n_components"], candidates=params["candidates"], reg_covar=params["reg_covar"],
-            shrinkage=params.get("shrinkage", 0.0), shrink=params.get("shrink", "joint"), max_iter=params["max_iter"], tol=params["tol"], n_init=params["n_init"], init=params["init"],
+            shrinkage=params.get("shrinkage", 0.0), shrink=params.get("shrink", "joint"),
+            distance_floor=params.get("distance_floor", 0.0), floor_dims=params.get("floor_dims"),
+            floor_power=params.get("floor_power", 1.0), max_iter=params["max_iter"], tol=params["tol"], n_init=params["n_init"], init=params["init"],
             time_input=params["time_input"],
         )
         model.params_ = TPGMMParams(arrays["priors"], arrays["means"], arrays["covs"])
