@@ -126,3 +126,29 @@ def test_converged_fraction_matches_the_basin_area():
     assert abs(frac0 - 0.875) < 4 * sigma
     assert converged_fraction(lambda X: -X, demos, n_starts=100, rng=1, progress=False) == 1.0
     assert converged_fraction(lambda X: X, demos, n_starts=100, rng=1, progress=False) == 0.0
+
+
+def test_rollout_only_protocol_matches_the_velocity_protocol_on_a_first_order_system():
+    """Driving the rollout-only variant with Euler steps of a velocity field reproduces the DTWD exactly."""
+    from lfdkit.datasets import load_lasa
+    from lfdkit.eval.lasa_protocol import dsopt_split, evaluate_dsopt, evaluate_dsopt_rollouts
+
+    train, test = dsopt_split(load_lasa("Sine"))
+
+    def field(X):
+        return -1.5 * X
+
+    def euler(x0, v0, dt, n_steps):
+        X = np.empty((len(x0), n_steps + 1, x0.shape[1]))
+        X[:, 0] = x0
+        for i in range(n_steps):
+            X[:, i + 1] = X[:, i] + dt * field(X[:, i])
+        return X
+
+    a = evaluate_dsopt_rollouts(euler, train, test)
+    b = evaluate_dsopt(field, train, test)
+    for key in ("dtwd_test", "dtwd_train", "rollout_steps_test"):
+        assert a[key] == pytest.approx(b[key], rel=1e-12)
+    assert np.isnan(a["rmse_test"]) and np.isnan(a["edot_train"])
+    with pytest.raises(ValueError, match="must return shape"):
+        evaluate_dsopt_rollouts(lambda x0, v0, dt, n: x0, train, test)

@@ -49,6 +49,7 @@ from ..core.rollout import RolloutResult, StopRule, rollout
 from ..core.validation import check_array, check_positive, check_rng
 
 __all__ = [
+    "evaluate_dsopt_rollouts",
     "DSOPT_DT",
     "DSOPT_MAX_STEPS",
     "DSOPT_VELOCITY_TOL",
@@ -207,6 +208,56 @@ def evaluate_dsopt(velocity_fn: Any, train: DemoSet, test: DemoSet) -> dict[str,
         out[f"dtwd_{label}_per_demo"] = scores["dtwd_per_demo"]
         out[f"rollout_steps_{label}"] = scores["rollout_steps"]
         out[f"rollouts_stopped_{label}"] = scores["rollouts_stopped"]
+    return out
+
+
+def evaluate_dsopt_rollouts(rollout_fn: Callable, train: DemoSet, test: DemoSet) -> dict[str, Any]:
+    """The DTWD part of the dsopt protocol for policies that are not a velocity field (DMPs).
+
+    A second-order or phase-driven policy has no ``xdot = f(x)`` to compare with the
+    dataset's velocities, so RMSE and e_dot are reported as NaN.  Its rollouts follow
+    the protocol otherwise: from the 20th sample of each (sub-sampled) demonstration,
+    with that sample's recorded velocity, ``dt = 0.01`` s, at most 3000 steps, cut once
+    every velocity component of every rollout has stayed below 0.1 for the last 4 steps
+    (the rule of :func:`dsopt_rollouts`, applied to the generated paths).
+
+    Parameters
+    ----------
+    rollout_fn : callable
+        ``rollout_fn(x0 (n, D), xdot0 (n, D), dt, n_steps) -> X (n, n_steps + 1, D)``.
+    train, test : DemoSet
+        The sets of :func:`dsopt_split`, with velocities.
+
+    Returns
+    -------
+    dict
+        The keys of :func:`evaluate_dsopt` (``rmse_*``, ``edot_*`` NaN).
+    """
+    from .dtw import dtw_distance
+
+    out: dict[str, Any] = {}
+    for label, demos in (("test", test), ("train", train)):
+        if not isinstance(demos, DemoSet) or not demos.has_velocities:
+            raise ValueError(f"{label} must be a DemoSet with velocities (see dsopt_split)")
+        i0 = DSOPT_START_SAMPLE - 1
+        x0 = np.stack([d.x[i0] for d in demos])
+        v0 = np.stack([d.xdot[i0] for d in demos])
+        X = np.asarray(rollout_fn(x0, v0, DSOPT_DT, DSOPT_MAX_STEPS), dtype=float)
+        if X.shape[:2] != (len(demos), DSOPT_MAX_STEPS + 1):
+            raise ValueError(
+                f"rollout_fn must return shape ({len(demos)}, {DSOPT_MAX_STEPS + 1}, D), got {X.shape}"
+            )
+        slow = np.all(np.abs(np.diff(X, axis=1)) / DSOPT_DT < DSOPT_VELOCITY_TOL, axis=(0, 2))  # (T-1,)
+        run = np.convolve(slow.astype(int), np.ones(DSOPT_PATIENCE, dtype=int), mode="valid")
+        hit = np.flatnonzero(run == DSOPT_PATIENCE)
+        end = int(hit[0]) + DSOPT_PATIENCE if hit.size else X.shape[1]
+        dtwd = [dtw_distance(X[i, :end], d.x) for i, d in enumerate(demos)]
+        out[f"rmse_{label}"] = float("nan")
+        out[f"edot_{label}"] = float("nan")
+        out[f"dtwd_{label}"] = float(np.mean(dtwd))
+        out[f"dtwd_{label}_per_demo"] = [float(v) for v in dtwd]
+        out[f"rollout_steps_{label}"] = end - 1
+        out[f"rollouts_stopped_{label}"] = bool(hit.size)
     return out
 
 
