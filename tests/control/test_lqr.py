@@ -259,3 +259,27 @@ def test_tracking_law_bad_input():
         tracking_law(x, 0.01, cov=cov, controller="mpc")
     with pytest.raises(ValueError, match="cov"):
         tracking_law(x, 0.01, cov=cov[:3])
+
+
+def test_infinite_horizon_preview_reduces_to_eq6_and_is_stationary_for_constant_problems():
+    from lfdkit.control.lqr import infinite_horizon_gains, infinite_horizon_preview
+
+    rng = np.random.default_rng(3)
+    T, d, dt = 12, 2, 0.02
+    M = rng.normal(size=(T, d, d))
+    Q = M @ np.swapaxes(M, 1, 2) + 0.5 * np.eye(d)
+    x = rng.normal(size=(T, d))
+    v = rng.normal(size=(T, d))
+    KP0, KV0 = infinite_horizon_gains(Q, np.eye(d), dt)
+    KP, KV, _ = infinite_horizon_preview(Q, 1.0, dt, x, v, preview=0)
+    np.testing.assert_allclose(KP, KP0, atol=1e-8)
+    np.testing.assert_allclose(KV, KV0, atol=1e-8)
+    # constant Q, static reference: the window closed by the ARE value is the stationary problem itself
+    Qc = np.broadcast_to(Q[0], (T, d, d)).copy()
+    xs = np.broadcast_to(x[0], (T, d)).copy()
+    KP, KV, uff = infinite_horizon_preview(Qc, 1.0, dt, xs, np.zeros((T, d)), preview=5)
+    np.testing.assert_allclose(KP, np.broadcast_to(KP0[0], (T, d, d)), atol=1e-6)
+    np.testing.assert_allclose(KV, np.broadcast_to(KV0[0], (T, d, d)), atol=1e-6)
+    np.testing.assert_allclose(uff, 0.0, atol=1e-6)
+    with pytest.raises(ValueError, match="preview"):
+        infinite_horizon_preview(Q, 1.0, dt, x, v, preview=-1)

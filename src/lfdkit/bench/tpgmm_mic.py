@@ -11,7 +11,8 @@ then tracks the joint reference state ``[q_hat; qdot_hat]`` (``qdot_hat`` by
 central differences of ``q_hat``) with
 
 * finite-horizon LQR (eq. 5, zero final feedback) and its exact feed-forward, R = r I,
-* infinite-horizon LQR per step (eq. 6, error coordinates), R = r I,
+* infinite-horizon LQR per step (eq. 6, error coordinates) with a 10-step preview of Q_n and the
+  reference closed by the ARE value (:func:`lfdkit.control.lqr.infinite_horizon_preview`), R = r I,
 * the constant-gain baseline K^P = 100 I, damping ratio 1/sqrt(2),
 
 all as :func:`lfdkit.control.tracking_law`; ``--reference position`` gives
@@ -66,7 +67,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "of the synthetic recordings, see the report)")
     parser.add_argument("--seeds", default="0,1,2", help="generator seeds of the synthetic peg task (default 0,1,2)")
     parser.add_argument("--R", type=float, default=1.0, help="command weight R = r I in rad/s^2 units (default 1, as the seed)")
-    parser.add_argument("--null-reg", type=float, default=1e-2, help="joint-space precision added on the diagonal")
+    parser.add_argument("--null-reg", type=float, default=0.1,
+                        help="joint-space precision added on the diagonal (default 0.1; 0.01 lets the LQRs drift "
+                             "in the WAM's null space, ending up to 15 mm off cone 2's origin)")
     parser.add_argument("--reference", choices=("velocity", "position"), default="velocity",
                         help="track [q_hat; qdot_hat] with feed-forward (default) or eq. (4) literally")
     parser.add_argument("--cone1-turn", type=float, default=0.25,
@@ -79,8 +82,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--floor-power", type=float, default=2.0,
                         help="power of the distance in the floor's standard deviation (default 2; 1: a fixed "
                              "angular uncertainty of frame_floor rad)")
-    parser.add_argument("--infinite-feedforward", choices=("none", "acceleration"), default="none",
-                        help="feed-forward of the infinite-horizon LQR: none (default, pure error feedback as the "
+    parser.add_argument("--preview", type=int, default=10,
+                        help="steps of preview of Q_n and the reference for --infinite-feedforward preview "
+                             "(default 10 = 0.25 s)")
+    parser.add_argument("--infinite-feedforward", choices=("preview", "none", "acceleration"), default="preview",
+                        help="feed-forward of the infinite-horizon LQR: preview (default; eq. 5 over a --preview window closed "
+                             "by the ARE value of eq. 6, lfdkit.control.infinite_horizon_preview), none (pure error "
+                             "feedback; trails the reference, misses cone 2's entry by up to 24 mm), "
                              "module doc describes) or the reference acceleration (central differences of the "
                              "reference velocity; removes the lag but roughly doubles the commands: measured on "
                              "seeds 3-7, accelerations only 3-8 %% below the baseline and jerks 22-29 %% above it)")
@@ -116,6 +124,7 @@ def run_seed(
     frame_floor: float = 0.0,
     floor_power: float = 1.0,
     infinite_ff: str = "none",
+    preview: int = 10,
 ) -> dict:
     """One synthetic task: fit, reproduce the situations, track with the 3 controllers in joint space."""
     from lfdkit.control import (
@@ -160,6 +169,11 @@ def run_seed(
             law = tracking_law(q_ref, dt, Q=None if c == "pd" else Qq, controller=c, R=R, reference=reference)
             if c == "lqr-infinite" and infinite_ff == "acceleration" and reference == "velocity":
                 law = replace(law, u_ff=reference_velocity(law.xdot_ref, dt))  # xddot_hat, cf. the module doc
+            elif c == "lqr-infinite" and infinite_ff == "preview" and reference == "velocity":
+                from lfdkit.control.lqr import infinite_horizon_preview
+
+                KP, KV, uff = infinite_horizon_preview(Qq, R, dt, law.x_ref, law.xdot_ref, preview)
+                law = replace(law, KP=KP, KV=KV, u_ff=uff)
             sim = simulate_law(law, dt)
             acc, jerk = cumulated_acceleration_jerk(sim.u, dt)
             out[c]["acc"].append(acc)
@@ -231,7 +245,8 @@ def run(args: argparse.Namespace) -> dict:
     floor = float(args.frame_floor)
     if not floor >= 0.0:
         raise ValueError(f"--frame-floor must be >= 0 rad, got {args.frame_floor}")
-    opts = {"frame_floor": floor, "floor_power": args.floor_power, "infinite_ff": args.infinite_feedforward}
+    opts = {"frame_floor": floor, "floor_power": args.floor_power, "infinite_ff": args.infinite_feedforward,
+            "preview": args.preview}
     results = [run_seed(s, *common, keep=(k == 0 and bool(args.plot)), **opts) for k, s in enumerate(seeds)]
     train = [run_seed(s, *common, situations="train", **opts) for s in seeds]
     rec = {
@@ -243,6 +258,8 @@ def run(args: argparse.Namespace) -> dict:
         "cone1_turn": args.cone1_turn,
         "frame_floor_rad": floor,
         "infinite_feedforward": args.infinite_feedforward,
+        "preview_steps": args.preview,
+        "null_reg": args.null_reg,
         "distances": "geometric frame passing: start/end to the cone origins, exit/entry = closest approach "
                      "to the point exit_length along each cone axis",
     }

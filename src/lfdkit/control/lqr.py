@@ -88,6 +88,7 @@ __all__ = [
     "simulate_law",
     "cumulated_acceleration_jerk",
     "quadratic_cost",
+    "infinite_horizon_preview",
 ]
 
 
@@ -858,3 +859,70 @@ def quadratic_cost(s: np.ndarray, u: np.ndarray, Q: np.ndarray, R: np.ndarray, P
     if P_final is not None:
         c += float(s[-1] @ P_final @ s[-1])
     return c
+
+
+def infinite_horizon_preview(
+    Q_pos: Any, R: Any, dt: float, x_ref: Any, xdot_ref: Any, preview: int = 10
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Infinite-horizon LQR (eq. 6) with a short preview of ``Q_n`` and the reference, per step.
+
+    At step ``n`` the problem of eq. (5) is solved over the window
+    ``n .. j = min(n + preview, T - 1)`` with the time-varying ``Q_n .. Q_{j-1}``
+    and reference states ``s*_n .. s*_{j-1}``, closed by the infinite-horizon
+    value of eq. (6) for ``Q_j`` (the ARE solution ``P_j``, reference held at
+    ``s*_j`` beyond the window); only the first command is used.  With
+    ``preview = 0`` this is the plain per-step gain of eq. (6) regulating to
+    ``s*_n``.  Written as eq. (4): ``u = KP (x_hat - x) + KV (xdot_hat - xdot) + u_ff``.
+
+    Parameters
+    ----------
+    Q_pos : array_like, shape (T, d, d)
+    R : array_like, shape (d, d) or float
+    dt : float
+    x_ref, xdot_ref : array_like, shape (T, d)
+    preview : int
+        Window length in steps (>= 0).
+
+    Returns
+    -------
+    KP, KV : ndarray, shape (T, d, d)
+    u_ff : ndarray, shape (T, d)
+    """
+    from ._lqr_kernels import di_tracking_riccati
+
+    Q_pos = check_array(Q_pos, "Q_pos", ndim=3)
+    T, d, _ = Q_pos.shape
+    R = check_weight_matrix(R, d, "R")
+    dt = check_positive(dt, "dt")
+    x_ref = check_array(x_ref, "x_ref", shape=(T, d))
+    xdot_ref = check_array(xdot_ref, "xdot_ref", shape=(T, d))
+    if int(preview) != preview or preview < 0:
+        raise ValueError(f"preview must be an integer >= 0 steps, got {preview!r}")
+    preview = int(preview)
+    A, B = double_integrator(d, dt)
+    S = np.concatenate([x_ref, xdot_ref], axis=1)
+    KPs, KVs = infinite_horizon_gains(Q_pos, R, dt)
+    qr = np.zeros((T, 2 * d))
+    qr[:, :d] = np.einsum("tij,tj->ti", Q_pos, x_ref)
+    Zv = np.zeros((T, d, d))
+    KP = np.empty((T, d, d))
+    KV = np.empty((T, d, d))
+    u_ff = np.empty((T, d))
+    for n in range(T):
+        j = min(n + preview, T - 1)
+        K = np.hstack([KPs[j], KVs[j]])
+        Acl = A - B @ K
+        P = scipy.linalg.solve_discrete_lyapunov(Acl.T, position_cost(Q_pos[j]) + K.T @ R @ K)  # ARE value of Q_j
+        P = 0.5 * (P + P.T)
+        p = P @ S[j]
+        if j == n:
+            kp, kv = KPs[n], KVs[n]
+            k0 = np.linalg.solve(R + B.T @ P @ B, B.T @ p)
+        else:
+            c = np.ascontiguousarray
+            a, b, k = di_tracking_riccati(c(Q_pos[n:j]), c(Zv[n:j]), c(qr[n:j]), c(R), float(dt),
+                                          c(P[:d, :d]), c(P[:d, d:]), c(P[d:, d:]), c(p[:d]), c(p[d:]), True)
+            kp, kv, k0 = a[0], b[0], k[0]
+        KP[n], KV[n] = kp, kv
+        u_ff[n] = k0 - kp @ x_ref[n] - kv @ xdot_ref[n]
+    return KP, KV, u_ff
