@@ -187,3 +187,27 @@ def test_auto_margin_keeps_smallest_margin_that_reaches_and_ridge_shrinks_gains(
         SEDS(1, stability_margin="big", progress=False).fit(demos)
     with pytest.raises(ValueError, match="regularization"):
         SEDS(1, regularization=-1.0, progress=False).fit(demos)
+
+
+def test_speed_weighting_weights_validation_and_round_trip(tmp_path):
+    from lfdkit.seds.estimator import SPEED_WEIGHT_FLOOR, speed_weights
+
+    Y = np.array([[3.0, 4.0], [0.0, 1.0], [0.0, 0.0], [1.0, 0.0]])
+    w = speed_weights(Y, 1.0)
+    vbar = np.mean([5.0, 1.0, 0.0, 1.0])
+    s = (vbar / np.maximum([5.0, 1.0, 0.0, 1.0], SPEED_WEIGHT_FLOOR * vbar)) ** 2
+    assert np.allclose(w, s / s.mean()) and np.allclose(speed_weights(Y, 0.0), 1.0)
+    assert np.allclose(speed_weights(Y, 0.5), 0.5 + 0.5 * s / s.mean())
+    demos = _linear_demos()
+    for bad in (-0.1, 1.5, "x", True):
+        with pytest.raises(ValueError, match="speed_weighting"):
+            SEDS(1, speed_weighting=bad, progress=False).fit(demos)
+    with pytest.raises(ValueError, match="Levenberg-Marquardt"):
+        SEDS(1, speed_weighting=1.0, eig_bounds=(1e-3, 1.0), progress=False).fit(demos)
+    model = SEDS(2, n_restarts=1, rng=0, progress=False, speed_weighting=1.0).fit(demos)
+    X = demos.stacked("x")
+    assert np.allclose(model.velocity(X), demos.stacked("xdot"), atol=1e-2 * np.abs(demos.stacked("xdot")).max())
+    assert model.check_stability(2000)["n_violations"] == 0
+    model.save(tmp_path / "sw.npz")
+    back = lfdkit.load(tmp_path / "sw.npz")
+    assert back.speed_weighting == 1.0 and np.allclose(back.velocity(X), model.velocity(X))

@@ -161,3 +161,38 @@ def test_levenberg_marquardt_decreases_cost_and_rejects_bounds():
     bounded = opt.build_problem(2, 2, X.shape[0], "mse", (1e-2, 0.5))
     with pytest.raises(ValueError, match="ipopt"):
         opt.solve(bounded, X, Y, np.zeros(bounded.n_theta), solver="lm")
+
+
+def test_weighted_mse_kernels_match_references():
+    rng = np.random.default_rng(8)
+    X, Y = _data(rng, 40, 2)
+    w = rng.uniform(0.1, 3.0, X.shape[0])
+    prob = opt.build_problem(2, 2, X.shape[0], "mse", (None, None), 0.01, 1e-3)
+    th = 0.5 * rng.normal(size=prob.n_theta)
+    c, U, nu, A = opt.components_from_theta(prob, th)[:4]
+    got = mse_cost_grad(X, Y, c, U, nu, A, True, w)
+    ref = mse_cost_grad_numpy(X, Y, c, U, nu, A, w)
+    for a, b in zip(got, ref):
+        assert np.allclose(a, b, rtol=1e-10, atol=1e-13)
+    # weighted cost = plain cost of the residuals scaled by sqrt(w)
+    r = _residuals(prob, X, Y, th).reshape(X.shape)
+    ridge = opt.ridge_term(prob, A)[0]
+    f, g = opt.mse_value_and_grad(prob, X, Y, th, w)
+    assert abs(f - (np.mean(w * np.sum(r * r, axis=1)) + ridge)) < 1e-12
+    fd = _fd_grad(lambda t: opt.mse_value_and_grad(prob, X, Y, t, w)[0], th)
+    assert np.allclose(g, fd, rtol=1e-5, atol=1e-7)
+    f2, g2, H = opt.mse_gauss_newton_theta(prob, X, Y, th, w)
+    assert abs(f2 - f) < 1e-12 and np.allclose(g2, g, rtol=1e-10, atol=1e-13)
+    J = np.stack([(_residuals(prob, X, Y, th + e) - _residuals(prob, X, Y, th - e)) / 2e-6
+                  for e in 1e-6 * np.eye(th.size)], axis=1)
+    Wr = np.repeat(w, X.shape[1])[:, None]
+    Afun = lambda t: opt.components_from_theta(prob, t)[3].ravel()  # noqa: E731
+    JA = np.stack([(Afun(th + e) - Afun(th - e)) / 2e-6 for e in 1e-6 * np.eye(th.size)], axis=1)
+    H_ref = 2.0 / X.shape[0] * J.T @ (Wr * J) + 2.0 * prob.reg * JA.T @ JA
+    assert np.allclose(H, H_ref, rtol=1e-6, atol=1e-8)
+    lm = opt.solve(prob, X, Y, th, solver="lm", solver_options={"max_iter": 20}, weights=w)
+    assert lm.cost < f and abs(lm.cost - opt.mse_value_and_grad(prob, X, Y, lm.theta, w)[0]) < 1e-13
+    with pytest.raises(ValueError, match="weights"):
+        opt.solve(prob, X, Y, th, solver="ipopt", weights=w)
+    with pytest.raises(ValueError, match="shape"):
+        mse_cost_grad(X, Y, c, U, nu, A, False, w[:-1])

@@ -33,6 +33,7 @@ PUBLISHED = {"seds": {"rmse_test": 6.34, "edot_test": 0.099, "dtwd_test": 3954.0
 
 def _fit_seds(train, args: argparse.Namespace, seed: int):
     from ..core.validation import ConvergenceWarning
+    from ..eval.lasa_protocol import evaluate_dsopt
     from ..seds import SEDS, bic_n_components
 
     k = bic_n_components(train, args.max_components, rng=seed) if args.components == "bic" else int(args.components)
@@ -40,10 +41,27 @@ def _fit_seds(train, args: argparse.Namespace, seed: int):
     margin = getattr(args, "stability_margin", None)
     if margin is not None and margin != "auto":
         margin = float(margin)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        return SEDS(k, n_restarts=args.restarts, solver_options=opts, rng=seed, progress=False,
-                    stability_margin=margin, regularization=getattr(args, "regularization", None)).fit(train)
+    sw = str(getattr(args, "speed_weighting", "0"))
+    strengths = SPEED_WEIGHTING_CHOICES if sw == "select" else (float(sw),)
+    best, best_edot = None, np.inf
+    for strength in strengths:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ConvergenceWarning)
+            model = SEDS(k, n_restarts=args.restarts, solver_options=opts, rng=seed, progress=False,
+                         stability_margin=margin, regularization=getattr(args, "regularization", None),
+                         speed_weighting=strength).fit(train)
+        if len(strengths) == 1:
+            return model
+        # selection on the training demonstrations only (their e_dot)
+        edot = float(evaluate_dsopt(model, train, train)["edot_train"])
+        if edot < best_edot:
+            best, best_edot = model, edot
+    return best
+
+
+SPEED_WEIGHTING_CHOICES = (0.0, 1.0)
+"""``--speed-weighting select``: SEDS is fitted with each of these ``speed_weighting`` values and
+the model with the lowest e_dot on the *training* demonstrations is kept."""
 
 
 def _fit_lpvds(train, args: argparse.Namespace, seed: int):
@@ -68,6 +86,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="SEDS stability margin eps (normalised units), or 'auto' (default)")
     parser.add_argument("--regularization", type=float, default=1e-4,
                         help="SEDS ridge weight on the A_k (normalised units; default 1e-4)")
+    parser.add_argument("--speed-weighting", default="0",
+                        help="SEDS speed_weighting in [0, 1] (default 0: plain MSE), or 'select' (fit 0 and 1, keep "
+                             "the lower training e_dot; on the 26 shapes this gave mean test e_dot 0.104 vs 0.100)")
     parser.add_argument("--n-starts", type=int, default=1000, help="random starts of the convergence test (default 1000)")
     parser.add_argument("--jobs", type=int, default=1, help="shapes evaluated in parallel (default 1)")
 
@@ -95,6 +116,8 @@ def _one(job, args):
                converged_fraction=float(conv))
     if getattr(model, "stability_margin_", None) is not None:
         rec["stability_margin"] = float(model.stability_margin_)
+    if getattr(model, "speed_weighting", None) is not None:
+        rec["speed_weighting"] = float(model.speed_weighting)
     return rec
 
 

@@ -39,7 +39,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--bounds", default="none,1e-3,1e-2", help="comma-separated lower bounds ('none' = unbounded)")
     parser.add_argument("--restarts", type=int, default=4, help="restarts per setting (default 4)")
     parser.add_argument("--jobs", type=int, default=1, help="parallel restarts (default 1)")
-    parser.add_argument("--max-iter", type=int, default=None, help="IPOPT iterations (default: the seed's 2000)")
+    parser.add_argument("--max-iter", type=int, default=None,
+                        help="IPOPT iteration cap of the bounded cases (default: the seed's 2000); "
+                             "the unbounded cases keep the Levenberg-Marquardt defaults")
 
 
 def _metrics(model, demos) -> dict:
@@ -64,11 +66,11 @@ def run(args: argparse.Namespace) -> dict:
     demos = shift_to_origin(load_dataset(args.data))
     Ks = [int(k) for k in args.components.split(",") if k.strip()]
     lowers = [None if b.strip().lower() == "none" else float(b) for b in args.bounds.split(",") if b.strip()]
-    opts = {"max_iter": args.max_iter} if args.max_iter else None
     rows = []
     for K in Ks:
         for lo in lowers:
             bounds = None if lo is None else (lo, 100 * lo)
+            opts = {"max_iter": args.max_iter} if (args.max_iter and lo is not None) else None
             t0 = time.perf_counter()
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", ConvergenceWarning)
@@ -85,4 +87,6 @@ def run(args: argparse.Namespace) -> dict:
                   f"dir {row['direction_error']:.4f} time {row['train_s']:.1f} s"
                   + ("" if s is None else f"   | seed: MSE {s['mse']} DTW {s['dtw']} dir {s['direction_error']}"),
                   flush=True)
-    return {"data": args.data, "n_samples": demos.n_samples, "rows": rows}
+    settings = {"restarts": args.restarts, "bounded_max_iter": args.max_iter or 2000,
+                "unbounded_solver": "lm (LM_DEFAULTS)", "bounded_solver": "ipopt", "rng": 0}
+    return {"data": args.data, "n_samples": demos.n_samples, "settings": settings, "rows": rows}

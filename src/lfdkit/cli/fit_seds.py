@@ -27,6 +27,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="eps of A_k + A_k^T <= -2 eps I (normalised units), or 'auto' (default: the estimator's)")
     p.add_argument("--regularization", type=float, default=None,
                    help="ridge weight on the A_k (normalised units; default: the estimator's)")
+    p.add_argument("--speed-weighting", type=float, default=0.0,
+                   help="0..1 blend of plain (0) and speed-normalised (1) velocity MSE (default 0; LM solver only)")
     p.add_argument("--preprocess", choices=("none", "seed"), default="none",
                    help="'seed': shift, 150 ms smoothing, differentiation, truncation, 300 points (seed 000 §5.1.3)")
 
@@ -61,7 +63,8 @@ def fit(demos: DemoSet, args: argparse.Namespace):
             raise ValueError(f"--stability-margin must be a number or 'auto', got {margin!r}") from None
     model = SEDS(k, objective=args.objective, eig_bounds=bounds, n_restarts=args.restarts, solver=args.solver,
                  solver_options=opts, n_jobs=args.jobs, rng=args.seed, stability_margin=margin,
-                 regularization=args.regularization).fit(demos)
+                 regularization=args.regularization,
+                 speed_weighting=getattr(args, "speed_weighting", 0.0)).fit(demos)
     if "origin_offsets" in demos.meta:
         # trained on demonstrations shifted to end at the origin: express the model in the data's
         # frame so that `velocity(x)` and rollouts take raw positions (a translation keeps stability)

@@ -37,7 +37,7 @@ GN_SKIP_LOG = -20.0
 
 
 @njit(cache=True, fastmath=False)
-def _mse_pass(X, Y, c, Binv, Bmu, A, want_grad):  # pragma: no cover - compiled
+def _mse_pass(X, Y, c, Binv, Bmu, A, want_grad, wts):  # pragma: no cover - compiled
     N, D = X.shape
     K = c.shape[0]
     z = np.empty((K, D))
@@ -92,10 +92,10 @@ def _mse_pass(X, Y, c, Binv, Bmu, A, want_grad):  # pragma: no cover - compiled
                 s += h[k] * g[k, i]
             f[i] = s - Y[n, i]
             r2 += f[i] * f[i]
-        cost += r2
+        cost += wts[n] * r2
         if want_grad:
             for i in range(D):
-                f[i] *= 2.0 * inv_n  # rho_n
+                f[i] *= 2.0 * inv_n * wts[n]  # rho_n
             bbar = 0.0
             for a in range(na):
                 k = act[a]
@@ -118,8 +118,11 @@ def _mse_pass(X, Y, c, Binv, Bmu, A, want_grad):  # pragma: no cover - compiled
     return cost * inv_n, dc, dBinv, dBmu, dA
 
 
-def mse_cost_grad(X, Y, c, Binv, Bmu, A, want_grad):
+def mse_cost_grad(X, Y, c, Binv, Bmu, A, want_grad, weights=None):
     """Cost ``J`` and its gradient w.r.t. ``(c, Binv, Bmu, A)`` (see the module docstring).
+
+    ``weights`` (N,), optional: per-sample weights ``w_n`` of the weighted cost
+    ``J = (1/N) sum_n w_n |f_n - xi_dot_n|^2`` (default all 1).
 
     Returns
     -------
@@ -127,13 +130,22 @@ def mse_cost_grad(X, Y, c, Binv, Bmu, A, want_grad):
     dc : ndarray (K,), dBinv : (K, D, D), dBmu : (K, D), dA : (K, D, D)
         ``None`` for the gradients when ``want_grad`` is False.
     """
-    cost, dc, dBinv, dBmu, dA = _mse_pass(X, Y, c, Binv, Bmu, A, bool(want_grad))
+    cost, dc, dBinv, dBmu, dA = _mse_pass(X, Y, c, Binv, Bmu, A, bool(want_grad), _weights(weights, X.shape[0]))
     if not want_grad:
         return cost, None, None, None, None
     return cost, dc, dBinv, dBmu, dA
 
 
-def mse_cost_grad_numpy(X, Y, c, Binv, Bmu, A):
+def _weights(weights, N: int) -> np.ndarray:
+    if weights is None:
+        return np.ones(N)
+    w = np.ascontiguousarray(weights, dtype=np.float64)
+    if w.shape != (N,):
+        raise ValueError(f"weights must have shape ({N},), got {w.shape}")
+    return w
+
+
+def mse_cost_grad_numpy(X, Y, c, Binv, Bmu, A, weights=None):
     """Reference implementation of :func:`mse_cost_grad` in vectorised numpy (for tests)."""
     N, D = X.shape
     K = c.shape[0]
@@ -145,8 +157,9 @@ def mse_cost_grad_numpy(X, Y, c, Binv, Bmu, A):
     G = (X @ A.reshape(K * D, D).T).reshape(N, K, D)
     F = np.einsum("nk,nkd->nd", H, G)
     R = F - Y
-    cost = np.sum(R * R) / N
-    rho = 2.0 * R / N
+    w = _weights(weights, N)[:, None]
+    cost = np.sum(w * R * R) / N
+    rho = 2.0 * w * R / N
     beta = np.einsum("nd,nkd->nk", rho, G)
     gam = H * (beta - np.sum(H * beta, axis=1, keepdims=True))
     dc = gam.sum(axis=0)
@@ -294,15 +307,15 @@ def flow_kernel(X, Linv, Lmu, log_w, A, b, order, out):  # pragma: no cover - co
 
 
 @njit(cache=True, fastmath=False)
-def _mse_gn_pass(X, Y, c, Binv, Bmu, A):  # pragma: no cover - compiled
+def _mse_gn_pass(X, Y, c, Binv, Bmu, A, wts):  # pragma: no cover - compiled
     """Cost, gradient and Gauss-Newton matrix of the MSE cost in the component quantities.
 
     Per component the local parameter vector is ``s_k = [c_k, vec(Binv_k), Bmu_k, vec(A_k)]``
     (``S = 1 + 2 D^2 + D`` entries, row-major matrices).  With ``r_n = f_n - xi_dot_n``,
     ``u_nk = h_nk (g_nk - f_n)`` and ``phi_nk = [1, -vec(z_nk xi_n^T), z_nk]``, the residual's
     Jacobian is ``dr_n / d(c, Binv, Bmu)_k = u_nk phi_nk^T`` and
-    ``dr_n / dA_k[i, j] = h_nk xi_nj e_i``; the outputs are ``J``, ``(2/N) sum_n J_n^T r_n``
-    (K, S) and ``(2/N) sum_n J_n^T J_n`` (K, S, K, S), summed over the active components only.
+    ``dr_n / dA_k[i, j] = h_nk xi_nj e_i``; the outputs are ``J``, ``(2/N) sum_n w_n J_n^T r_n``
+    (K, S) and ``(2/N) sum_n w_n J_n^T J_n`` (K, S, K, S) (``w_n`` the per-sample weights), summed over the active components only.
     """
     N, D = X.shape
     K = c.shape[0]
@@ -321,8 +334,8 @@ def _mse_gn_pass(X, Y, c, Binv, Bmu, A):  # pragma: no cover - compiled
     grad = np.zeros((K, S))
     H = np.zeros((K, S, K, S))
     cost = 0.0
-    w = 2.0 / N
     for n in range(N):
+        w = 2.0 * wts[n] / N
         m = -np.inf
         for k in range(K):
             q = 0.0
@@ -359,7 +372,7 @@ def _mse_gn_pass(X, Y, c, Binv, Bmu, A):  # pragma: no cover - compiled
                 s += h[k] * g[k, i]
             f[i] = s
             r[i] = s - Y[n, i]
-            cost += r[i] * r[i]
+            cost += wts[n] * r[i] * r[i]
         for a in range(na):
             k = act[a]
             ur = 0.0
@@ -429,9 +442,9 @@ def _mse_gn_pass(X, Y, c, Binv, Bmu, A):  # pragma: no cover - compiled
     return cost / N, grad, H
 
 
-def mse_gauss_newton(X, Y, c, Binv, Bmu, A):
-    """``(J, grad (K, S), GN matrix (K, S, K, S))`` of the MSE cost (see :func:`_mse_gn_pass`)."""
-    return _mse_gn_pass(X, Y, c, Binv, Bmu, A)
+def mse_gauss_newton(X, Y, c, Binv, Bmu, A, weights=None):
+    """``(J, grad (K, S), GN matrix (K, S, K, S))`` of the (weighted) MSE cost (see :func:`_mse_gn_pass`)."""
+    return _mse_gn_pass(X, Y, c, Binv, Bmu, A, _weights(weights, X.shape[0]))
 
 
 @njit(cache=True, fastmath=False)

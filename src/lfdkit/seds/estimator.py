@@ -37,8 +37,11 @@ ATTRACTOR_TOLERANCE = 1e-2
 DEFAULT_REGULARIZATION = 0.0
 """Default weight of the ridge term on the ``A_k`` (normalised units)."""
 
-AUTO_MARGINS = (1e-3, 1e-2, 0.05, 0.2)
+AUTO_MARGINS = (1e-3, 1e-2, 0.02, 0.05, 0.1, 0.2)
 """Stability margins tried in turn by ``stability_margin="auto"`` (normalised units)."""
+
+SPEED_WEIGHT_FLOOR = 0.1
+"""``speed_weighting``: speeds below this fraction of the mean speed count as that speed."""
 
 AUTO_HORIZON = 10.0
 """``stability_margin="auto"``: every test start must reach the attractor within this many
@@ -78,8 +81,33 @@ def _resolve_solver(solver: str, objective: str, bounds: tuple) -> str:
     return "lm" if objective == "mse" and bounds == (None, None) else "ipopt"
 
 
+def speed_weights(Y: np.ndarray, strength: float, floor: float = SPEED_WEIGHT_FLOOR) -> np.ndarray:
+    """Per-sample weights of the speed-normalised MSE (``speed_weighting``), shape (N,).
+
+    ``w_n = (1 - strength) + strength s_n`` with ``s_n = (vbar / max(|xi_dot_n|, floor vbar))^2``
+    normalised to mean 1 (``vbar`` the mean speed): at ``strength = 1`` the cost is
+    ``mean_n |f_n - xi_dot_n|^2 / |xi_dot_n|^2`` (up to a constant), i.e. the squared error of
+    ``f_n / |xi_dot_n|`` against the unit direction ``xi_dot_n / |xi_dot_n|``, so slow parts
+    of a demonstration weigh as much as fast ones in the direction.
+
+    Parameters
+    ----------
+    Y : ndarray, shape (N, D)
+        Velocities.
+    strength : float in [0, 1]
+    floor : float
+        Speeds below ``floor`` times the mean speed are treated as that speed.
+    """
+    speed = np.linalg.norm(Y, axis=1)
+    vbar = float(np.mean(speed)) or 1.0
+    s = (vbar / np.maximum(speed, floor * vbar)) ** 2
+    s /= np.mean(s)
+    return (1.0 - strength) + strength * s
+
+
 def _fit_one(job: tuple, X: np.ndarray, Y: np.ndarray, K: int, objective: str, bounds: tuple, solver: str,
-             solver_options: dict | None, eps: float, init: dict | None = None, reg: float = 0.0):
+             solver_options: dict | None, eps: float, init: dict | None = None, reg: float = 0.0,
+             weights: np.ndarray | None = None):
     """One restart: GMM initialisation, projection onto the feasible set, optimisation.
 
     Runs with single-threaded BLAS: the matrices are small, and threaded BLAS on a
@@ -88,13 +116,14 @@ def _fit_one(job: tuple, X: np.ndarray, Y: np.ndarray, K: int, objective: str, b
     try:
         from threadpoolctl import threadpool_limits
     except ImportError:  # pragma: no cover - threadpoolctl ships with scikit-learn
-        return _fit_one_impl(job, X, Y, K, objective, bounds, solver, solver_options, eps, init, reg)
+        return _fit_one_impl(job, X, Y, K, objective, bounds, solver, solver_options, eps, init, reg, weights)
     with threadpool_limits(1):
-        return _fit_one_impl(job, X, Y, K, objective, bounds, solver, solver_options, eps, init, reg)
+        return _fit_one_impl(job, X, Y, K, objective, bounds, solver, solver_options, eps, init, reg, weights)
 
 
 def _fit_one_impl(job: tuple, X: np.ndarray, Y: np.ndarray, K: int, objective: str, bounds: tuple, solver: str,
-                  solver_options: dict | None, eps: float, init: dict | None, reg: float):
+                  solver_options: dict | None, eps: float, init: dict | None, reg: float,
+                  weights: np.ndarray | None = None):
     from ..stats.gmm import GMM
     from . import optimization as opt
 
@@ -120,11 +149,11 @@ def _fit_one_impl(job: tuple, X: np.ndarray, Y: np.ndarray, K: int, objective: s
     prob = opt.build_problem(K, D, X.shape[0], objective, bounds, eps, reg if objective == "mse" else 0.0)
     theta0 = opt.pack_theta(prob, priors, means, Sxx, A0, cond)
     if objective == "mse":
-        cost0 = opt.mse_value_and_grad(prob, X, Y, theta0)[0]
+        cost0 = opt.mse_value_and_grad(prob, X, Y, theta0, weights)[0]
     else:
         cost0 = float(opt.CostFunctions(prob, X, Y).cost(theta0))
     try:
-        res = opt.solve(prob, X, Y, theta0, solver=solver, solver_options=solver_options)
+        res = opt.solve(prob, X, Y, theta0, solver=solver, solver_options=solver_options, weights=weights)
     except RuntimeError as exc:  # IPOPT missing or failed: fall back to trust-constr
         if solver != "ipopt":
             raise
@@ -217,6 +246,10 @@ class SEDS(FirstOrderDS):
         Weight of the ridge term ``sum_k |A_k|_F^2`` (normalised units) added to the
         MSE cost; keeps Gaussians that collapse across nearly degenerate data from
         carrying unbounded gains.  0 disables it.
+    speed_weighting : float in [0, 1], default 0
+        Blend of the plain MSE (0) and the speed-normalised MSE (1) that weighs every
+        sample by ``1 / |xi_dot_n|^2`` (:func:`speed_weights`): a direction-sensitive cost
+        for demonstrations with slow segments.  Needs the Levenberg-Marquardt solver.
     n_jobs : int, default 1
         Parallel restarts through :func:`lfdkit.core.parallel.sweep`.
     attractor_tol : float, default 1e-2
@@ -256,6 +289,7 @@ class SEDS(FirstOrderDS):
         progress: bool = True,
         stability_margin: float | str | None = None,
         regularization: float | None = None,
+        speed_weighting: float = 0.0,
     ) -> None:
         self.n_components = n_components
         self.objective = objective
@@ -269,6 +303,7 @@ class SEDS(FirstOrderDS):
         self.progress = progress
         self.stability_margin = stability_margin
         self.regularization = regularization
+        self.speed_weighting = speed_weighting
         self.params_: _m.SEDSParams | None = None
 
     # ------------------------------------------------------------------ fitting
@@ -285,6 +320,14 @@ class SEDS(FirstOrderDS):
         tol = check_positive(self.attractor_tol, "attractor_tol")
         reg = DEFAULT_REGULARIZATION if self.regularization is None else check_positive(
             self.regularization, "regularization", strict=False)
+        sw = self.speed_weighting
+        if isinstance(sw, bool) or not isinstance(sw, (int, float, np.floating, np.integer)) or not 0.0 <= sw <= 1.0:
+            raise ValueError(f"speed_weighting must be a number in [0, 1], got {sw!r}")
+        if sw > 0 and _resolve_solver(self.solver, self.objective, bounds or (None, None)) != "lm":
+            raise ValueError(
+                "speed_weighting > 0 needs the Levenberg-Marquardt solver (objective 'mse', no eig_bounds, "
+                f"solver 'auto' or 'lm'), got objective={self.objective!r}, eig_bounds={self.eig_bounds}, "
+                f"solver={self.solver!r}")
         return K, bounds, n_restarts, tol, self._margin(), reg
 
     def _margin(self) -> float | str:
@@ -375,6 +418,7 @@ class SEDS(FirstOrderDS):
         sx = float(np.max(np.abs(X))) or 1.0
         sv = float(np.max(np.abs(Yd))) or 1.0
         Xn, Yn = X / sx, Yd / sv
+        weights = speed_weights(Yn, float(self.speed_weighting)) if self.speed_weighting > 0 else None
         nbounds = (
             None if bounds is None or bounds[0] is None else bounds[0] / sx**2,
             None if bounds is None or bounds[1] is None else bounds[1] / sx**2,
@@ -391,6 +435,7 @@ class SEDS(FirstOrderDS):
             fn = partial(
                 _fit_one, X=Xn, Y=Yn, K=K, objective=self.objective, bounds=nbounds,
                 solver=self.solver, solver_options=self.solver_options, eps=margin, init=init, reg=reg,
+                weights=weights,
             )
             jobs = list(enumerate(seeds)) if init is None else [(0, seeds[0])]
             results = sweep(
@@ -597,7 +642,7 @@ class SEDS(FirstOrderDS):
     def _copy_with(self, params: _m.SEDSParams) -> "SEDS":
         new = SEDS(self.n_components, self.objective, self.eig_bounds, self.n_restarts, self.solver,
                    self.solver_options, self.n_jobs, self.attractor_tol, None, self.progress,
-                   self.stability_margin, self.regularization)
+                   self.stability_margin, self.regularization, self.speed_weighting)
         for k, v in self.__dict__.items():
             if k.endswith("_") and not k.startswith("_"):
                 setattr(new, k, v)
@@ -616,6 +661,7 @@ class SEDS(FirstOrderDS):
             "solver": self.solver,
             "stability_margin": self.stability_margin if self.stability_margin in (None, "auto") else float(self.stability_margin),
             "regularization": None if self.regularization is None else float(self.regularization),
+            "speed_weighting": float(self.speed_weighting),
             "cost": float(self.cost_),
             "converged": bool(self.converged_),
             "solver_status": str(self.solver_status_),
@@ -633,7 +679,8 @@ class SEDS(FirstOrderDS):
         eb = params.get("eig_bounds")
         model = cls(int(params["n_components"]), params["objective"], None if eb is None else tuple(eb),
                     int(params["n_restarts"]), params["solver"], stability_margin=params.get("stability_margin"),
-                    regularization=params.get("regularization"))
+                    regularization=params.get("regularization"),
+                    speed_weighting=float(params.get("speed_weighting", 0.0)))
         p = _m.SEDSParams(*(np.asarray(arrays[k], dtype=np.float64) for k in ("priors", "means", "covs", "A", "b")))
         K, D = p.means.shape
         if p.priors.shape != (K,) or p.covs.shape != (K, D, D) or p.A.shape != (K, D, D) or p.b.shape != (K, D):

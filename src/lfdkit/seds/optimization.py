@@ -581,8 +581,12 @@ def theta_gradient(
     return g
 
 
-def mse_value_and_grad(prob: SEDSProblem, X: np.ndarray, Y: np.ndarray, theta: np.ndarray) -> tuple[float, np.ndarray]:
+def mse_value_and_grad(
+    prob: SEDSProblem, X: np.ndarray, Y: np.ndarray, theta: np.ndarray, weights: np.ndarray | None = None
+) -> tuple[float, np.ndarray]:
     """The MSE cost ``J(theta)`` and its exact gradient, shape (n_theta,), without CasADi.
+
+    ``weights`` (N,), optional: per-sample weights of the weighted MSE (default all 1).
 
     The same function as :class:`CostFunctions` for ``objective="mse"`` (compiled kernel of
     :mod:`lfdkit.seds._kernels` plus :func:`theta_gradient`); valid for any ``bounds`` (the
@@ -594,7 +598,7 @@ def mse_value_and_grad(prob: SEDSProblem, X: np.ndarray, Y: np.ndarray, theta: n
         raise ValueError(f"mse_value_and_grad needs objective 'mse', got {prob.objective!r}")
     comps = components_from_theta(prob, theta)
     c, U, nu, A = comps[:4]
-    cost, dc, dU, dnu, dA = mse_cost_grad(X, Y, c, U, nu, A, True)
+    cost, dc, dU, dnu, dA = mse_cost_grad(X, Y, c, U, nu, A, True, weights)
     r, dr = ridge_term(prob, A)
     return float(cost) + r, theta_gradient(prob, comps, dc, dU, dnu, dA + dr)
 
@@ -662,9 +666,12 @@ def _component_jacobians(prob: SEDSProblem, comps: tuple[np.ndarray, ...]) -> tu
 
 
 def mse_gauss_newton_theta(
-    prob: SEDSProblem, X: np.ndarray, Y: np.ndarray, theta: np.ndarray
+    prob: SEDSProblem, X: np.ndarray, Y: np.ndarray, theta: np.ndarray, weights: np.ndarray | None = None
 ) -> tuple[float, np.ndarray, np.ndarray]:
-    """MSE cost, exact gradient and Gauss-Newton matrix ``(2/N) J_theta^T J_theta`` in ``theta``.
+    """MSE cost, exact gradient and Gauss-Newton matrix ``(2/N) J_theta^T W J_theta`` in ``theta``.
+
+    ``weights`` (N,), optional: per-sample weights ``w_n`` (``W``) of the weighted MSE
+    ``(1/N) sum_n w_n |f_n - xi_dot_n|^2`` (default all 1).
 
     ``J_theta = J_s ds/dtheta`` with ``J_s`` the residual Jacobian in the component
     quantities (compiled, :func:`lfdkit.seds._kernels.mse_gauss_newton`) and ``ds/dtheta``
@@ -680,7 +687,7 @@ def mse_gauss_newton_theta(
 
     comps = components_from_theta(prob, theta)
     c, U, nu, A = comps[:4]
-    cost, gs, Hs = mse_gauss_newton(X, Y, c, U, nu, A)
+    cost, gs, Hs = mse_gauss_newton(X, Y, c, U, nu, A, weights)
     K, D = prob.K, prob.D
     if prob.reg > 0:  # the ridge term is quadratic in A: exact second derivative 2 reg I
         P0 = gs.shape[1] - D * D
@@ -867,6 +874,7 @@ def solve(
     theta0: np.ndarray,
     solver: str = "ipopt",
     solver_options: dict | None = None,
+    weights: np.ndarray | None = None,
 ) -> SolverResult:
     """Minimise the SEDS cost from ``theta0``.
 
@@ -883,15 +891,19 @@ def solve(
     solver_options : dict, optional
         IPOPT options (merged over :data:`IPOPT_DEFAULTS`), :data:`LM_DEFAULTS`
         overrides, or scipy ``minimize`` options for ``trust-constr``.
+    weights : ndarray, shape (N,), optional
+        Per-sample weights of a weighted MSE objective (``solver="lm"`` only).
     """
     opts = dict(solver_options or {})
+    if weights is not None and solver != "lm":
+        raise ValueError(f"per-sample weights need solver 'lm' (the MSE objective without bounds), got solver={solver!r}")
     if solver == "lm":
         if prob.objective != "mse" or prob.n_g:
             raise ValueError(
                 "solver 'lm' solves the unconstrained MSE problem; use 'ipopt' or 'trust-constr' with "
                 f"eigenvalue bounds or the likelihood objective (got objective={prob.objective!r}, bounds={prob.bounds})"
             )
-        return _solve_lm(prob, X, Y, theta0, opts)
+        return _solve_lm(prob, X, Y, theta0, opts, weights)
     costs = CostFunctions(prob, X, Y)
     if solver == "ipopt":
         return _solve_ipopt(prob, costs, theta0, opts)
@@ -969,7 +981,8 @@ def _solve_trust_constr(prob: SEDSProblem, costs: CostFunctions, theta0: np.ndar
     )
 
 
-def _solve_lm(prob: SEDSProblem, X: np.ndarray, Y: np.ndarray, theta0: np.ndarray, opts: dict) -> SolverResult:
+def _solve_lm(prob: SEDSProblem, X: np.ndarray, Y: np.ndarray, theta0: np.ndarray, opts: dict,
+              weights: np.ndarray | None = None) -> SolverResult:
     """Levenberg-Marquardt on the MSE residuals (unconstrained problems: stability is built in).
 
     Gauss-Newton matrix and exact gradient from :func:`mse_gauss_newton_theta`; Marquardt's
@@ -1001,10 +1014,10 @@ def _solve_lm(prob: SEDSProblem, X: np.ndarray, Y: np.ndarray, theta0: np.ndarra
 
     def cost_only(th):
         c, U, nu, A = components_from_theta(prob, th)[:4]
-        return float(mse_cost_grad(X, Y, c, U, nu, A, False)[0]) + ridge_term(prob, A)[0]
+        return float(mse_cost_grad(X, Y, c, U, nu, A, False, weights)[0]) + ridge_term(prob, A)[0]
 
     th = np.clip(np.asarray(theta0, dtype=np.float64), lbx, ubx)
-    f, g, H = mse_gauss_newton_theta(prob, X, Y, th)
+    f, g, H = mse_gauss_newton_theta(prob, X, Y, th, weights)
     scale = np.zeros(prob.n_theta)
     nu_up, n_small, it = 2.0, 0, 0
     status, success = "Maximum_Iterations_Exceeded", False
@@ -1029,7 +1042,7 @@ def _solve_lm(prob: SEDSProblem, X: np.ndarray, Y: np.ndarray, theta0: np.ndarra
         if rho > 1e-4 and np.isfinite(f_new):
             rel = (f - f_new) / max(abs(f), 1e-300)
             th = th_new
-            f, g, H = mse_gauss_newton_theta(prob, X, Y, th)
+            f, g, H = mse_gauss_newton_theta(prob, X, Y, th, weights)
             lam *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
             nu_up = 2.0
             n_small = n_small + 1 if rel < ftol else 0
