@@ -70,12 +70,59 @@ def _fit_lpvds(train, args: argparse.Namespace, seed: int):
     return fit_lasa_lpvds(train, rng=seed)
 
 
-METHODS: dict[str, Callable] = {"seds": _fit_seds, "lpvds": _fit_lpvds}
+def _fit_dmp(train, args: argparse.Namespace, seed: int):
+    """Classic DMP, "optimization" baseline of seed 003 §5.5: the single-demo DMP that best reproduces
+    the training set (goal at the LASA attractor, the origin)."""
+    from ..dmp import fit_dmp_optimization
+
+    model, _ = fit_dmp_optimization(train, goals=np.zeros((len(train), train.n_dims)))
+    return model
+
+
+def _fit_cldmp(train, args: argparse.Namespace, seed: int):
+    """Closed-loop DMP (seed 003 §3.3), Algorithm 2 on the reduced LASA grid, K = 10, weight decay 1e-2."""
+    from types import SimpleNamespace
+
+    from ..dmp.experiments import fit_lasa_cldmp
+
+    return fit_lasa_cldmp(train, SimpleNamespace(seed=seed, weight_decay=1e-2), K=10.0).model
+
+
+METHODS: dict[str, Callable] = {"seds": _fit_seds, "lpvds": _fit_lpvds, "dmp": _fit_dmp, "cldmp": _fit_cldmp}
 """Method name -> ``fit(train, args, seed) -> model``."""
+
+SECOND_ORDER = frozenset({"dmp", "cldmp"})
+"""Methods without a velocity field: scored by :func:`~lfdkit.eval.lasa_protocol.evaluate_dsopt_rollouts`
+(DTWD only; RMSE and e_dot are NaN) and by rollouts from rest for the convergence fraction."""
+
+
+def _dmp_rollout_fn(model, n_dims: int):
+    goal = np.zeros(n_dims)
+
+    def fn(x0, xdot0, dt, n_steps):
+        return model.rollout(x0=x0, goal=np.repeat(goal[None], len(x0), axis=0), xdot0=xdot0, dt=dt,
+                             n_steps=n_steps).x
+
+    return fn
+
+
+def _dmp_converged_fraction(model, train, n_starts: int, rng: int) -> float:
+    """Random starts at rest in the demos' bounding box enlarged by 50 %, rolled out for 10x the longest
+    demonstration; reached = ends within 1 % of the box's largest extent of the goal (the origin)."""
+    X = train.stacked("x")
+    lo, hi = X.min(axis=0), X.max(axis=0)
+    pad = 0.25 * (hi - lo)
+    starts = np.random.default_rng(rng).uniform(lo - pad, hi + pad, size=(n_starts, X.shape[1]))
+    horizon = 10.0 * max(d.duration for d in train)
+    dt = float(train.dt)
+    end = _dmp_rollout_fn(model, X.shape[1])(starts, np.zeros_like(starts), dt, int(horizon / dt))[:, -1]
+    tol = 0.01 * float((hi - lo).max() * 1.5)
+    return float(np.mean(np.linalg.norm(end, axis=1) < tol))
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--method", default="seds", choices=sorted(METHODS), help="DS method (default seds)")
+    parser.add_argument("--method", default="seds", choices=sorted(METHODS) + ["all"],
+                        help="method (default seds); 'all' runs every method and prints one table")
     parser.add_argument("--shapes", default=None, help="comma-separated LASA shape names (default: the 26 single-pattern shapes)")
     parser.add_argument("--repetitions", type=int, default=1, help="repetitions per shape, seeds 0..R-1 (default 1; the table uses 10)")
     parser.add_argument("--components", default="bic", help="K, or 'bic' (default; K by BIC up to --max-components)")
@@ -109,8 +156,14 @@ def _one(job, args):
     t0 = time.perf_counter()
     model = METHODS[args.method](train, args, rep)
     fit_s = time.perf_counter() - t0
-    scores = evaluate_dsopt(model, train, test)
-    conv = converged_fraction(model, train, n_starts=args.n_starts, rng=rep, progress=False)
+    if args.method in SECOND_ORDER:
+        from ..eval.lasa_protocol import evaluate_dsopt_rollouts
+
+        scores = evaluate_dsopt_rollouts(_dmp_rollout_fn(model, train.n_dims), train, test)
+        conv = _dmp_converged_fraction(model, train, args.n_starts, rep)
+    else:
+        scores = evaluate_dsopt(model, train, test)
+        conv = converged_fraction(model, train, n_starts=args.n_starts, rng=rep, progress=False)
     rec = {k: float(scores[k]) for k in ("rmse_test", "edot_test", "dtwd_test", "rmse_train", "edot_train", "dtwd_train")}
     rec.update(shape=shape, repetition=rep, K=int(getattr(model, "n_components", -1)), fit_s=fit_s,
                converged_fraction=float(conv))
@@ -122,6 +175,25 @@ def _one(job, args):
 
 
 def run(args: argparse.Namespace) -> dict:
+    if args.method != "all":
+        return _run_method(args)
+    results = {}
+    for name in METHODS:
+        print(f"--- {name} ---", flush=True)
+        results[name] = _run_method(argparse.Namespace(**{**vars(args), "method": name}))
+    print(f"\n{'method':<8}{'rmse_te':>9}{'edot_te':>9}{'dtwd_te':>9}{'fit_s':>8}{'conv':>6}   (means over shapes)")
+    for name, res in results.items():
+        sm = res["summary"]
+        print(f"{name:<8}{sm['rmse_test']:>9.2f}{sm['edot_test']:>9.3f}{sm['dtwd_test']:>9.0f}{sm['fit_s']:>8.1f}"
+              f"{sm['converged_fraction']:>6.2f}")
+    for name, pub in PUBLISHED.items():
+        print(f"{'pub ' + name:<8}{pub['rmse_test']:>9.2f}{pub['edot_test']:>9.3f}{pub['dtwd_test']:>9.0f}"
+              "   (ds-opt result files, 26 shapes x 10 repetitions)")
+    print("dmp/cldmp have no velocity field: RMSE and e_dot are not defined for them (nan)")
+    return {"method": "all", "protocol": "dsopt", "methods": results, "published": PUBLISHED}
+
+
+def _run_method(args: argparse.Namespace) -> dict:
     from functools import partial
 
     from ..core.parallel import sweep
@@ -153,6 +225,6 @@ def run(args: argparse.Namespace) -> dict:
     pub = PUBLISHED.get(args.method)
     if pub:
         print(f"{'published':<14}{'':>4}{pub['rmse_test']:>9.2f}{pub['edot_test']:>9.3f}{pub['dtwd_test']:>9.0f}"
-              "   (MATLAB SEDS, 26 shapes x 10 repetitions)")
+              f"   (published {args.method}, 26 shapes x 10 repetitions)")
     return {"method": args.method, "protocol": "dsopt", "records": records, "summary": summary,
             "published": pub, "runs": runs}
