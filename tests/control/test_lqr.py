@@ -283,3 +283,31 @@ def test_infinite_horizon_preview_reduces_to_eq6_and_is_stationary_for_constant_
     np.testing.assert_allclose(uff, 0.0, atol=1e-6)
     with pytest.raises(ValueError, match="preview"):
         infinite_horizon_preview(Q, 1.0, dt, x, v, preview=-1)
+
+
+def test_finite_horizon_tracking_error_shrinks_with_the_command_weight():
+    """Eq. (5): lowering r in R = r I trades commands for tracking precision (bench tpgmm-mic's r = 0.1 rule).
+
+    The finite-horizon law with its exact feed-forward is the optimum of eq. (5)
+    from the start state, so the tracking term can only shrink and the command
+    term only grow as r decreases; a sharp corner (as the turn into cone 2) is
+    cut less with a smaller r.
+    """
+    from lfdkit.control import simulate_law, tracking_law
+
+    dt, T = 0.025, 120
+    s = np.linspace(0.0, 1.0, T)
+    x_ref = np.stack([np.minimum(s, 0.5), np.maximum(s - 0.5, 0.0)], axis=1)  # an L-shaped corner, metres
+    cov = np.broadcast_to(np.diag([1e-4, 4e-4]), (T, 2, 2))
+    Q = np.linalg.inv(cov)
+    errs, cmds, corner = [], [], []
+    for r in (1.0, 0.1, 0.01):
+        law = tracking_law(x_ref, dt, cov=cov, controller="lqr-finite", R=r)
+        sim = simulate_law(law, dt)
+        e = sim.x[:-1] - x_ref  # the states x_n the commands u_n act on, n = 0..T-1 (eq. 5)
+        errs.append(float(np.einsum("ti,tij,tj->", e, Q, e)))
+        cmds.append(float(np.sum(sim.u**2)))
+        corner.append(float(np.linalg.norm(sim.x[:-1] - [0.5, 0.0], axis=1).min()))
+    assert errs[0] > errs[1] > errs[2]
+    assert cmds[0] < cmds[1] < cmds[2]
+    assert corner[0] > corner[1] > corner[2]

@@ -16,10 +16,27 @@ central differences of ``q_hat``) with
 * the constant-gain baseline K^P = 100 I, damping ratio 1/sqrt(2),
 
 all as :func:`lfdkit.control.tracking_law`; ``--reference position`` gives
-eq. (4) read literally (no reference velocity, no feed-forward).  With
-``r = 1`` in these units the LQR stiffness equals the baseline's 100 where the
-task precision is ``(1 cm)^-2`` (continuous-time limit ``K^P = (Q / r)^(1/2)``):
-stiffer at the cones, softer in the transport phase.
+eq. (4) read literally (no reference velocity, no feed-forward).
+
+**Command weight.**  The seed keeps the structure ``R = r I`` and sets
+``r = 1`` (rad/s^2 units).  Here ``r = 0.1`` by default: the continuous-time
+limit ``K^P = (Q / r)^(1/2)`` makes the LQR as stiff as the baseline's 100
+where the joint-space precision is ``1e3`` (``1e4`` with ``r = 1``), so the
+LQRs follow the sharp corner from cone 1's exit into cone 2, where the flow
+tube is widest, closely enough.  With ``r = 1`` both LQRs cut that corner:
+on generator seeds 3-7 only 92 % (finite) and 90 % (infinite) of the
+key-point checks fell inside the recordings' spread (max exit 12.0 mm vs a
+spread of 8.2 mm, max entry 18.4 mm), although the reference itself (IK of
+the TP-GMM mean; its forward kinematics matched the task reference to
+better than 0.01 mm in the situations checked) always passes.  ``r`` was chosen on
+generator seeds 8-10 only, by a fixed rule: the largest value of the grid
+{1, 0.3, 0.1, 0.03, 0.01} for which every key-point maximum of both LQRs, in
+the test and the training situations, stays below 0.8 times the recordings'
+spread (seeds 8-10: r = 0.3 reached 0.92 of the spread at cone 2's entry,
+r = 0.1 reached 0.69).  The stiffness-matched rule
+(:func:`lfdkit.control.lqr.stiffness_matched_R`, stiffness 100 at the
+tightest precision) gives ``r`` = 150-350 here: far softer than ``r = 1``,
+so no use against corner cutting; it is not used.
 
 Reported per controller (means over the 4 test situations and the generator
 seeds):
@@ -66,10 +83,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="TP-GMM components K (default 7; the seed's K = 3 cannot represent the rest phases "
                              "of the synthetic recordings, see the report)")
     parser.add_argument("--seeds", default="0,1,2", help="generator seeds of the synthetic peg task (default 0,1,2)")
-    parser.add_argument("--R", type=float, default=1.0, help="command weight R = r I in rad/s^2 units (default 1, as the seed)")
+    parser.add_argument("--R", type=float, default=0.1,
+                        help="command weight R = r I in rad/s^2 units (default 0.1, chosen on generator seeds 8-10, "
+                             "see the module doc; the seed's 1 cuts the corner into cone 2 on seeds 3-7)")
     parser.add_argument("--null-reg", type=float, default=0.1,
                         help="joint-space precision added on the diagonal (default 0.1; 0.01 lets the LQRs drift "
-                             "in the WAM's null space, ending up to 15 mm off cone 2's origin)")
+                             "in the WAM's null space, ending up to 15 mm off cone 2's origin; measured with R = 1)")
     parser.add_argument("--reference", choices=("velocity", "position"), default="velocity",
                         help="track [q_hat; qdot_hat] with feed-forward (default) or eq. (4) literally")
     parser.add_argument("--cone1-turn", type=float, default=0.25,
@@ -91,7 +110,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "feedback; trails the reference, misses cone 2's entry by up to 24 mm), "
                              "module doc describes) or the reference acceleration (central differences of the "
                              "reference velocity; removes the lag but roughly doubles the commands: measured on "
-                             "seeds 3-7, accelerations only 3-8 %% below the baseline and jerks 22-29 %% above it)")
+                             "seeds 3-7 with R = 1, accelerations only 3-8 %% below the baseline and jerks 22-29 %% above it)")
     parser.add_argument("--plot", default=None, help="PNG: Fig. 4-style summary for the first seed")
 
 
