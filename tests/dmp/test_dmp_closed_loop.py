@@ -140,3 +140,37 @@ def test_bad_input_is_rejected(cldmp):
     bad = DemoSet((Demonstration(t=t, x=np.c_[t, t**2]),))
     with pytest.raises(ValueError, match="uniformly sampled"):
         ClosedLoopDMP(n_hidden=2, K=25.0).fit(bad)
+
+
+def test_shaping_removes_the_rest_equilibria_and_matches_the_rollout_kernel():
+    from lfdkit.dmp.closed_loop import shape_forcing
+
+    rng = np.random.default_rng(3)
+    E, F = rng.normal(size=(50, 2)), 3.0 * rng.normal(size=(50, 2))
+    G = shape_forcing(F, E, np.zeros_like(E), fade_radius=0.5, clamp_alpha=0.9, rest_speed=1.0)
+    # at rest the spring term e + f always points toward the goal: the goal is the only equilibrium
+    assert np.all(np.sum((E + G) * E, axis=1) >= 0.1 * np.sum(E * E, axis=1) - 1e-12)
+    np.testing.assert_allclose(shape_forcing(F, np.zeros((1, 2)) + 0 * F[:1], np.zeros((1, 2)), 0.5, 0.9, 1.0), 0.0)
+    m = ClosedLoopDMP(n_hidden=4, K=25.0, cutoff_hz=None, max_iter=20, rng=0).fit(_curved_demos(3))
+    res = m.rollout(np.array([0.9, 0.2]), np.zeros(2), xdot0=np.array([0.1, -0.3]), n_steps=40)
+    np.testing.assert_allclose(m.acceleration(res.x[0], res.xdot[0], np.zeros(2)), res.xddot[0], atol=1e-9)
+
+
+def test_lasa_trained_cldmp_reaches_the_goal_from_the_demo_starts():
+    from lfdkit.datasets import load_lasa
+    from lfdkit.eval.lasa_protocol import dsopt_split
+
+    train, _ = dsopt_split(load_lasa("Angle"))
+    train = train.subsample(2)
+    kw = dict(n_hidden=10, K=10.0, cutoff_hz=None, subsample=4, max_iter=100, rng=0)
+    starts = np.stack([d.x[0] for d in train])
+    v0 = np.stack([d.xdot[0] for d in train])
+    X = train.stacked("x")
+    tol = 0.01 * float((X.max(axis=0) - X.min(axis=0)).max())  # 1 % of the workspace (mm)
+    m = ClosedLoopDMP(**kw).fit(train)
+    for xdot0 in (v0, None):  # with the demos' start velocities and at rest
+        res = m.rollout(starts, np.zeros(2), xdot0=xdot0, dt=0.01, n_steps=3000)
+        assert np.all(res.final_distance() < tol)
+    assert m.training_error(train) / len(train) < 5.0  # mm, the fit to the demonstrations is kept
+    plain = ClosedLoopDMP(goal_fade=None, rest_clamp=None, **kw).fit(train)
+    assert plain.rollout(starts, np.zeros(2), xdot0=v0, dt=0.01, n_steps=3000).final_distance().max() > tol

@@ -173,7 +173,7 @@ def integrate_phase_dmp(
 @njit(cache=True)
 def integrate_network_dmp(
     x0, v0, goals, hold, dt, K, D, W1, b1, W2, b2, z_mean, z_scale, f_mean, f_scale, dead_zone,
-    obstacles, gamma, beta, env_lo, env_hi, env_width,
+    obstacles, gamma, beta, env_lo, env_hi, env_width, fade_r2=-1.0, clamp_alpha=-1.0, v_gate2=1.0,
 ):
     """Integrate the modified DMP (eq. 3.1-3.2) for ``n`` starts.
 
@@ -182,6 +182,9 @@ def integrate_network_dmp(
     ``|g - x| < dead_zone`` (§5.4 footnote).  With ``env_width > 0`` the forcing term is
     multiplied by the safety envelope ``exp(-d^2 / (2 env_width^2))``, ``d`` the distance of
     the standardised z outside the box ``[env_lo, env_hi]`` (:func:`envelope_factor`).
+    With ``fade_r2 > 0`` the forcing term is multiplied by the goal fade
+    ``1 - exp(-|g - x|^2 / fade_r2)``; with ``clamp_alpha >= 0`` its component against
+    the spring is clamped at rest (:func:`lfdkit.dmp.closed_loop.shape_forcing`).
     Other arguments as in :func:`integrate_phase_dmp`.
     """
     n, d = x0.shape
@@ -193,6 +196,7 @@ def integrate_network_dmp(
     z = np.empty(2 * d)
     h = np.empty(H)
     acc = np.empty(d)
+    fv = np.zeros(d)
     use_obst = obstacles.shape[0] > 0
     dz2 = dead_zone * dead_zone
     for p in range(n):
@@ -229,7 +233,23 @@ def integrate_network_dmp(
                     for i in range(H):
                         fj += W2[j, i] * h[i]
                     fj = (fj * f_scale[j] + f_mean[j]) * fade
-                acc[j] = K[j] * (goals[k, p, j] - X[p, k, j]) - D[j] * V[p, k, j] + K[j] * fj
+                    if fade_r2 > 0.0:
+                        fj *= 1.0 - math.exp(-r2 / fade_r2)
+                fv[j] = fj
+            if active and clamp_alpha >= 0.0 and r2 > 0.0:
+                en = math.sqrt(r2)
+                s = 0.0
+                v2 = 0.0
+                for j in range(d):
+                    s += fv[j] * (goals[k, p, j] - X[p, k, j])
+                    v2 += V[p, k, j] * V[p, k, j]
+                excess = -s / en - clamp_alpha * en
+                if excess > 0.0:
+                    w = math.exp(-v2 / v_gate2) * excess / en
+                    for j in range(d):
+                        fv[j] += w * (goals[k, p, j] - X[p, k, j])
+            for j in range(d):
+                acc[j] = K[j] * (goals[k, p, j] - X[p, k, j]) - D[j] * V[p, k, j] + K[j] * fv[j]
             if use_obst:
                 _obstacle_accel(X[p, k], V[p, k], obstacles, gamma, beta, acc)
             for j in range(d):

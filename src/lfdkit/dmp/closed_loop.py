@@ -8,6 +8,18 @@ forcing values of eq. 2.16 on low-pass filtered data, inputs the state vector z
 of the unfiltered data (§5.1).  Inputs and targets are standardised (mean 0,
 std 1) with the statistics of the first training set.  The forcing term can be
 switched off within ``dead_zone`` of the goal (§5.4 footnote).
+
+Goal-side shaping (an addition to the seed, on by default; :func:`shape_forcing`): the
+network alone can cancel the spring at rest, ``f([e, 0]) = -e``, a spurious equilibrium
+short of the goal (on LASA Angle every rollout stalled 43 mm from the goal), and
+``f(0, 0) != 0`` makes the goal itself no equilibrium.  The forcing term is therefore
+(1) faded smoothly to 0 at the goal, ``f <- f (1 - exp(-|e|^2 / r^2))`` with ``r =
+goal_fade x`` the motion's extent (the smooth version of the §5.4 dead zone, relative to
+the data scale: mm on LASA, m on the reaching set), and (2) at rest its component against
+the spring is clamped, ``f <- f + w(xdot) relu(-<f, e_hat> - rest_clamp |e|) e_hat``,
+``w = exp(-|xdot|^2 / (rest_speed s)^2)``, s the mean demonstration speed, so that at
+zero velocity the acceleration has a component ``>= (1 - rest_clamp) K |e|`` toward the
+goal: the goal is the only equilibrium.
 """
 
 from __future__ import annotations
@@ -27,10 +39,10 @@ from .forcing import Kinematics, forcing_targets, kinematics_of
 from .lm import levenberg_marquardt
 from .network import MLPParams, mlp_forward, mlp_init, mlp_pack, mlp_residuals_jacobian, mlp_unpack, n_params
 
-__all__ = ["ClosedLoopDMP", "training_pairs", "envelope_factor"]
+__all__ = ["ClosedLoopDMP", "training_pairs", "envelope_factor", "shape_forcing"]
 
-FORMAT_VERSION = 2
-_READABLE_VERSIONS = (1, 2)
+FORMAT_VERSION = 3
+_READABLE_VERSIONS = (1, 2, 3)
 
 
 def training_pairs(kins: Sequence[Kinematics], K: np.ndarray, D: np.ndarray, subsample: int = 1) -> tuple[np.ndarray, np.ndarray]:
@@ -64,6 +76,39 @@ def envelope_factor(U: np.ndarray, lo: np.ndarray, hi: np.ndarray, width: float)
     """
     out = np.maximum(U - hi, 0.0) + np.maximum(lo - U, 0.0)
     return np.exp(-0.5 * np.sum(out * out, axis=1) / (width * width))
+
+
+def shape_forcing(F: np.ndarray, E: np.ndarray, V: np.ndarray, fade_radius: float | None,
+                  clamp_alpha: float | None, rest_speed: float) -> np.ndarray:
+    """Goal fade and rest clamp of the forcing term (module docstring; an addition to eq. 3.1).
+
+    Parameters
+    ----------
+    F : (n, D) forcing values; E : (n, D) ``g - x``; V : (n, D) velocities.
+    fade_radius : float or None
+        ``r`` of the fade ``1 - exp(-|e|^2 / r^2)`` (position units); None: no fade.
+    clamp_alpha : float in [0, 1) or None
+        Largest component of f against the spring at rest, as a fraction of ``|e|``; None: no clamp.
+    rest_speed : float > 0
+        Width of the rest gate ``exp(-|v|^2 / rest_speed^2)`` (velocity units).
+
+    Returns
+    -------
+    ndarray (n, D), the shaped forcing term.
+    """
+    F = np.array(F, dtype=float)
+    r2 = np.sum(E * E, axis=1)
+    if fade_radius is not None:
+        F *= (1.0 - np.exp(-r2 / float(fade_radius) ** 2))[:, None]
+    if clamp_alpha is not None:
+        en = np.sqrt(r2)
+        ok = en > 0
+        e_hat = np.zeros_like(E)
+        e_hat[ok] = E[ok] / en[ok, None]
+        excess = np.maximum(-np.sum(F * e_hat, axis=1) - float(clamp_alpha) * en, 0.0)
+        w = np.exp(-np.sum(V * V, axis=1) / float(rest_speed) ** 2)
+        F += (w * excess)[:, None] * e_hat
+    return F
 
 
 def _with_one_thread(fn, *args, **kwargs):
@@ -124,6 +169,14 @@ class ClosedLoopDMP:
         the data the system is then the stable spring-damper ``K (g - x) - D xdot``, so
         rollouts stay bounded (an addition to the seed, whose §3.3 notes that convergence is
         not guaranteed).  None disables it.
+    goal_fade : float or None, default 0.1
+        Radius of the smooth goal fade of the forcing term as a fraction of the motion's
+        extent ``extent_`` (module docstring).  None disables it.
+    rest_clamp : float in [0, 1) or None, default 0.9
+        At rest, the forcing term may cancel at most this fraction of the spring
+        ``K (g - x)`` (module docstring); None disables it (the seed's plain eq. 3.1).
+    rest_speed : float, default 0.1
+        Width of the rest gate as a fraction of the mean demonstration speed ``speed_scale_``.
     rng : int or Generator, optional
         Seeds the network initialisation, the validation split and the input noise.
 
@@ -133,7 +186,8 @@ class ClosedLoopDMP:
     goal_offset_ : (D,) mean of goal - object over the training set (0 without objects);
     dt_ : float; duration_ : mean demonstration duration (s); loss_history_ : (n,) LM losses;
     z_lo_, z_hi_ : (2D,) box of the standardised training inputs (safety envelope);
-    n_dims_ : int.
+    extent_ : float, largest distance of a training sample to its goal; speed_scale_ : float,
+    mean training speed; n_dims_ : int.
     """
 
     def __init__(
@@ -150,6 +204,9 @@ class ClosedLoopDMP:
         input_noise: float = 0.0,
         noise_copies: int = 1,
         envelope: float | None = None,
+        goal_fade: float | None = 0.1,
+        rest_clamp: float | None = 0.9,
+        rest_speed: float = 0.1,
         rng: Any = None,
     ) -> None:
         self.n_hidden = n_hidden
@@ -164,6 +221,9 @@ class ClosedLoopDMP:
         self.input_noise = input_noise
         self.noise_copies = noise_copies
         self.envelope = envelope
+        self.goal_fade = goal_fade
+        self.rest_clamp = rest_clamp
+        self.rest_speed = rest_speed
         self.rng = rng
 
     # ------------------------------------------------------------------ fit
@@ -181,6 +241,11 @@ class ClosedLoopDMP:
             raise ValueError(f"noise_copies must be an integer >= 1, got {self.noise_copies!r}")
         if self.envelope is not None:
             check_positive(self.envelope, "envelope")
+        if self.goal_fade is not None:
+            check_positive(self.goal_fade, "goal_fade")
+        if self.rest_clamp is not None and not 0.0 <= float(self.rest_clamp) < 1.0:
+            raise ValueError(f"rest_clamp must be None or in [0, 1), got {self.rest_clamp!r}")
+        check_positive(self.rest_speed, "rest_speed")
 
     def fit(self, demos: DemoSet, goals: Any = None, objects: Any = None) -> ClosedLoopDMP:
         """Train the network on every demonstration at once (§3.3, §5.3).
@@ -234,6 +299,8 @@ class ClosedLoopDMP:
         self.dt_ = float(demos.dt)
         self.duration_ = float(np.mean([k.t[-1] for k in kins]))
         self._Z, self._F = Z, F
+        self.extent_ = float(max(np.linalg.norm(k.goal - k.x, axis=1).max() for k in kins))
+        self.speed_scale_ = float(np.mean(np.linalg.norm(Z[:, d:], axis=1)))
         self.loss_history_ = None
         val = training_pairs(val_kins, self.K_, self.D_, int(self.subsample)) if val_kins else None
         self.net_ = self._train(net0, Z, F, int(self.max_iter), rng, val)
@@ -291,8 +358,16 @@ class ClosedLoopDMP:
         return mlp_unpack(res.theta, n_in, H, n_out)
 
     # ------------------------------------------------------------ evaluation
+    def _shaping(self) -> tuple[float | None, float | None, float]:
+        """(fade radius, clamp alpha, rest-gate width) in the data's units."""
+        ext, spd = getattr(self, "extent_", None), getattr(self, "speed_scale_", None)
+        r = None if self.goal_fade is None or ext is None else float(self.goal_fade) * ext
+        a = None if self.rest_clamp is None or spd is None else float(self.rest_clamp)
+        return r, a, float(self.rest_speed) * (spd if spd else 1.0)
+
     def forcing(self, Z: Any) -> np.ndarray:
-        """Forcing term f(z) (eq. 3.1) for states Z (n, 2D), shape (n, D), with the safety envelope; no dead zone."""
+        """Forcing term f(z) (eq. 3.1) for states Z (n, 2D), shape (n, D), with the safety envelope
+        and the goal fade / rest clamp (:func:`shape_forcing`); no dead zone."""
         check_is_fitted(self, "net_")
         Z = check_array(Z, "Z", shape=(None, 2 * self.n_dims_))
         U = (Z - self.z_mean_) / self.z_scale_
@@ -300,7 +375,9 @@ class ClosedLoopDMP:
         F = Y * self.f_scale_ + self.f_mean_
         if self.envelope is not None:
             F *= envelope_factor(U, self.z_lo_, self.z_hi_, float(self.envelope))[:, None]
-        return F
+        r, a, vs = self._shaping()
+        d = self.n_dims_
+        return shape_forcing(F, Z[:, :d], Z[:, d:], r, a, vs)
 
     def acceleration(self, X: Any, Xdot: Any, goal: Any) -> np.ndarray:
         """``xddot`` of eq. 3.1 (with the dead zone) at states X, Xdot (n, D) for goal (D,) or (n, D)."""
@@ -364,12 +441,14 @@ class ClosedLoopDMP:
         T = int(n_steps) + 1
         goals = goal_schedule(goal, n, d, T, dt, goal_changes)
         dz = self.dead_zone if dead_zone is None else check_positive(dead_zone, "dead_zone", strict=False)
+        fr, ca, vs = self._shaping()
         X, V, A = _kernels.integrate_network_dmp(
             x0, v0, goals, hold_mask(T, dt, hold), float(dt), self.K_, self.D_,
             np.ascontiguousarray(self.net_.W1), self.net_.b1, np.ascontiguousarray(self.net_.W2), self.net_.b2,
             self.z_mean_, self.z_scale_, self.f_mean_, self.f_scale_, float(dz),
             check_obstacles(obstacles, d), float(obstacle_gain), float(obstacle_beta),
             self.z_lo_, self.z_hi_, -1.0 if self.envelope is None else float(self.envelope),
+            -1.0 if fr is None else fr * fr, -1.0 if ca is None else ca, vs * vs,
         )
         return DMPRollout(t=np.arange(T) * dt, x=X, xdot=V, xddot=A, goals=goals)
 
@@ -410,6 +489,9 @@ class ClosedLoopDMP:
             "weight_decay": float(self.weight_decay), "validation_fraction": float(self.validation_fraction),
             "input_noise": float(self.input_noise), "noise_copies": int(self.noise_copies),
             "envelope": None if self.envelope is None else float(self.envelope),
+            "goal_fade": None if self.goal_fade is None else float(self.goal_fade),
+            "rest_clamp": None if self.rest_clamp is None else float(self.rest_clamp),
+            "rest_speed": float(self.rest_speed), "extent": self.extent_, "speed_scale": self.speed_scale_,
         }
         arrays = {
             "W1": self.net_.W1, "b1": self.net_.b1, "W2": self.net_.W2, "b2": self.net_.b2,
@@ -428,7 +510,9 @@ class ClosedLoopDMP:
                 dead_zone=params["dead_zone"], cutoff_hz=params["cutoff_hz"], max_iter=params["max_iter"],
                 subsample=params["subsample"], weight_decay=params.get("weight_decay", 0.0),
                 validation_fraction=params.get("validation_fraction", 0.0), input_noise=params.get("input_noise", 0.0),
-                noise_copies=params.get("noise_copies", 1), envelope=params.get("envelope"))
+                noise_copies=params.get("noise_copies", 1), envelope=params.get("envelope"),
+                goal_fade=params.get("goal_fade"), rest_clamp=params.get("rest_clamp"),
+                rest_speed=params.get("rest_speed", 0.1))  # files before version 3: no shaping, as written
         f = {k: np.asarray(v, dtype=float) for k, v in arrays.items()}
         m.net_ = MLPParams(f["W1"], f["b1"], f["W2"], f["b2"])
         m.K_, m.D_ = f["K"], f["D"]
@@ -442,6 +526,7 @@ class ClosedLoopDMP:
             m.z_lo_, m.z_hi_ = U.min(axis=0), U.max(axis=0)
         m.n_dims_ = int(f["K"].shape[0])
         m.dt_, m.duration_ = float(params["dt"]), float(params["duration"])
+        m.extent_, m.speed_scale_ = params.get("extent"), params.get("speed_scale")
         if params.get("training_data") is not None:
             m.training_data_ = params["training_data"]
         return m
