@@ -84,6 +84,10 @@ def test_closed_loop_linear_ds_reach_and_target_move(wam_sim):
     assert pushed.final_error < 0.01 and settle_time(pushed) < 3.0
 
 
+@pytest.mark.skipif(
+    __import__("lfdkit.datasets.dsopt", fromlist=["x"]).find_shared_dsopt() is None,
+    reason="ds-opt recordings (shared/data/dsopt beside the checkout) not found",
+)
 def test_closed_loop_seds_reach_ends_within_1cm(wam_sim):
     from lfdkit.robots.experiments import cshape_seds, place_reach
 

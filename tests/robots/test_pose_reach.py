@@ -14,6 +14,10 @@ from lfdkit.stats import quaternion as quat
 
 @pytest.fixture(scope="module")
 def pose_setup():
+    from lfdkit.datasets.dsopt import find_shared_dsopt
+
+    if find_shared_dsopt() is None:
+        pytest.skip("ds-opt recordings (shared/data/dsopt beside the checkout) not found")
     setup = arm_setup("wam7")
     q_goal, quat_goal = wam_pose_goal(setup)
     pos, ori, demos = cshape_pose_models(quat_goal, n_components=3, max_iter=60, n_points=40, rng=0)

@@ -2,7 +2,7 @@
 
 ``lfdkit bench lasa --method seds [--shapes Angle,CShape] [--repetitions 1] [--json FILE]``
 
-Per shape (``/work/shared/anchors/lasa_dsopt.md``): train on demos 1-4 and
+Per shape (``shared/anchors/lasa_dsopt.md of the project``): train on demos 1-4 and
 test on demos 5-7, every 2nd sample (:func:`lfdkit.eval.lasa_protocol.dsopt_split`);
 RMSE, e_dot and DTWD on both sets (:func:`~lfdkit.eval.lasa_protocol.evaluate_dsopt`);
 ``converged_fraction`` of 1000 random starts in the demonstrations' bounding

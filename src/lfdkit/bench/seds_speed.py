@@ -18,6 +18,8 @@ time also counts the time other processes hold the cores).
 
 from __future__ import annotations
 
+from ..datasets.dsopt import find_shared_dsopt
+
 import argparse
 import time
 import warnings
@@ -26,7 +28,7 @@ import numpy as np
 
 HELP = "SEDS training time (K=35, 3-D) and evaluation speed (single / batched queries, acceleration + jerk)"
 
-DEFAULT_DATA = "dsopt:/work/shared/data/dsopt/3D_Cshape_bottom.mat"
+DEFAULT_DATA = "dsopt:" + str(find_shared_dsopt("3D_Cshape_bottom.mat") or "../shared/data/dsopt/3D_Cshape_bottom.mat")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -14,6 +14,8 @@ printed beside ours (different demonstrations and units, so compare trends).
 
 from __future__ import annotations
 
+from ..datasets.dsopt import find_shared_dsopt
+
 import argparse
 import time
 import warnings
@@ -22,7 +24,7 @@ import numpy as np
 
 HELP = "Seed 000 Table 4.1: SEDS MSE / DTW / direction error / training time over K x eigenvalue bounds"
 
-DEFAULT_DATA = "dsopt:/work/shared/data/dsopt/3D_Cshape_bottom.mat"
+DEFAULT_DATA = "dsopt:" + str(find_shared_dsopt("3D_Cshape_bottom.mat") or "../shared/data/dsopt/3D_Cshape_bottom.mat")
 
 SEED_TABLE = {  # (K, lower bound or None): (MSE, DTW, direction error), seed 000 Table 4.1
     (5, None): (0.0688, 25.321, 0.1056), (5, 1e-3): (0.0676, 24.991, 0.1017),

@@ -142,3 +142,25 @@ def _dt_estimate(positions: list[np.ndarray], velocities: list[np.ndarray]) -> f
     if den <= 0 or not np.isfinite(num / den) or num <= 0:
         return None
     return num / den
+
+
+def find_shared_dsopt(name: str = "3D_Cshape_bottom.mat") -> Path | None:
+    """Locate one of the ds-opt recordings that tests and benchmarks use (never needed by the library).
+
+    Looks at ``$LFDKIT_DSOPT_DIR``, then for ``shared/data/dsopt/NAME`` beside the current folder
+    or any of its parents (the checkout's ``../shared``), then beside the source tree.  Returns the
+    path, or None when the recordings are not on this machine.
+    """
+    import os
+
+    candidates = []
+    env = os.environ.get("LFDKIT_DSOPT_DIR")
+    if env:
+        candidates.append(Path(env) / name)
+    for base in (Path.cwd(), Path(__file__).resolve()):
+        for parent in (base, *base.parents):
+            candidates.append(parent / "shared" / "data" / "dsopt" / name)
+    for c in candidates:
+        if c.is_file():
+            return c
+    return None

@@ -14,7 +14,7 @@ over paths from (0, 0) to (n-1, m-1).  Two point costs are offered:
 * ``squared=False`` (default): ``c = ||a_i - b_j||`` (Euclidean) and the
   distance is ``C(n-1, m-1)``, the *sum of Euclidean point distances along the
   optimal path, with no normalisation* -- the DTWD of the LASA "dsopt" protocol
-  (``/work/shared/anchors/lasa_dsopt.md``);
+  (``shared/anchors/lasa_dsopt.md of the project``);
 * ``squared=True``: ``c = ||a_i - b_j||^2`` and the distance is
   ``sqrt(C(n-1, m-1))``, seed 000 eq. (4.46), ``DTW(A, B) = min sqrt(sum d(a_i, b_j)^2)``.
 

@@ -1,6 +1,6 @@
 """The LASA benchmark protocol "dsopt" (the evaluation scripts of ds-opt).
 
-Per shape (``/work/shared/anchors/lasa_dsopt.md``):
+Per shape (``shared/anchors/lasa_dsopt.md of the project``):
 
 * :func:`dsopt_split`: training set = demonstrations 1-4, test set =
   demonstrations 5-7, both keeping every 2nd sample (positions and the

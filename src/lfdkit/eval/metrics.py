@@ -7,7 +7,7 @@ the demonstrations first, e.g. ``demos.stacked("xdot")``):
 * :func:`mse` -- seed 000 eq. (4.44);
 * :func:`direction_error` -- seed 000 eq. (4.45);
 * :func:`dsopt_rmse`, :func:`dsopt_edot` -- the RMSE and e_dot of the LASA
-  "dsopt" protocol (``/work/shared/anchors/lasa_dsopt.md``).
+  "dsopt" protocol (``shared/anchors/lasa_dsopt.md of the project``).
 
 Trajectory metrics compare a reproduced path with a demonstrated one:
 

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from ..datasets.dsopt import find_shared_dsopt as _find_dsopt
 from .sim import ArmSetup, inverse_kinematics
 
 __all__ = [
@@ -27,7 +28,8 @@ __all__ = [
     "minimum_jerk_slerp", "cshape_pose_demos", "cshape_pose_models", "wam_pose_goal", "place_pose_reach",
 ]
 
-CSHAPE_PATH = "/work/shared/data/dsopt/3D_Cshape_bottom.mat"
+CSHAPE_PATH = str(_find_dsopt("3D_Cshape_bottom.mat") or "../shared/data/dsopt/3D_Cshape_bottom.mat")
+"""The real C-shape recordings beside the checkout (tests and benchmarks only; the library never needs them)."""
 WAM_TARGET = np.array([0.5, 0.0, 0.55])
 """Attractor of the WAM reaching experiments in the WAM base frame (m): the C-shape's 35 cm rise and
 +-20 cm sideways sweep then stay in a well-conditioned region (smallest singular value of J > 0.2)."""
