@@ -12,6 +12,7 @@ from __future__ import annotations
 import importlib
 import json
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +44,7 @@ def _first_order_section(name: str, model, train, test, out: Path, fit_s: float)
 
 
 def run_demo(out: Path) -> int:
+    from lfdkit.core.validation import ConvergenceWarning
     from lfdkit.datasets import load_lasa
     from lfdkit.ds import GMRDS
     from lfdkit.eval.lasa_protocol import dsopt_split
@@ -69,7 +71,10 @@ def run_demo(out: Path) -> int:
     seds = _optional("lfdkit.seds")
     if seds is not None:
         t0 = time.perf_counter()
-        model = seds.SEDS(n_components=6, n_restarts=1, progress=False, rng=0).fit(train)
+        with warnings.catch_warnings():  # the LM solver's iteration cap is its stopping rule here
+            warnings.simplefilter("ignore", ConvergenceWarning)
+            model = seds.SEDS(n_components=15, n_restarts=1, stability_margin="auto", regularization=1e-4,
+                              progress=False, rng=0).fit(train)  # the settings of `lfdkit bench lasa`
         rows.append(_first_order_section("SEDS", model, train, test, out, time.perf_counter() - t0))
         model.save(out / "seds-model.npz")
 
