@@ -172,3 +172,50 @@ def test_first_weight_and_log_margin_validation(recognizer):
     rec = OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8, sigma=0.01, first_weight=1.0)
     with pytest.raises(ValueError, match="first-rollout scale"):
         rec.recognize(_action_demos(1.0, n=1)[0].x, dt=0.01)
+
+
+def test_shrink_variances_is_a_geometric_interpolation():
+    from lfdkit.recognition import shrink_variances
+
+    own = np.array([1.0, 4.0, 0.25])
+    np.testing.assert_allclose(shrink_variances(own, 2.0, 0.0), own)
+    np.testing.assert_allclose(shrink_variances(own, 2.0, 1.0), 2.0)
+    np.testing.assert_allclose(shrink_variances(own, 2.0, 0.5), np.sqrt(own * 2.0))
+    with pytest.raises(ValueError, match="shrinkage must be in"):
+        shrink_variances(own, 2.0, 1.5)
+    with pytest.raises(ValueError, match="variances must be positive"):
+        shrink_variances(np.array([1.0, 0.0]), 2.0, 0.5)
+
+
+def test_per_action_scales_match_single_action_calibration(recognizer):
+    train = {a: _action_demos(s) for a, s in (("up", 1.0), ("down", -1.0), ("straight", 0.0))}
+    rec = OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8, shrinkage=0.0).calibrate(train)
+    pooled = OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8).calibrate(train)
+    assert rec.sigma_ == pytest.approx(pooled.sigma_)
+    np.testing.assert_allclose(list(pooled.sigma_by_action_.values()), pooled.sigma_, rtol=1e-12)
+    for a in train:
+        alone = OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8).calibrate({a: train[a]})
+        assert rec.sigma_by_action_[a] == pytest.approx(alone.sigma_, rel=1e-10)
+        assert rec.sigma_first_by_action_[a] == pytest.approx(alone.sigma_first_, rel=1e-10)
+    with pytest.raises(ValueError, match="shrinkage must be in"):
+        OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8, shrinkage=-0.1)
+
+
+def test_per_action_rule_reduces_to_pooled_with_equal_scales_and_recognizes(recognizer):
+    train = {a: _action_demos(s) for a, s in (("up", 1.0), ("down", -1.0), ("straight", 0.0))}
+    obs = _action_demos(-1.0, n=1, seed=11, noise=0.002)[0]
+    rec = OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8, first_weight=0.5, log_margin=2.5,
+                           shrinkage=0.25, sigma=0.01, sigma_first=0.01)
+    with pytest.raises(ValueError, match="per-action scales"):
+        rec.recognize(obs.x, dt=0.01)
+    rec = OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8, first_weight=0.5, log_margin=2.5,
+                           shrinkage=0.25)
+    rec.calibrate(train)
+    res = rec.recognize(obs.x, dt=0.01)
+    assert (res.action, res.object) == ("down", "origin") and res.decided and res.fraction_observed < 0.5
+    pooled = OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8, first_weight=0.5,
+                              log_margin=2.5).calibrate(train)
+    rec.sigma_by_action_ = {a: pooled.sigma_ for a in train}  # equal scales: the normaliser cancels
+    rec.sigma_first_by_action_ = {a: pooled.sigma_first_ for a in train}
+    np.testing.assert_allclose(rec.recognize(obs.x, dt=0.01).posterior, pooled.recognize(obs.x, dt=0.01).posterior,
+                               rtol=1e-9, atol=1e-300)

@@ -5,11 +5,15 @@ from __future__ import annotations
 import numpy as np
 
 LASA_K = 10.0
-LASA_FIRST_WEIGHT = 1.0
-LASA_LOG_MARGIN = 3.0
+LASA_FIRST_WEIGHT = 0.5
+LASA_LOG_MARGIN = 2.5
+LASA_SHRINKAGE = 0.25
 """LASA settings: stiffness of the closed-loop DMPs and the predictive rule's options, chosen by
 leave-one-out on the training demonstrations 1-4 (models trained on three, the fourth recognised;
-never on the test demonstrations 5-7)."""
+never on the test demonstrations 5-7).  Per-action noise scales shrunk a quarter of the way to the
+pooled one (shrinkage 0.25), first-state weight 0.5 and log margin 2.5: leave-one-out accuracy
+0.900 at 29.8 % observed (the earlier pooled setting, shrinkage 1 / first weight 1 / margin 3:
+0.883 at 36.4 %), the most accurate grid point deciding before 30 % on average."""
 
 HELP = "online action recognition: reaching (3 actions x 2 objects) and LASA (30 shapes); accuracy, fraction observed"
 
@@ -37,6 +41,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--lasa-log-margin", type=float, default=LASA_LOG_MARGIN,
                         help="LASA, predictive rule: log-likelihood margin over the runner-up to decide "
                              "(0 = use --confidence like the reaching part)")
+    parser.add_argument("--lasa-shrinkage", type=float, default=LASA_SHRINKAGE,
+                        help="LASA, predictive rule: per-shape noise scales shrunk towards the pooled one "
+                             "(0 = each shape's own, 1 = pooled only)")
     add_selection_arguments(parser, hidden="5,10,15", restarts=2)
 
 
@@ -50,13 +57,13 @@ def _summary(results, truths) -> dict:
             "median_fraction_observed": float(np.median(frac))}
 
 
-def _recognizer(library, objects, args, training, first_weight=0.0, log_margin=0.0):
+def _recognizer(library, objects, args, training, first_weight=0.0, log_margin=0.0, shrinkage=1.0):
     from lfdkit.recognition import OnlineRecognizer
 
     if args.rule == "predictive":
         rec = OnlineRecognizer(library, objects, predictive=args.predictive, temperature=args.temperature,
                                confidence=args.confidence, min_steps=3, first_weight=first_weight,
-                               log_margin=log_margin if log_margin > 0 else None)
+                               log_margin=log_margin if log_margin > 0 else None, shrinkage=shrinkage)
         return rec.calibrate(training)
     if args.evidence > 0:
         return OnlineRecognizer(library, objects, metric=args.metric, evidence=args.evidence, min_steps=3)
@@ -105,7 +112,7 @@ def _lasa(args) -> dict:
     train = {n: d.select(range(4)).subsample(10) for n, d in data.items()}
     library = {n: fit_lasa_cldmp(d.select(range(4)), args, K=args.lasa_k if args.lasa_k > 0 else None).model for n, d in data.items()}
     rec = _recognizer(library, {"origin": np.zeros(2)}, args, train, first_weight=args.lasa_first_weight,
-                      log_margin=args.lasa_log_margin)
+                      log_margin=args.lasa_log_margin, shrinkage=args.lasa_shrinkage)
     results, truths = [], []
     for n, d in data.items():
         for demo in d.demos[4:]:
@@ -114,7 +121,8 @@ def _lasa(args) -> dict:
             truths.append((n, "origin"))
     out = _summary(results, truths)
     if args.rule == "predictive":
-        out["settings"] = {"K": args.lasa_k, "first_weight": args.lasa_first_weight, "log_margin": args.lasa_log_margin}
+        out["settings"] = {"K": args.lasa_k, "first_weight": args.lasa_first_weight, "log_margin": args.lasa_log_margin,
+                           "shrinkage": args.lasa_shrinkage}
     if getattr(rec, "sigma_", None) is not None:
         out["sigma_mm"] = rec.sigma_
         out["sigma_first_mm"] = rec.sigma_first_

@@ -6,7 +6,8 @@
   with ``predictive=H``, continuations of H samples are imagined from the *current* observed
   state at every sample and scored by a running Gaussian log-likelihood (posterior over pairs);
 * :func:`causal_state_estimate`, :func:`continuation_distances`, :func:`first_state_distances` -- the
-  pieces of that rule (``first_weight`` adds the first-state rollout, ``log_margin`` a two-best margin);
+  pieces of that rule (``first_weight`` adds the first-state rollout, ``log_margin`` a two-best margin,
+  ``shrinkage`` per-action noise scales shrunk towards the pooled one, :func:`shrink_variances`);
 * :class:`RecognitionResult` -- the decision, when it was made and with what confidence.
 """
 
@@ -17,7 +18,8 @@ from .online import (
     continuation_distances,
     first_state_distances,
     path_distances,
+    shrink_variances,
 )
 
 __all__ = ["OnlineRecognizer", "RecognitionResult", "path_distances", "causal_state_estimate", "continuation_distances",
-           "first_state_distances"]
+           "first_state_distances", "shrink_variances"]

@@ -57,7 +57,14 @@ shapes share one goal and differ by their start and early path):
   unfolds from there, which the local continuations forget;
 * ``log_margin=m`` decides once the best pair's (tempered) log-likelihood exceeds the
   runner-up's by ``m`` (Wald's test between the two best pairs) instead of a posterior
-  ``confidence`` over all pairs, whose value depends on how many pairs there are.
+  ``confidence`` over all pairs, whose value depends on how many pairs there are;
+* ``shrinkage=lam`` < 1 gives every action its own noise scales, calibrated on its own
+  training residuals and shrunk towards the pooled value in log space,
+  ``log sigma_a^2 = (1 - lam) log s_a^2 + lam log s_pooled^2`` (:func:`shrink_variances`);
+  the per-sample negative log-likelihood then carries the Gaussian normaliser,
+  ``d^2 / sigma_a^2 + D log sigma_a^2``, so that an action with a loose model does not win
+  merely because its errors are divided by a larger scale.  ``lam = 1`` (default) is the
+  single pooled scale.
 """
 
 from __future__ import annotations
@@ -71,7 +78,7 @@ import numpy as np
 from lfdkit.core.validation import check_array, check_positive
 
 __all__ = ["RecognitionResult", "OnlineRecognizer", "path_distances", "causal_state_estimate", "continuation_distances",
-           "first_state_distances"]
+           "first_state_distances", "shrink_variances"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -151,6 +158,10 @@ class OnlineRecognizer:
     log_margin : float, optional
         Predictive rule: decide when the best log-likelihood exceeds the runner-up's by this
         much (instead of the posterior ``confidence``).
+    shrinkage : float in [0, 1], default 1.0
+        Predictive rule: 1 uses one pooled ``sigma`` / ``sigma_first`` for every action; below 1
+        each action gets its own scales from :meth:`calibrate`, shrunk towards the pooled ones
+        (:func:`shrink_variances`), with the Gaussian normaliser in the log-likelihood.
     """
 
     def __init__(
@@ -173,6 +184,7 @@ class OnlineRecognizer:
         first_weight: float = 0.0,
         sigma_first: float | None = None,
         log_margin: float | None = None,
+        shrinkage: float = 1.0,
     ) -> None:
         if not library:
             raise ValueError("library must hold at least one action model, got none")
@@ -207,6 +219,9 @@ class OnlineRecognizer:
         self.first_weight = check_positive(first_weight, "first_weight", strict=False)
         self.sigma_first = None if sigma_first is None else check_positive(sigma_first, "sigma_first")
         self.log_margin = None if log_margin is None else check_positive(log_margin, "log_margin")
+        if not 0.0 <= float(shrinkage) <= 1.0:
+            raise ValueError(f"shrinkage must be in [0, 1], got {shrinkage!r}")
+        self.shrinkage = float(shrinkage)
 
     def _pairs(self, actions: Iterable[str] | None) -> list[tuple[str, str]]:
         names = list(self.library) if actions is None else list(actions)
@@ -250,16 +265,21 @@ class OnlineRecognizer:
         :func:`continuation_distances` over every action (one pooled value, so that
         no action is favoured by a smaller noise model), and ``sigma_first_`` = RMS per
         coordinate of the time-aligned distances of each demonstration to its own model's
-        rollout from its first state (:func:`first_state_distances`), pooled likewise.
+        rollout from its first state (:func:`first_state_distances`), pooled likewise;
+        ``sigma_by_action_`` and ``sigma_first_by_action_`` (dicts action -> float) hold the
+        per-action RMS values shrunk towards the pooled ones by ``shrinkage``
+        (:func:`shrink_variances`; equal to the pooled values when ``shrinkage = 1``).
         """
         if self.predictive is None:
             raise ValueError("calibrate needs the predictive rule: construct the recognizer with predictive=H")
         total, count, total_f, count_f = 0.0, 0.0, 0.0, 0.0
+        per_action = {}
         for action, demos in training.items():
             if action not in self.library:
                 raise ValueError(f"unknown action name {action!r}; the library has {sorted(self.library)}")
             model = self.library[action]
             idx = np.unique(np.linspace(0, len(demos) - 1, min(int(max_demos), len(demos))).astype(int))
+            start = (total, count, total_f, count_f)
             for i in idx:
                 demo = demos[int(i)]
                 g = demo.x[-1] if goals is None else np.asarray(goals[action], dtype=float)[int(i)]
@@ -272,11 +292,19 @@ class OnlineRecognizer:
                 df = first_state_distances(model, g, demo.x, float(demos.dt), x0dot)
                 total_f += float(np.sum(df[1:] ** 2))
                 count_f += float(df.shape[0] - 1)
+            per_action[action] = (total - start[0], count - start[1], total_f - start[2], count_f - start[3])
         if count == 0:
             raise ValueError("calibrate got no training samples: pass DemoSets with at least 2 samples per demo")
         d = next(iter(training.values())).n_dims
         self.sigma_ = float(np.sqrt(total / count / d))
         self.sigma_first_ = float(np.sqrt(total_f / count_f / d))
+        names = [a for a in per_action if per_action[a][1] > 0 and per_action[a][3] > 0]
+        own = np.array([per_action[a][0] / per_action[a][1] / d for a in names])
+        own_f = np.array([per_action[a][2] / per_action[a][3] / d for a in names])
+        var = shrink_variances(own, self.sigma_**2, self.shrinkage)
+        var_f = shrink_variances(own_f, self.sigma_first_**2, self.shrinkage)
+        self.sigma_by_action_ = {a: float(np.sqrt(v)) for a, v in zip(names, var)}
+        self.sigma_first_by_action_ = {a: float(np.sqrt(v)) for a, v in zip(names, var_f)}
         return self
 
     def recognize(self, observed: Any, dt: float, xdot0: Any = None, actions: Iterable[str] | None = None) -> RecognitionResult:
@@ -344,7 +372,18 @@ class OnlineRecognizer:
             sq[:, j], cov = continuation_distances(model, goal, obs, X, V, dt, self.predictive, self.launch_every)
         per_sample = sq / np.maximum(cov, 1.0)[:, None]  # mean squared distance of the continuations covering i
         errors = np.cumsum(np.sqrt(per_sample), axis=0) / np.arange(1, n + 1)[:, None]
-        nll = per_sample / (sigma * sigma)
+        per_class = self.shrinkage < 1.0
+        if per_class and getattr(self, "sigma_by_action_", None) is None:
+            raise ValueError("shrinkage < 1 needs per-action scales: call calibrate(training) first")
+        if per_class:
+            missing = sorted({a for a, _ in pairs} - set(self.sigma_by_action_))
+            if missing:
+                raise ValueError(f"shrinkage < 1 needs calibrated scales for every action; missing {missing}")
+        later = (np.arange(n) > 0).astype(float)  # sample 0 is the launch point: no error, no normaliser
+        var = np.array([self.sigma_by_action_[a] ** 2 if per_class else sigma * sigma for a, _ in pairs])
+        nll = per_sample / var[None]
+        if per_class:
+            nll += d * np.log(var)[None] * later[:, None]
         if self.first_weight > 0:
             sigma_f = self.sigma_first if self.sigma_first is not None else getattr(self, "sigma_first_", None)
             if sigma_f is None:
@@ -353,7 +392,10 @@ class OnlineRecognizer:
                 model = self.library[action]
                 pos = self.objects[obj]
                 goal = model.goal_for(pos) if hasattr(model, "goal_for") else pos
-                nll[:, j] += self.first_weight * first_state_distances(model, goal, obs, dt, xdot0) ** 2 / (sigma_f * sigma_f)
+                var_f = self.sigma_first_by_action_[action] ** 2 if per_class else sigma_f * sigma_f
+                nll[:, j] += self.first_weight * first_state_distances(model, goal, obs, dt, xdot0) ** 2 / var_f
+                if per_class:
+                    nll[:, j] += self.first_weight * d * np.log(var_f) * later
         loglik = -0.5 * np.cumsum(nll, axis=0) / self.temperature
         post = np.exp(loglik - loglik.max(axis=1, keepdims=True))
         post /= post.sum(axis=1, keepdims=True)
@@ -504,3 +546,25 @@ def first_state_distances(model: Any, goal: np.ndarray, observed: np.ndarray, dt
     sub = max(1, int(np.ceil(dt / float(getattr(model, "dt_", dt)) - 1e-9)))
     path = model.rollout(x0=observed[0], goal=goal, xdot0=xdot0, dt=dt / sub, n_steps=max(1, (n - 1) * sub)).x[0, ::sub]
     return np.linalg.norm(path[:n] - observed, axis=1)
+
+
+def shrink_variances(own: Any, pooled: float, shrinkage: float) -> np.ndarray:
+    """Shrink per-class variances towards a pooled one in log space.
+
+    ``log v_a = (1 - lam) log own_a + lam log pooled``: a geometric interpolation, so a class
+    calibrated on a few demonstrations cannot get an arbitrarily small or large scale.
+
+    Parameters
+    ----------
+    own : array_like (n_classes,), positive; pooled : float > 0; shrinkage : float in [0, 1].
+
+    Returns
+    -------
+    ndarray (n_classes,)
+    """
+    own = np.asarray(own, dtype=float)
+    if np.any(own <= 0) or not pooled > 0:
+        raise ValueError(f"variances must be positive, got own min {own.min() if own.size else None!r}, pooled {pooled!r}")
+    if not 0.0 <= float(shrinkage) <= 1.0:
+        raise ValueError(f"shrinkage must be in [0, 1], got {shrinkage!r}")
+    return np.exp((1.0 - shrinkage) * np.log(own) + shrinkage * np.log(float(pooled)))
