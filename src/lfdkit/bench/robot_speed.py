@@ -78,7 +78,11 @@ def run(args: argparse.Namespace) -> dict:
     try:  # optional peer library
         import roboticstoolbox as rtb  # noqa: F401
 
-        robot = rtb.models.DH.Barrett() if hasattr(rtb.models.DH, "Barrett") else None
+        from lfdkit.robots.dh import WAM_DH_TABLE
+
+        # the same standard D-H table as lfdkit's WAM chain (a, alpha, d, theta offset)
+        robot = rtb.DHRobot([rtb.RevoluteDH(a=a, alpha=al, d=d, offset=off) for a, al, d, off in WAM_DH_TABLE],
+                            name="WAM")
         if robot is not None:
             times["roboticstoolbox_us"] = _time(lambda: (robot.fkine(q), robot.jacob0(q), robot.jacob0_dot(q, qd)), max(1, reps // 20))
     except ImportError:
