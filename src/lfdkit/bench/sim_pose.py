@@ -80,7 +80,7 @@ def run(args: argparse.Namespace) -> dict:
         }
         rows.append(row)
         if args.plot:
-            from lfdkit.robots.render import plot_pose_reach
+            from lfdkit.viz.robots import plot_pose_reach
 
             plot_pose_reach(r, path=f"{args.plot}/sim_pose_start{idx[s]}.png",
                             title=f"WAM 7-DOF pose reach, start {idx[s]}, {args.refs} references")

@@ -91,7 +91,7 @@ def cmd_sim_pose(args: argparse.Namespace) -> int:
     """``sim reach --pose``: SEDS / LPV-DS positions + QuaternionDS orientations on the 7-DOF WAM."""
     import lfdkit
     from lfdkit.robots.experiments import WAM_TARGET
-    from lfdkit.robots.render import plot_pose_reach
+    from lfdkit.viz.robots import plot_pose_reach
     from lfdkit.robots.sim import (
         ArmSimulation, MoveTarget, PosePolicy, arm_setup, inverse_kinematics, pose_inverse_kinematics, run_reach, settle_time,
     )

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["render_frames", "save_gif", "offscreen_available", "plot_pose_reach"]
+__all__ = ["render_frames", "save_gif", "offscreen_available"]
 
 
 def offscreen_available() -> str | None:
@@ -124,50 +124,3 @@ def save_gif(frames: list[np.ndarray], path: str | Path, fps: float = 20.0) -> P
     imgs = [Image.fromarray(np.asarray(f, dtype=np.uint8)) for f in frames]
     imgs[0].save(path, save_all=True, append_images=imgs[1:], duration=int(1000 / fps), loop=0)
     return path
-
-
-def plot_pose_reach(result: Any, path: str | Path | None = None, title: str = ""):
-    """Figure of a full-pose run: 3-D tool path, position error and orientation error (deg) over time.
-
-    Parameters
-    ----------
-    result : lfdkit.robots.sim.SimResult
-        Of a pose run (``result.quat`` set).
-    path : str or Path, optional
-        PNG to write (the figure is returned either way).
-
-    Uses :class:`matplotlib.figure.Figure` directly (no pyplot state, any backend).
-    """
-    from matplotlib.figure import Figure
-
-    ang = result.orientation_error_deg
-    if ang is None:
-        raise ValueError("plot_pose_reach needs a pose run (SimResult.quat is None: use a PosePolicy)")
-    fig = Figure(figsize=(12.0, 4.0))
-    ax = fig.add_subplot(1, 3, 1, projection="3d")
-    ax.plot(*result.x.T, color="C0", label="tool path")
-    ax.scatter(*result.target[-1], color="C2", s=40, label="target")
-    ax.scatter(*result.x[0], color="k", s=15, label="start")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_zlabel("z [m]")
-    ax.legend(fontsize=7)
-    ax.set_title(title or "pose reach", fontsize=9)
-    t = result.t
-    a1 = fig.add_subplot(1, 3, 2)
-    a1.semilogy(t, np.maximum(np.linalg.norm(result.x - result.target, axis=1) * 100, 1e-4))
-    a1.axhline(1.0, color="0.6", ls="--", lw=0.8, label="1 cm")
-    a1.set_xlabel("t [s]")
-    a1.set_ylabel("position error [cm]")
-    a1.legend(fontsize=7)
-    a2 = fig.add_subplot(1, 3, 3)
-    a2.semilogy(t, np.maximum(ang, 1e-4))
-    a2.axhline(2.0, color="0.6", ls="--", lw=0.8, label="2 deg")
-    a2.set_xlabel("t [s]")
-    a2.set_ylabel("orientation error [deg]")
-    a2.legend(fontsize=7)
-    fig.tight_layout()
-    if path is not None:
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(str(path), dpi=110)
-    return fig
