@@ -241,6 +241,20 @@ class LQRSolution:
     P: np.ndarray
 
 
+
+def _riccati_inputs(A, B, Q, R, P_final, check: bool):
+    """Validated (A, Q, R, P_final) of a backward Riccati recursion; ``P_final`` defaults to zero."""
+    n, m = B.shape
+    if check:
+        A = check_array(A, "A", shape=(n, n))
+        Q = check_array(Q, "Q", shape=(None, n, n))
+        R = check_weight_matrix(R, m, "R")
+        if P_final is not None:
+            P_final = check_weight_matrix(P_final, n, "P_final", strict=False)
+    if P_final is None:
+        P_final = np.zeros((n, n))
+    return A, Q, R, P_final
+
 def finite_horizon_lqr(
     A: np.ndarray, B: np.ndarray, Q: Any, R: Any, P_final: Any | None = None, check: bool = True
 ) -> LQRSolution:
@@ -269,13 +283,7 @@ def finite_horizon_lqr(
     LQRSolution
     """
     n, m = B.shape
-    if check:
-        A = check_array(A, "A", shape=(n, n))
-        Q = check_array(Q, "Q", shape=(None, n, n))
-        R = check_weight_matrix(R, m, "R")
-        P_final = np.zeros((n, n)) if P_final is None else check_weight_matrix(P_final, n, "P_final", strict=False)
-    elif P_final is None:
-        P_final = np.zeros((n, n))
+    A, Q, R, P_final = _riccati_inputs(A, B, Q, R, P_final, check)
     T = Q.shape[0]
     K = np.empty((T, m, n))
     P = np.empty((T + 1, n, n))
@@ -348,14 +356,9 @@ def finite_horizon_tracking_lqr(
     TrackingLQRSolution
     """
     n, m = B.shape
+    A, Q, R, P_final = _riccati_inputs(A, B, Q, R, P_final, check)
     if check:
-        A = check_array(A, "A", shape=(n, n))
-        Q = check_array(Q, "Q", shape=(None, n, n))
-        R = check_weight_matrix(R, m, "R")
-        P_final = np.zeros((n, n)) if P_final is None else check_weight_matrix(P_final, n, "P_final", strict=False)
         s_ref = check_array(s_ref, "s_ref", shape=(None, n))
-    elif P_final is None:
-        P_final = np.zeros((n, n))
     T = Q.shape[0]
     if s_ref.shape[0] == T:
         s_ref = np.vstack([s_ref, s_ref[-1:]])
