@@ -219,3 +219,22 @@ def test_per_action_rule_reduces_to_pooled_with_equal_scales_and_recognizes(reco
     rec.sigma_first_by_action_ = {a: pooled.sigma_first_ for a in train}
     np.testing.assert_allclose(rec.recognize(obs.x, dt=0.01).posterior, pooled.recognize(obs.x, dt=0.01).posterior,
                                rtol=1e-9, atol=1e-300)
+
+
+def test_first_library_imagines_the_first_state_path_with_other_models(recognizer):
+    from lfdkit.dmp import fit_dmp_optimization
+
+    train = {a: _action_demos(s) for a, s in (("up", 1.0), ("down", -1.0), ("straight", 0.0))}
+    dmps = {a: fit_dmp_optimization(d, n_basis=15, K=25.0)[0] for a, d in train.items()}
+    rec = OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8, first_weight=0.5, log_margin=2.5,
+                           first_library=dmps).calibrate(train)
+    own = OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8, first_weight=0.5,
+                           log_margin=2.5).calibrate(train)
+    assert rec.sigma_ == pytest.approx(own.sigma_)  # the continuations still come from the library
+    assert rec.sigma_first_ != pytest.approx(own.sigma_first_)  # the first-state path does not
+    obs = _action_demos(1.0, n=1, seed=11, noise=0.002)[0]
+    res = rec.recognize(obs.x, dt=0.01)
+    assert (res.action, res.object) == ("up", "origin") and res.decided and res.fraction_observed < 0.5
+    with pytest.raises(ValueError, match="first_library must hold a model for every action.*straight"):
+        OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8,
+                         first_library={a: dmps[a] for a in ("up", "down")})

@@ -13,7 +13,16 @@ leave-one-out on the training demonstrations 1-4 (models trained on three, the f
 never on the test demonstrations 5-7).  Per-action noise scales shrunk a quarter of the way to the
 pooled one (shrinkage 0.25), first-state weight 0.5 and log margin 2.5: leave-one-out accuracy
 0.900 at 29.8 % observed (the earlier pooled setting, shrinkage 1 / first weight 1 / margin 3:
-0.883 at 36.4 %), the most accurate grid point deciding before 30 % on average."""
+0.883 at 36.4 %), the most accurate grid point deciding before 30 % on average.
+
+The first-state path is imagined by an open-loop DMP per shape (``--lasa-first-model``,
+default ``dmp-optimization``: the single-demonstration DMP of §5.5 that best reproduces the
+training set, 20 basis functions, the same K), the continuations by the closed-loop DMP.
+Chosen by the same leave-one-out on demos 1-4 with the settings above: first-state path by
+the closed-loop DMP 0.900 at 29.8 % observed, by DMP averaging 0.950 at 22.3 %, by DMP
+optimization 0.967 at 21.7 %."""
+
+LASA_FIRST_MODELS = ("dmp-optimization", "dmp-averaging", "cldmp")
 
 HELP = "online action recognition: reaching (3 actions x 2 objects) and LASA (30 shapes); accuracy, fraction observed"
 
@@ -44,6 +53,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--lasa-shrinkage", type=float, default=LASA_SHRINKAGE,
                         help="LASA, predictive rule: per-shape noise scales shrunk towards the pooled one "
                              "(0 = each shape's own, 1 = pooled only)")
+    parser.add_argument("--lasa-first-model", default=LASA_FIRST_MODELS[0], choices=LASA_FIRST_MODELS,
+                        help="LASA, predictive rule: model imagining the path from the first observed state "
+                             "(default dmp-optimization; cldmp = the closed-loop DMP of the library)")
     add_selection_arguments(parser, hidden="5,10,15", restarts=2)
 
 
@@ -57,13 +69,14 @@ def _summary(results, truths) -> dict:
             "median_fraction_observed": float(np.median(frac))}
 
 
-def _recognizer(library, objects, args, training, first_weight=0.0, log_margin=0.0, shrinkage=1.0):
+def _recognizer(library, objects, args, training, first_weight=0.0, log_margin=0.0, shrinkage=1.0, first_library=None):
     from lfdkit.recognition import OnlineRecognizer
 
     if args.rule == "predictive":
         rec = OnlineRecognizer(library, objects, predictive=args.predictive, temperature=args.temperature,
                                confidence=args.confidence, min_steps=3, first_weight=first_weight,
-                               log_margin=log_margin if log_margin > 0 else None, shrinkage=shrinkage)
+                               log_margin=log_margin if log_margin > 0 else None, shrinkage=shrinkage,
+                               first_library=first_library)
         return rec.calibrate(training)
     if args.evidence > 0:
         return OnlineRecognizer(library, objects, metric=args.metric, evidence=args.evidence, min_steps=3)
@@ -111,8 +124,9 @@ def _lasa(args) -> dict:
     data = {n: load_lasa(n) for n in names}
     train = {n: d.select(range(4)).subsample(10) for n, d in data.items()}
     library = {n: fit_lasa_cldmp(d.select(range(4)), args, K=args.lasa_k if args.lasa_k > 0 else None).model for n, d in data.items()}
+    first_library = _first_library(data, library, args.lasa_first_model)
     rec = _recognizer(library, {"origin": np.zeros(2)}, args, train, first_weight=args.lasa_first_weight,
-                      log_margin=args.lasa_log_margin, shrinkage=args.lasa_shrinkage)
+                      log_margin=args.lasa_log_margin, shrinkage=args.lasa_shrinkage, first_library=first_library)
     results, truths = [], []
     for n, d in data.items():
         for demo in d.demos[4:]:
@@ -122,7 +136,7 @@ def _lasa(args) -> dict:
     out = _summary(results, truths)
     if args.rule == "predictive":
         out["settings"] = {"K": args.lasa_k, "first_weight": args.lasa_first_weight, "log_margin": args.lasa_log_margin,
-                           "shrinkage": args.lasa_shrinkage}
+                           "shrinkage": args.lasa_shrinkage, "first_model": args.lasa_first_model}
     if getattr(rec, "sigma_", None) is not None:
         out["sigma_mm"] = rec.sigma_
         out["sigma_first_mm"] = rec.sigma_first_
@@ -131,7 +145,47 @@ def _lasa(args) -> dict:
         out["accuracy_multi_models"] = float(np.mean(multi))
         single = [(r.action, r.object) == t for r, t in zip(results, truths) if not t[0].startswith("Multi_Models")]
         out["accuracy_single_pattern"] = float(np.mean(single))
+    out["nearest_demo_accuracy_full_motion"] = nearest_demo_accuracy(data)
+    out["wrong"] = [f"{t[0]} -> {r.action} at {100 * r.fraction_observed:.0f} %" for r, t in zip(results, truths)
+                    if (r.action, r.object) != t]
     print(f"LASA ({len(names)} classes): accuracy {out['accuracy']:.3f}, decided at "
-          f"{100 * out['mean_fraction_observed']:.1f} % observed on average ({100 * out['decided']:.0f} % decided)",
+          f"{100 * out['mean_fraction_observed']:.1f} % observed on average ({100 * out['decided']:.0f} % decided); "
+          f"offline nearest training demonstration (whole motion) {out['nearest_demo_accuracy_full_motion']:.3f}",
           flush=True)
     return out
+
+
+def _first_library(data: dict, library: dict, kind: str) -> dict | None:
+    """Per-shape models imagining the first-state path (``--lasa-first-model``), trained on demos 1-4."""
+    from lfdkit.dmp import fit_dmp_averaging, fit_dmp_optimization
+
+    if kind == "cldmp":
+        return None
+    out = {}
+    for n, d in data.items():
+        kw = dict(n_basis=20, K=float(library[n].K_[0]))
+        train = d.select(range(4))
+        out[n] = fit_dmp_optimization(train, **kw)[0] if kind == "dmp-optimization" else fit_dmp_averaging(train, **kw)
+    return out
+
+
+def nearest_demo_accuracy(data: dict, n_train: int = 4) -> float:
+    """Offline reference for the LASA protocol: each test demonstration (index >= ``n_train``), *whole*,
+    labelled with the shape of the training demonstration (index < ``n_train``, any shape) at the
+    smallest time-aligned mean distance.
+
+    No model and no early decision: what the training demonstrations alone tell apart.  On LASA it is
+    0.889 (80 of 90): the Multi_Models shapes hold two patterns each, and demos 5-7 of three of them
+    follow a pattern that none of their demos 1-4 shows.
+    """
+    train = [(n, d.demos[j].x) for n, d in data.items() for j in range(min(n_train, len(d.demos)))]
+    ok = []
+    for n, d in data.items():
+        for demo in d.demos[n_train:]:
+            x = demo.x
+            errs = []
+            for _, y in train:
+                k = min(len(x), len(y))
+                errs.append(float(np.mean(np.linalg.norm(x[:k] - y[:k], axis=1))))
+            ok.append(train[int(np.argmin(errs))][0] == n)
+    return float(np.mean(ok))

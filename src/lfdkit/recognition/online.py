@@ -158,6 +158,10 @@ class OnlineRecognizer:
     log_margin : float, optional
         Predictive rule: decide when the best log-likelihood exceeds the runner-up's by this
         much (instead of the posterior ``confidence``).
+    first_library : mapping action name -> fitted model, optional
+        Models that imagine the first-state path of ``first_weight`` (default: ``library``).  An
+        open-loop :class:`~lfdkit.dmp.DMP` reproduces a whole motion from its start more
+        closely than the closed-loop one, which is better at continuing from any state.
     shrinkage : float in [0, 1], default 1.0
         Predictive rule: 1 uses one pooled ``sigma`` / ``sigma_first`` for every action; below 1
         each action gets its own scales from :meth:`calibrate`, shrunk towards the pooled ones
@@ -185,6 +189,7 @@ class OnlineRecognizer:
         sigma_first: float | None = None,
         log_margin: float | None = None,
         shrinkage: float = 1.0,
+        first_library: Mapping[str, Any] | None = None,
     ) -> None:
         if not library:
             raise ValueError("library must hold at least one action model, got none")
@@ -222,6 +227,10 @@ class OnlineRecognizer:
         if not 0.0 <= float(shrinkage) <= 1.0:
             raise ValueError(f"shrinkage must be in [0, 1], got {shrinkage!r}")
         self.shrinkage = float(shrinkage)
+        self.first_library = dict(self.library if first_library is None else first_library)
+        missing = sorted(set(self.library) - set(self.first_library))
+        if missing:
+            raise ValueError(f"first_library must hold a model for every action of the library; missing {missing}")
 
     def _pairs(self, actions: Iterable[str] | None) -> list[tuple[str, str]]:
         names = list(self.library) if actions is None else list(actions)
@@ -289,7 +298,7 @@ class OnlineRecognizer:
                 total += float(sq.sum())
                 count += float(cov.sum())
                 x0dot = None if demo.xdot is None else demo.xdot[0]
-                df = first_state_distances(model, g, demo.x, float(demos.dt), x0dot)
+                df = first_state_distances(self.first_library[action], g, demo.x, float(demos.dt), x0dot)
                 total_f += float(np.sum(df[1:] ** 2))
                 count_f += float(df.shape[0] - 1)
             per_action[action] = (total - start[0], count - start[1], total_f - start[2], count_f - start[3])
@@ -393,7 +402,7 @@ class OnlineRecognizer:
                 pos = self.objects[obj]
                 goal = model.goal_for(pos) if hasattr(model, "goal_for") else pos
                 var_f = self.sigma_first_by_action_[action] ** 2 if per_class else sigma_f * sigma_f
-                nll[:, j] += self.first_weight * first_state_distances(model, goal, obs, dt, xdot0) ** 2 / var_f
+                nll[:, j] += self.first_weight * first_state_distances(self.first_library[action], goal, obs, dt, xdot0) ** 2 / var_f
                 if per_class:
                     nll[:, j] += self.first_weight * d * np.log(var_f) * later
         loglik = -0.5 * np.cumsum(nll, axis=0) / self.temperature
