@@ -50,3 +50,34 @@ def test_every_subcommand_has_help(capsys):
             main(cmd + ["--help"])
         assert exc.value.code == 0
     assert "usage" in capsys.readouterr().out
+
+
+def test_recognize_with_calibration_and_first_library(tmp_path, capsys):
+    lib, first = [], []
+    for shape in ("Angle", "Line", "CShape"):
+        m = tmp_path / f"{shape}.npz"
+        assert main(["fit", "cldmp", f"lasa:{shape}", "--demos", "1,2,3,4", "--K", "10", "--hidden", "8",
+                     "--train-subsample", "8", "--max-iter", "60", "--jobs", "1", "--out", str(m)]) == 0
+        d = tmp_path / f"dmp_{shape}.npz"
+        assert main(["fit", "dmp", f"lasa:{shape}", "--demos", "1,2,3,4", "--K", "10", "--n-basis", "20",
+                     "--multi", "optimization", "--out", str(d)]) == 0
+        lib.append(str(m))
+        first.append(f"{shape}={d}")
+    capsys.readouterr()
+    args = ["recognize", "--library", *lib, "--observed", "lasa:CShape", "--demos", "5,6,7", "--subsample", "10",
+            "--predictive", "10", "--calibrate", "Angle=lasa:Angle", "Line=lasa:Line", "CShape=lasa:CShape",
+            "--calibrate-demos", "1,2,3,4", "--calibrate-subsample", "10", "--first-weight", "0.5",
+            "--log-margin", "2.5", "--shrinkage", "0.25", "--first-library", *first]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "calibrated on 12 demonstrations" in out
+    lines = [ln for ln in out.splitlines() if ln.startswith("demo ")]
+    assert [ln.split(":")[0] for ln in lines] == ["demo 5", "demo 6", "demo 7"]
+    assert all("CShape -> origin" in ln and "decided" in ln for ln in lines)
+    # options of the predictive rule without the data they need are refused before any work
+    assert main(["recognize", "--library", *lib, "--observed", "lasa:CShape", "--predictive", "10",
+                 "--first-weight", "0.5", "--sigma", "1.0"]) == 2
+    assert "--calibrate" in capsys.readouterr().err
+    assert main(["recognize", "--library", *lib, "--observed", "lasa:CShape", "--predictive", "10",
+                 "--calibrate", "Jump=lasa:Angle"]) == 2
+    assert "Jump=lasa:Angle" in capsys.readouterr().err
