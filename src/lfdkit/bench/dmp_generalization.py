@@ -13,6 +13,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--actions", default="R,D,L")
     parser.add_argument("--n-basis", type=int, default=20)
     parser.add_argument("--lasa", default="all", help="LASA shapes: all, none, or comma-separated names")
+    parser.add_argument("--lasa-k", type=float, default=0.0,
+                        help="LASA: stiffness K of every model (0 = Algorithm 1, default; the recognition bench uses 10)")
     add_selection_arguments(parser)
 
 
@@ -65,10 +67,11 @@ def _lasa(args) -> dict:
     names = lasa_names() if args.lasa == "all" else args.lasa.split(",")
     out = {"units": "mm", "shapes": {}}
     allerr = {"modified": [], "optimization": [], "averaging": []}
+    labels = []  # shape of every test demonstration
     for name in names:
         demos = load_lasa(name)
         train, test = demos.select(range(4)), demos.select(range(4, len(demos)))
-        model = fit_lasa_cldmp(train, args).model
+        model = fit_lasa_cldmp(train, args, K=args.lasa_k if args.lasa_k > 0 else None).model
         K = float(model.K_[0])
         goal = np.zeros(demos.n_dims)
         errs = {"modified": path_errors(model, test, goal),
@@ -77,6 +80,12 @@ def _lasa(args) -> dict:
         out["shapes"][name] = {k: float(np.mean(v)) for k, v in errs.items()}
         for k in allerr:
             allerr[k].extend(errs[k])
+        labels.extend([name] * len(test))
         print(f"LASA {name:>14}: " + "  ".join(f"{k} {np.mean(v):7.2f}" for k, v in errs.items()) + " mm", flush=True)
     out["all"] = _row(allerr)
+    single = [i for i, n in enumerate(labels) if not n.startswith("Multi_Models")]
+    out["single_pattern"] = _row({k: np.asarray(v)[single] for k, v in allerr.items()})
+    out["K"] = "Algorithm 1" if args.lasa_k <= 0 else float(args.lasa_k)
+    print("LASA all: " + "  ".join(f"{k} {out['all'][k]['mean']:.2f}" for k in allerr) + " mm;  single-pattern shapes: "
+          + "  ".join(f"{k} {out['single_pattern'][k]['mean']:.2f}" for k in allerr) + " mm", flush=True)
     return out
