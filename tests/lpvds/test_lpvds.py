@@ -197,6 +197,11 @@ def test_clfdm_lyapunov_function_and_corrected_field(tmp_path):
     assert np.all(np.linalg.norm(res.final() - m.attractor_, axis=1) < 0.05)
     m2 = load(m.save(tmp_path / "clf.npz"))
     assert np.allclose(m2.velocity(X[:500]), m.velocity(X[:500]))
+    # away from the attractor blend the uncorrected field is plain GMR of the fitted mixture
+    from lfdkit.stats.gmr import gmr_mean
+
+    far = X[np.linalg.norm(X - m.attractor_, axis=1) > 20 * m.blend_radius * m.lyapunov_.scale][:500]
+    np.testing.assert_allclose(m.base_velocity(far), gmr_mean(m.gmm_, far, [0, 1], [2, 3]), rtol=1e-8, atol=1e-9)
 
 
 def test_clfdm_bad_input():

@@ -6,6 +6,7 @@ import pytest
 from lfdkit.stats.gmm import GMM, GMMParams
 from lfdkit.stats.gmr import (
     gmr,
+    gmr_components,
     gmr_condition,
     gmr_mean,
     gmr_mean_precomputed,
@@ -129,3 +130,17 @@ def test_bad_inputs_raise(mixture):
         gmr(mixture, X, [0, 1], covariance="h2")
     with pytest.raises(ValueError, match="in_idx is required"):
         gmr_mean(mixture, X)
+
+
+def test_gmr_components_are_the_parts_of_the_mean(mixture):
+    pre = precompute_gmr(mixture, [0, 2], [1, 3])
+    X = np.random.default_rng(5).standard_normal((30, 2)) * 2
+    h, means, m2 = gmr_components(pre, X)
+    np.testing.assert_allclose(np.einsum("nk,nkd->nd", h, means), gmr_mean(pre, X), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(h, responsibilities(mixture, X, [0, 2]), rtol=1e-10, atol=1e-14)
+    for k in range(mixture.n_components):
+        S = mixture.covs[k][np.ix_([0, 2], [0, 2])]
+        dev = X - mixture.means[k, [0, 2]]
+        np.testing.assert_allclose(m2[:, k], np.einsum("ni,ni->n", dev, np.linalg.solve(S, dev.T).T), rtol=1e-10)
+        m_ref = np.array([_analytic_conditional(mixture.means[k], mixture.covs[k], [0, 2], [1, 3], x)[0] for x in X])
+        np.testing.assert_allclose(means[:, k], m_ref, rtol=1e-10, atol=1e-12)

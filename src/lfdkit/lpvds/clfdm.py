@@ -44,6 +44,7 @@ from ..core.demonstration import DemoSet
 from ..core.policy import FirstOrderDS
 from ..core.serialization import register_model
 from ..core.validation import check_array, check_is_fitted, check_positive, check_rng
+from ..stats.gmr import gmr_components, precompute_gmr
 
 __all__ = ["WSAQFParams", "wsaqf", "wsaqf_objective", "fit_wsaqf", "clf_correction", "CLFDM"]
 
@@ -389,26 +390,18 @@ class CLFDM(FirstOrderDS):
 
     def _prepare(self) -> None:
         d = self.n_dims_
-        covs, means = self.gmm_.covs, self.gmm_.means
-        s_ii, s_oi = covs[:, :d, :d], covs[:, d:, :d]
-        self._mu_in, self._mu_out = means[:, :d], means[:, d:]
-        self._prec_in = np.linalg.inv(s_ii)
-        self._slope = s_oi @ self._prec_in  # (K, D, D): Sigma_oi Sigma_ii^-1
-        self._logw = np.log(np.maximum(self.gmm_.priors, 1e-300)) - 0.5 * np.linalg.slogdet(s_ii)[1]
+        self._pre = precompute_gmr(self.gmm_, range(d), range(d, 2 * d))
+        self._mu_out = self.gmm_.means[:, d:]
         self._g0 = self._gmr(self.attractor_[None])[0][0]
 
     def _gmr(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """GMR mean (n, D) with the deviations clipped at Mahalanobis radius ``extrap_clip``, and the smallest
         squared Mahalanobis distance to a component (n,)."""
-        Dv = X[:, None, :] - self._mu_in[None]
-        m2 = np.einsum("nki,kij,nkj->nk", Dv, self._prec_in, Dv)
-        logp = self._logw[None] - 0.5 * m2
-        h = np.exp(logp - logp.max(axis=1, keepdims=True))
-        h /= h.sum(axis=1, keepdims=True)
-        if self.extrap_clip is not None:
+        h, comp, m2 = gmr_components(self._pre, X)
+        if self.extrap_clip is not None:  # m_k = mu_k^O + A_k (x - mu_k^I), the deviation shortened
             c = float(self.extrap_clip)
-            Dv = Dv * np.minimum(1.0, c / np.sqrt(np.maximum(m2, 1e-300)))[:, :, None]
-        comp = self._mu_out[None] + np.einsum("kij,nkj->nki", self._slope, Dv)
+            s = np.minimum(1.0, c / np.sqrt(np.maximum(m2, 1e-300)))[:, :, None]
+            comp = self._mu_out[None] + s * (comp - self._mu_out[None])
         return np.einsum("nk,nki->ni", h, comp), m2.min(axis=1)
 
     def base_velocity(self, X: Any) -> np.ndarray:

@@ -40,6 +40,7 @@ __all__ = [
     "gmr",
     "gmr_mean",
     "gmr_mean_precomputed",
+    "gmr_components",
     "gmr_condition",
 ]
 
@@ -207,11 +208,21 @@ def _activations(pre: GMRPrecomputed, X: np.ndarray) -> np.ndarray:
 def _activations_raw(
     X: np.ndarray, log_weights: np.ndarray, whiten: np.ndarray, shift: np.ndarray, k: int, di: int
 ) -> np.ndarray:
+    return _activations_from_m2(_mahalanobis2(X, whiten, shift, k, di), log_weights, overwrite=True)
+
+
+def _mahalanobis2(X: np.ndarray, whiten: np.ndarray, shift: np.ndarray, k: int, di: int) -> np.ndarray:
+    """Squared Mahalanobis distances (n, K) of the queries to the input marginals, one matrix product."""
     n = X.shape[0]
     y = X @ whiten
     y -= shift
     y = y.reshape(n, k, di)
-    a = np.einsum("nkd,nkd->nk", y, y)
+    return np.einsum("nkd,nkd->nk", y, y)
+
+
+def _activations_from_m2(m2: np.ndarray, log_weights: np.ndarray, overwrite: bool = False) -> np.ndarray:
+    """``h`` (n, K) from squared Mahalanobis distances; ``overwrite`` reuses ``m2``'s memory (hot loops)."""
+    a = m2 if overwrite else m2.copy()
     a *= -0.5
     a += log_weights
     a -= a.max(axis=1, keepdims=True)
@@ -300,6 +311,23 @@ def gmr_mean_precomputed(pre: GMRPrecomputed, X: np.ndarray) -> np.ndarray:
     h = _activations(pre, X)
     m = _component_means(pre, X)
     return np.einsum("nk,nkd->nd", h, m)
+
+
+def gmr_components(pre: GMRPrecomputed, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The parts of eq. (3), seed 002, for callers that reshape them (no input checks).
+
+    Parameters
+    ----------
+    pre : GMRPrecomputed
+    X : ndarray of float64, shape (n, d_in), clean and finite.
+
+    Returns
+    -------
+    h : ndarray (n, K), activations; means : ndarray (n, K, d_out), ``m_k(x) = A_k x + b_k``;
+    m2 : ndarray (n, K), squared Mahalanobis distances of x to the input marginals ``N(mu_k^I, S_k^I)``.
+    """
+    m2 = _mahalanobis2(X, pre.whiten, pre.whiten_shift, pre.n_components, pre.d_in)
+    return _activations_from_m2(m2, pre.log_weights), _component_means(pre, X), m2
 
 
 def gmr(
