@@ -2,11 +2,7 @@
 
 from __future__ import annotations
 
-import importlib
-import os
-import sys
 import time
-import types
 
 import numpy as np
 
@@ -34,26 +30,6 @@ def _best(fn, repeats):
     return float(np.min(times)), out
 
 
-def _movement_primitives_dmp():
-    """Import ``movement_primitives.dmp._dmp`` without the package ``__init__``.
-
-    The package ``__init__`` imports the Cartesian DMPs, which need ``pytransform3d``
-    (not installed); the plain DMP does not.
-    """
-    try:
-        from movement_primitives.dmp import DMP
-
-        return DMP
-    except ImportError:
-        import movement_primitives
-
-        name = "movement_primitives.dmp"
-        pkg = types.ModuleType(name)
-        pkg.__path__ = [os.path.join(os.path.dirname(movement_primitives.__file__), "dmp")]
-        sys.modules[name] = pkg
-        return importlib.import_module("movement_primitives.dmp._dmp").DMP
-
-
 def run(args) -> dict:
     from lfdkit.core.demonstration import Demonstration
     from lfdkit.dmp import DMP
@@ -69,7 +45,8 @@ def run(args) -> dict:
     rec = {"n_basis": nb, "n_steps": 1000, "fit_s": {"lfdkit": fit_ours}, "rollout_s": {"lfdkit": roll_ours},
            "error": {"lfdkit": err_ours}}
     try:
-        MPDMP = _movement_primitives_dmp()
+        from movement_primitives.dmp import DMP as MPDMP  # needs pytransform3d (pinned in the dev extra)
+
         mp = MPDMP(n_dims=3, execution_time=1.0, dt=0.001, n_weights_per_dim=nb)
         fit_mp, _ = _best(lambda: mp.imitate(t, Y), rep)
         mp.configure(start_y=Y[0], goal_y=Y[-1])
