@@ -96,3 +96,50 @@ def test_regularised_model_round_trip_and_validation_split(tmp_path):
     np.testing.assert_array_equal(m2.rollout(x0, np.zeros(2), n_steps=30).x, m.rollout(x0, np.zeros(2), n_steps=30).x)
     with pytest.raises(ValueError, match="validation_fraction"):
         ClosedLoopDMP(validation_fraction=1.0).fit(_demos(2))
+
+
+def test_shooting_segments_start_at_the_recorded_states_and_pad_with_the_end():
+    from lfdkit.dmp import RolloutRefinement, shooting_segments
+    from lfdkit.dmp.forcing import kinematics_of
+
+    demos = _demos(2)
+    kins = kinematics_of(demos, None, None)
+    seg = shooting_segments(kins, 0.01, RolloutRefinement(horizon=10, stride=7, subsample=2))
+    n_sub = len(kins[0].x[::2])  # 51 samples after subsampling
+    starts = list(range(0, n_sub - 1, 7))
+    assert seg.target.shape == (2 * len(starts), 11, 2) and seg.dt == pytest.approx(0.02)
+    np.testing.assert_allclose(seg.x0[1], kins[0].x[::2][7])
+    np.testing.assert_allclose(seg.xdot0[1], kins[0].xdot[::2][7])
+    np.testing.assert_allclose(seg.target[1], kins[0].x[::2][7:18])
+    last = seg.target[len(starts) - 1]  # starts at sample 49: two real samples, then the end held
+    np.testing.assert_allclose(last[2:], np.repeat(kins[0].x[-1:], 9, axis=0))
+    np.testing.assert_allclose(seg.goal, 0.0, atol=1e-12)
+
+
+def test_rollout_refinement_lowers_the_shooting_error_and_round_trips(tmp_path):
+    from lfdkit.dmp import RolloutRefinement, refine_network, shooting_segments
+    from lfdkit.dmp.forcing import kinematics_of
+
+    demos = _demos(5)
+    kw = dict(n_hidden=6, K=25.0, cutoff_hz=None, max_iter=30, rng=0)
+    plain = ClosedLoopDMP(**kw).fit(demos)
+    ref = RolloutRefinement(max_iter=10, horizon=30, stride=10, subsample=2)
+    refined = ClosedLoopDMP(refine=ref, **kw).fit(demos)
+    hist = refined.refine_loss_history_
+    assert np.all(np.diff(hist) <= 1e-15) and hist[-1] < 0.7 * hist[0]  # LM only accepts descents
+    # the refinement starts from the one-step network: the same segments score the plain model at hist[0]
+    seg = shooting_segments(kinematics_of(demos, None, None), 0.01, ref)
+    _, again = refine_network(ClosedLoopDMP(**kw).fit(demos), seg, RolloutRefinement(max_iter=1, horizon=30, stride=10,
+                                                                                        subsample=2))
+    assert again[0] == pytest.approx(hist[0], rel=1e-9)
+    assert refined.training_error(demos) < plain.training_error(demos)
+    m2 = lfdkit.load(refined.save(tmp_path / "refined.npz"))
+    assert m2.refine == ref
+    np.testing.assert_array_equal(m2.rollout(demos[0].x[0], np.zeros(2), n_steps=50).x,
+                                  refined.rollout(demos[0].x[0], np.zeros(2), n_steps=50).x)
+    refined.partial_fit(_demos(2, seed=5), max_iter=5)  # refines on the earlier and the new segments
+    assert len(refined.refine_loss_history_) > len(hist)
+    with pytest.raises(ValueError, match="RolloutRefinement.horizon"):
+        RolloutRefinement(horizon=0)
+    with pytest.raises(ValueError, match="refine must be None or a RolloutRefinement"):
+        ClosedLoopDMP(refine={"horizon": 10}).fit(demos)

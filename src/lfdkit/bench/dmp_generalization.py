@@ -13,6 +13,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--actions", default="R,D,L")
     parser.add_argument("--n-basis", type=int, default=20)
     parser.add_argument("--lasa", default="all", help="LASA shapes: all, none, or comma-separated names")
+    parser.add_argument("--lasa-refine", default="on", choices=("on", "off"),
+                        help="LASA: rollout refinement of the closed-loop DMPs (RolloutRefinement defaults; on by default)")
     parser.add_argument("--lasa-k", type=float, default=0.0,
                         help="LASA: stiffness K of every model (0 = Algorithm 1, default; the recognition bench uses 10)")
     add_selection_arguments(parser)
@@ -71,7 +73,7 @@ def _lasa(args) -> dict:
     for name in names:
         demos = load_lasa(name)
         train, test = demos.select(range(4)), demos.select(range(4, len(demos)))
-        model = fit_lasa_cldmp(train, args, K=args.lasa_k if args.lasa_k > 0 else None).model
+        model = fit_lasa_cldmp(train, args, K=args.lasa_k if args.lasa_k > 0 else None, refine=args.lasa_refine == "on").model
         K = float(model.K_[0])
         goal = np.zeros(demos.n_dims)
         errs = {"modified": path_errors(model, test, goal),
@@ -86,6 +88,7 @@ def _lasa(args) -> dict:
     single = [i for i, n in enumerate(labels) if not n.startswith("Multi_Models")]
     out["single_pattern"] = _row({k: np.asarray(v)[single] for k, v in allerr.items()})
     out["K"] = "Algorithm 1" if args.lasa_k <= 0 else float(args.lasa_k)
+    out["refine"] = args.lasa_refine
     print("LASA all: " + "  ".join(f"{k} {out['all'][k]['mean']:.2f}" for k in allerr) + " mm;  single-pattern shapes: "
           + "  ".join(f"{k} {out['single_pattern'][k]['mean']:.2f}" for k in allerr) + " mm", flush=True)
     return out

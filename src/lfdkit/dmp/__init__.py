@@ -17,7 +17,8 @@ Public API
 * :class:`ClosedLoopDMP` -- modified DMP with a network trained by Levenberg-Marquardt
   (optional weight decay, early stopping on held-out demonstrations, input noise),
   incremental :meth:`~ClosedLoopDMP.partial_fit`, dead zone, optional safety envelope
-  (:func:`envelope_factor`) that fades the forcing term out far from the training data;
+  (:func:`envelope_factor`) that fades the forcing term out far from the training data, and
+  rollout refinement (:class:`RolloutRefinement`: LM on the multiple-shooting rollout error);
 * :func:`select_stiffness` (Algorithm 1), :func:`select_network` (Algorithm 2);
 * :func:`levenberg_marquardt`; :func:`scale_to_robot` (§5.8);
 * :func:`demo_cldmp_lasa` -- the closed-loop DMP section of ``make demo``.
@@ -35,6 +36,7 @@ from .dmp import DMP, FORMULATIONS, fit_forcing_weights, least_squares_weights
 from .forcing import Kinematics, demo_kinematics, forcing_targets
 from .lm import LMResult, levenberg_marquardt
 from .multi_demo import dmp_set_errors, fit_dmp_averaging, fit_dmp_optimization, fit_dmp_per_demo
+from .refinement import RolloutRefinement, ShootingSegments, refine_network, shooting_segments
 from .network import MLPParams, mlp_forward, mlp_init, mlp_pack, mlp_residuals_jacobian, mlp_unpack
 from .selection import NetworkSelection, StiffnessSelection, select_network, select_stiffness
 
@@ -45,5 +47,6 @@ __all__ = [
     "levenberg_marquardt", "LMResult", "MLPParams", "mlp_init", "mlp_forward", "mlp_pack", "mlp_unpack",
     "mlp_residuals_jacobian", "phase", "phase_alpha", "basis_centers_widths", "gaussian_basis",
     "forcing_features", "least_squares_weights", "fit_forcing_weights", "forcing_targets",
-    "demo_kinematics", "Kinematics", "training_pairs", "envelope_factor", "mean_path_error", "scale_to_robot", "demo_cldmp_lasa",
+    "demo_kinematics", "Kinematics", "training_pairs", "RolloutRefinement", "ShootingSegments", "refine_network",
+    "shooting_segments", "envelope_factor", "mean_path_error", "scale_to_robot", "demo_cldmp_lasa",
 ]

@@ -38,6 +38,7 @@ from ._rollout import DMPRollout, check_obstacles, check_starts, goal_schedule, 
 from .forcing import Kinematics, forcing_targets, kinematics_of
 from .lm import levenberg_marquardt
 from .network import MLPParams, mlp_forward, mlp_init, mlp_pack, mlp_residuals_jacobian, mlp_unpack, n_params
+from .refinement import RolloutRefinement, refine_network, shooting_segments
 
 __all__ = ["ClosedLoopDMP", "training_pairs", "envelope_factor", "shape_forcing"]
 
@@ -177,6 +178,10 @@ class ClosedLoopDMP:
         ``K (g - x)`` (module docstring); None disables it (the seed's plain eq. 3.1).
     rest_speed : float, default 0.1
         Width of the rest gate as a fraction of the mean demonstration speed ``speed_scale_``.
+    refine : RolloutRefinement or None, default None
+        After the one-step training, continue LM on the multiple-shooting rollout error of the
+        training demonstrations (:mod:`lfdkit.dmp.refinement`; an addition to the seed).  None
+        (default) is the seed's training alone.
     rng : int or Generator, optional
         Seeds the network initialisation, the validation split and the input noise.
 
@@ -187,7 +192,8 @@ class ClosedLoopDMP:
     dt_ : float; duration_ : mean demonstration duration (s); loss_history_ : (n,) LM losses;
     z_lo_, z_hi_ : (2D,) box of the standardised training inputs (safety envelope);
     extent_ : float, largest distance of a training sample to its goal; speed_scale_ : float,
-    mean training speed; n_dims_ : int.
+    mean training speed; n_dims_ : int; refine_loss_history_ : (n,) losses of the rollout
+    refinement (only with ``refine``).
     """
 
     def __init__(
@@ -207,6 +213,7 @@ class ClosedLoopDMP:
         goal_fade: float | None = 0.1,
         rest_clamp: float | None = 0.9,
         rest_speed: float = 0.1,
+        refine: RolloutRefinement | None = None,
         rng: Any = None,
     ) -> None:
         self.n_hidden = n_hidden
@@ -224,6 +231,7 @@ class ClosedLoopDMP:
         self.goal_fade = goal_fade
         self.rest_clamp = rest_clamp
         self.rest_speed = rest_speed
+        self.refine = refine
         self.rng = rng
 
     # ------------------------------------------------------------------ fit
@@ -246,6 +254,8 @@ class ClosedLoopDMP:
         if self.rest_clamp is not None and not 0.0 <= float(self.rest_clamp) < 1.0:
             raise ValueError(f"rest_clamp must be None or in [0, 1), got {self.rest_clamp!r}")
         check_positive(self.rest_speed, "rest_speed")
+        if self.refine is not None and not isinstance(self.refine, RolloutRefinement):
+            raise ValueError(f"refine must be None or a RolloutRefinement, got {type(self.refine).__name__}")
 
     def fit(self, demos: DemoSet, goals: Any = None, objects: Any = None) -> ClosedLoopDMP:
         """Train the network on every demonstration at once (§3.3, §5.3).
@@ -304,7 +314,16 @@ class ClosedLoopDMP:
         self.loss_history_ = None
         val = training_pairs(val_kins, self.K_, self.D_, int(self.subsample)) if val_kins else None
         self.net_ = self._train(net0, Z, F, int(self.max_iter), rng, val)
+        self._segments = None
+        if self.refine is not None:
+            self._segments = shooting_segments(kins, self.dt_, self.refine)
+            self._refine(self._segments)
         return self
+
+    def _refine(self, segments) -> None:
+        _, hist = _with_one_thread(refine_network, self, segments, self.refine)
+        prev = getattr(self, "refine_loss_history_", None)
+        self.refine_loss_history_ = hist if prev is None else np.concatenate([prev, hist])
 
     def partial_fit(self, demos: DemoSet, goals: Any = None, max_iter: int = 30) -> ClosedLoopDMP:
         """Incremental training (§3.3): add new demonstrations and continue LM from the current weights.
@@ -322,6 +341,11 @@ class ClosedLoopDMP:
         Z, F = training_pairs(kins, self.K_, self.D_, int(self.subsample))
         self._Z, self._F = np.vstack([self._Z, Z]), np.vstack([self._F, F])
         self.net_ = self._train(self.net_, self._Z, self._F, int(max_iter), check_rng(self.rng))
+        if self.refine is not None:  # segments of earlier demonstrations are kept in memory, not in files
+            new = shooting_segments(kins, self.dt_, self.refine)
+            old = getattr(self, "_segments", None)
+            self._segments = new if old is None else old.concat(new)
+            self._refine(self._segments)
         return self
 
     def _normalised(self, Z: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -492,6 +516,7 @@ class ClosedLoopDMP:
             "goal_fade": None if self.goal_fade is None else float(self.goal_fade),
             "rest_clamp": None if self.rest_clamp is None else float(self.rest_clamp),
             "rest_speed": float(self.rest_speed), "extent": self.extent_, "speed_scale": self.speed_scale_,
+            "refine": None if self.refine is None else self.refine.to_dict(),
         }
         arrays = {
             "W1": self.net_.W1, "b1": self.net_.b1, "W2": self.net_.W2, "b2": self.net_.b2,
@@ -512,7 +537,8 @@ class ClosedLoopDMP:
                 validation_fraction=params.get("validation_fraction", 0.0), input_noise=params.get("input_noise", 0.0),
                 noise_copies=params.get("noise_copies", 1), envelope=params.get("envelope"),
                 goal_fade=params.get("goal_fade"), rest_clamp=params.get("rest_clamp"),
-                rest_speed=params.get("rest_speed", 0.1))  # files before version 3: no shaping, as written
+                rest_speed=params.get("rest_speed", 0.1),
+                refine=None if params.get("refine") is None else RolloutRefinement(**params["refine"]))  # files before version 3: no shaping, as written
         f = {k: np.asarray(v, dtype=float) for k, v in arrays.items()}
         m.net_ = MLPParams(f["W1"], f["b1"], f["W2"], f["b2"])
         m.K_, m.D_ = f["K"], f["D"]

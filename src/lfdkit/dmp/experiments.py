@@ -45,18 +45,20 @@ def fit_reaching_cldmp(train: DemoSet, args: Any, K: float | None = None, progre
     return sel
 
 
-def fit_lasa_cldmp(train: DemoSet, args: Any, K: float | None = None):
+def fit_lasa_cldmp(train: DemoSet, args: Any, K: float | None = None, refine: bool = False):
     """Algorithm 2 (reduced grid :data:`LASA_GRID`, serial) on a LASA training set (goal = origin, no filter).
 
     ``K`` fixes the stiffness; None (default) lets Algorithm 1 choose it (K = 2 on most LASA
-    shapes, whose motions last 2.5-6.5 s).
+    shapes, whose motions last 2.5-6.5 s).  ``refine`` adds the rollout refinement
+    (:class:`~lfdkit.dmp.RolloutRefinement` defaults) to every candidate before Algorithm 2 scores it.
     """
+    from .refinement import RolloutRefinement
     from .selection import select_network
 
     return select_network(
         train, hidden_sizes=LASA_GRID["hidden_sizes"], n_restarts=LASA_GRID["n_restarts"], n_jobs=1, rng=args.seed, K=K,
         progress=False, max_iter=LASA_GRID["max_iter"], subsample=LASA_GRID["subsample"], cutoff_hz=None,
-        weight_decay=args.weight_decay,
+        weight_decay=args.weight_decay, refine=RolloutRefinement() if refine else None,
     )
 
 
