@@ -13,6 +13,9 @@ __all__ = ["demo_cldmp_lasa"]
 def demo_cldmp_lasa(out_dir: str | Path, shape: str = "Angle") -> dict:
     """Fit a closed-loop DMP on LASA ``shape`` (demos 1-4), roll it out from all 7 starts, plot.
 
+    The network is trained on the one-step targets and then refined on the rollout error
+    (:class:`~lfdkit.dmp.RolloutRefinement` defaults).
+
     Returns
     -------
     dict with ``fit_s``, ``figure`` (PNG path), ``model`` (file), ``mean_path_error_train`` and
@@ -23,13 +26,15 @@ def demo_cldmp_lasa(out_dir: str | Path, shape: str = "Angle") -> dict:
 
     from ._rollout import mean_path_error
     from .closed_loop import ClosedLoopDMP
+    from .refinement import RolloutRefinement
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     demos = load_lasa(shape)
     train, test = demos.select(range(4)), demos.select(range(4, len(demos)))
     t0 = time.perf_counter()
-    model = ClosedLoopDMP(n_hidden=10, K=None, cutoff_hz=None, subsample=8, max_iter=150, rng=0).fit(train)
+    model = ClosedLoopDMP(n_hidden=10, K=None, cutoff_hz=None, subsample=8, max_iter=150, refine=RolloutRefinement(),
+                          rng=0).fit(train)
     fit_s = time.perf_counter() - t0
     goal = np.zeros(demos.n_dims)
     starts = np.stack([d.x[0] for d in demos])
