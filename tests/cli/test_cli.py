@@ -56,13 +56,17 @@ def test_recognize_with_calibration_and_first_library(tmp_path, capsys):
     lib, first = [], []
     for shape in ("Angle", "Line", "CShape"):
         m = tmp_path / f"{shape}.npz"
+        refine = ["--refine", "3", "--refine-horizon", "40"] if shape == "Angle" else []
         assert main(["fit", "cldmp", f"lasa:{shape}", "--demos", "1,2,3,4", "--K", "10", "--hidden", "8",
-                     "--train-subsample", "8", "--max-iter", "60", "--jobs", "1", "--out", str(m)]) == 0
+                     "--train-subsample", "8", "--max-iter", "60", "--jobs", "1", *refine, "--out", str(m)]) == 0
         d = tmp_path / f"dmp_{shape}.npz"
         assert main(["fit", "dmp", f"lasa:{shape}", "--demos", "1,2,3,4", "--K", "10", "--n-basis", "20",
                      "--multi", "optimization", "--out", str(d)]) == 0
         lib.append(str(m))
         first.append(f"{shape}={d}")
+    angle = lfdkit.load(lib[0])
+    assert (angle.refine.max_iter, angle.refine.horizon) == (3, 40) and len(angle.refine_loss_history_) >= 2
+    assert lfdkit.load(lib[1]).refine is None
     capsys.readouterr()
     args = ["recognize", "--library", *lib, "--observed", "lasa:CShape", "--demos", "5,6,7", "--subsample", "10",
             "--predictive", "10", "--calibrate", "Angle=lasa:Angle", "Line=lasa:Line", "CShape=lasa:CShape",

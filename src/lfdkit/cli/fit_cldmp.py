@@ -30,14 +30,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="LM weight decay per target value, standardised units (default 1e-2; 0 = plain LM)")
     parser.add_argument("--envelope", type=float, default=None,
                         help="safety envelope width (std units): fade the forcing term out away from the data")
+    parser.add_argument("--refine", type=int, default=0, metavar="ITERS",
+                        help="rollout refinement: LM iterations on the multiple-shooting rollout error after "
+                             "training (0 = off, default; 15 is the LASA setting)")
+    parser.add_argument("--refine-horizon", type=int, default=100,
+                        help="samples per shooting segment of the refinement (default 100, of the series "
+                             "subsampled by 4)")
     parser.add_argument("--jobs", type=int, default=-1, help="parallel jobs for Algorithm 2 (default all cores)")
 
 
 def fit(demos, args):
-    from lfdkit.dmp import ClosedLoopDMP, select_network
+    from lfdkit.dmp import ClosedLoopDMP, RolloutRefinement, select_network
 
+    if args.refine < 0:
+        raise ValueError(f"--refine must be >= 0 iterations, got {args.refine}")
+    refine = RolloutRefinement(max_iter=args.refine, horizon=args.refine_horizon) if args.refine > 0 else None
     kw = dict(dead_zone=args.dead_zone, cutoff_hz=args.cutoff_hz, max_iter=args.max_iter,
-              subsample=args.train_subsample, weight_decay=args.weight_decay, envelope=args.envelope)
+              subsample=args.train_subsample, weight_decay=args.weight_decay, envelope=args.envelope, refine=refine)
     if len(args.hidden) == 1 and args.restarts == 1:
         return ClosedLoopDMP(n_hidden=args.hidden[0], K=args.K, rng=args.seed, **kw).fit(demos)
     sel = select_network(demos, hidden_sizes=args.hidden, n_restarts=args.restarts, K=args.K,

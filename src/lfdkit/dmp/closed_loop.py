@@ -314,7 +314,7 @@ class ClosedLoopDMP:
         self.loss_history_ = None
         val = training_pairs(val_kins, self.K_, self.D_, int(self.subsample)) if val_kins else None
         self.net_ = self._train(net0, Z, F, int(self.max_iter), rng, val)
-        self._segments = None
+        self._segments, self.refine_loss_history_ = None, None
         if self.refine is not None:
             self._segments = shooting_segments(kins, self.dt_, self.refine)
             self._refine(self._segments)
@@ -525,6 +525,8 @@ class ClosedLoopDMP:
             "loss_history": self.loss_history_, "train_Z": self._Z, "train_F": self._F,
             "z_lo": self.z_lo_, "z_hi": self.z_hi_,
         }
+        if getattr(self, "refine_loss_history_", None) is not None:
+            arrays["refine_loss_history"] = self.refine_loss_history_
         return params, arrays
 
     @classmethod
@@ -555,4 +557,6 @@ class ClosedLoopDMP:
         m.extent_, m.speed_scale_ = params.get("extent"), params.get("speed_scale")
         if params.get("training_data") is not None:
             m.training_data_ = params["training_data"]
+        if "refine_loss_history" in f:
+            m.refine_loss_history_ = f["refine_loss_history"]
         return m
