@@ -20,7 +20,9 @@ default ``dmp-optimization``: the single-demonstration DMP of §5.5 that best re
 training set, 20 basis functions, the same K), the continuations by the closed-loop DMP.
 Chosen by the same leave-one-out on demos 1-4 with the settings above: first-state path by
 the closed-loop DMP 0.900 at 29.8 % observed, by DMP averaging 0.950 at 22.3 %, by DMP
-optimization 0.967 at 21.7 %."""
+optimization 0.967 at 21.7 %.  The rollout refinement of the closed-loop DMPs
+(``--lasa-refine on``) gives the same leave-one-out accuracy, 0.967, deciding at 18.0 %; it is off by
+default (no accuracy gain on the leave-one-out)."""
 
 LASA_FIRST_MODELS = ("dmp-optimization", "dmp-averaging", "cldmp")
 
@@ -53,6 +55,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--lasa-shrinkage", type=float, default=LASA_SHRINKAGE,
                         help="LASA, predictive rule: per-shape noise scales shrunk towards the pooled one "
                              "(0 = each shape's own, 1 = pooled only)")
+    parser.add_argument("--lasa-refine", default="off", choices=("on", "off"),
+                        help="LASA: rollout refinement of the closed-loop DMPs (RolloutRefinement defaults; off by default)")
     parser.add_argument("--lasa-first-model", default=LASA_FIRST_MODELS[0], choices=LASA_FIRST_MODELS,
                         help="LASA, predictive rule: model imagining the path from the first observed state "
                              "(default dmp-optimization; cldmp = the closed-loop DMP of the library)")
@@ -123,7 +127,8 @@ def _lasa(args) -> dict:
     names = lasa_names() if args.lasa == "all" else args.lasa.split(",")
     data = {n: load_lasa(n) for n in names}
     train = {n: d.select(range(4)).subsample(10) for n, d in data.items()}
-    library = {n: fit_lasa_cldmp(d.select(range(4)), args, K=args.lasa_k if args.lasa_k > 0 else None).model for n, d in data.items()}
+    library = {n: fit_lasa_cldmp(d.select(range(4)), args, K=args.lasa_k if args.lasa_k > 0 else None,
+                                 refine=args.lasa_refine == "on").model for n, d in data.items()}
     first_library = _first_library(data, library, args.lasa_first_model)
     rec = _recognizer(library, {"origin": np.zeros(2)}, args, train, first_weight=args.lasa_first_weight,
                       log_margin=args.lasa_log_margin, shrinkage=args.lasa_shrinkage, first_library=first_library)
@@ -136,7 +141,8 @@ def _lasa(args) -> dict:
     out = _summary(results, truths)
     if args.rule == "predictive":
         out["settings"] = {"K": args.lasa_k, "first_weight": args.lasa_first_weight, "log_margin": args.lasa_log_margin,
-                           "shrinkage": args.lasa_shrinkage, "first_model": args.lasa_first_model}
+                           "shrinkage": args.lasa_shrinkage, "first_model": args.lasa_first_model,
+                           "refine": args.lasa_refine}
     if getattr(rec, "sigma_", None) is not None:
         out["sigma_mm"] = rec.sigma_
         out["sigma_first_mm"] = rec.sigma_first_
