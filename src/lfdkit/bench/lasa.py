@@ -80,12 +80,13 @@ def _fit_dmp(train, args: argparse.Namespace, seed: int):
 
 
 def _fit_cldmp(train, args: argparse.Namespace, seed: int):
-    """Closed-loop DMP (seed 003 §3.3), Algorithm 2 on the reduced LASA grid, K = 10, weight decay 1e-2."""
+    """Closed-loop DMP (seed 003 §3.3), Algorithm 2 on the reduced LASA grid, K = 10, weight decay 1e-2,
+    every candidate refined on its rollout error (:class:`~lfdkit.dmp.RolloutRefinement` defaults)."""
     from types import SimpleNamespace
 
     from ..dmp.experiments import fit_lasa_cldmp
 
-    return fit_lasa_cldmp(train, SimpleNamespace(seed=seed, weight_decay=1e-2), K=10.0).model
+    return fit_lasa_cldmp(train, SimpleNamespace(seed=seed, weight_decay=1e-2), K=10.0, refine=True).model
 
 
 METHODS: dict[str, Callable] = {"seds": _fit_seds, "lpvds": _fit_lpvds, "dmp": _fit_dmp, "cldmp": _fit_cldmp}
