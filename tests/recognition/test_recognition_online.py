@@ -238,3 +238,17 @@ def test_first_library_imagines_the_first_state_path_with_other_models(recognize
     with pytest.raises(ValueError, match="first_library must hold a model for every action.*straight"):
         OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8,
                          first_library={a: dmps[a] for a in ("up", "down")})
+
+
+def test_recognizing_at_another_rate_than_the_calibration_warns(recognizer):
+    train = {a: _action_demos(s) for a, s in (("up", 1.0), ("down", -1.0), ("straight", 0.0))}
+    rec = OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8).calibrate(train)
+    assert rec.calibration_dt_ == pytest.approx(0.01)
+    obs = _action_demos(1.0, n=1, seed=11)[0].x
+    with pytest.warns(UserWarning, match="calibrated at dt = 0.01"):
+        rec.recognize(obs[::2], dt=0.02)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        rec.recognize(obs, dt=0.01)  # same rate: silent

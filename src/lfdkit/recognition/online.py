@@ -69,6 +69,7 @@ shapes share one goal and differ by their start and early path):
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -302,6 +303,8 @@ class OnlineRecognizer:
                 total_f += float(np.sum(df[1:] ** 2))
                 count_f += float(df.shape[0] - 1)
             per_action[action] = (total - start[0], count - start[1], total_f - start[2], count_f - start[3])
+        dts = sorted({float(demos.dt) for demos in training.values()})
+        self.calibration_dt_ = dts[0] if dts[-1] <= 1.05 * dts[0] else None  # None: mixed rates, no check
         if count == 0:
             raise ValueError("calibrate got no training samples: pass DemoSets with at least 2 samples per demo")
         d = next(iter(training.values())).n_dims
@@ -371,6 +374,11 @@ class OnlineRecognizer:
             raise ValueError("the predictive rule needs the error scale: pass sigma=... or call calibrate(training) first")
         n, d = obs.shape
         pairs = self._pairs(actions)
+        dt_cal = getattr(self, "calibration_dt_", None) if self.sigma is None else None
+        if dt_cal is not None and abs(dt / dt_cal - 1.0) > 0.05:
+            warnings.warn(f"observed with dt = {dt:.4g} s but calibrated at dt = {dt_cal:.4g} s: a continuation of "
+                          f"{self.predictive} samples then spans another time, so the error scales do not fit; "
+                          "calibrate on demonstrations sampled like the observation", UserWarning, stacklevel=3)
         X, V = causal_state_estimate(obs, dt, self.window, xdot0=xdot0)
         sq = np.zeros((n, len(pairs)))
         cov = np.ones(n)
