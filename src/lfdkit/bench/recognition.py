@@ -178,20 +178,19 @@ def _first_library(data: dict, library: dict, kind: str) -> dict | None:
 def nearest_demo_accuracy(data: dict, n_train: int = 4) -> float:
     """Offline reference for the LASA protocol: each test demonstration (index >= ``n_train``), *whole*,
     labelled with the shape of the training demonstration (index < ``n_train``, any shape) at the
-    smallest time-aligned mean distance.
+    smallest time-aligned mean distance (:func:`~lfdkit.dmp.mean_path_error`; a shorter training
+    demonstration holds its last point).
 
     No model and no early decision: what the training demonstrations alone tell apart.  On LASA it is
     0.889 (80 of 90): the Multi_Models shapes hold two patterns each, and demos 5-7 of three of them
     follow a pattern that none of their demos 1-4 shows.
     """
+    from lfdkit.dmp import mean_path_error
+
     train = [(n, d.demos[j].x) for n, d in data.items() for j in range(min(n_train, len(d.demos)))]
     ok = []
     for n, d in data.items():
         for demo in d.demos[n_train:]:
-            x = demo.x
-            errs = []
-            for _, y in train:
-                k = min(len(x), len(y))
-                errs.append(float(np.mean(np.linalg.norm(x[:k] - y[:k], axis=1))))
+            errs = [mean_path_error(y, demo.x) for _, y in train]
             ok.append(train[int(np.argmin(errs))][0] == n)
     return float(np.mean(ok))

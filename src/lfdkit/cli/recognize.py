@@ -61,12 +61,7 @@ def cmd_recognize(args: argparse.Namespace) -> int:
     from .main import load_demos
 
     library = _named_models(args.library, "--library")
-    first_library = None
-    if args.first_library:
-        first_library = _named_models(args.first_library, "--first-library")
-        missing = sorted(set(library) - set(first_library))
-        if missing:
-            raise ValueError(f"--first-library needs a model for every --library action; missing {missing}")
+    first_library = _named_models(args.first_library, "--first-library") if args.first_library else None
     training = {}
     for item in args.calibrate or []:
         name, sep, spec = item.partition("=")

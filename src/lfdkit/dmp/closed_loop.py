@@ -539,8 +539,8 @@ class ClosedLoopDMP:
                 validation_fraction=params.get("validation_fraction", 0.0), input_noise=params.get("input_noise", 0.0),
                 noise_copies=params.get("noise_copies", 1), envelope=params.get("envelope"),
                 goal_fade=params.get("goal_fade"), rest_clamp=params.get("rest_clamp"),
-                rest_speed=params.get("rest_speed", 0.1),
-                refine=None if params.get("refine") is None else RolloutRefinement(**params["refine"]))  # files before version 3: no shaping, as written
+                rest_speed=params.get("rest_speed", 0.1),  # files before version 3: no shaping, as written
+                refine=None if params.get("refine") is None else RolloutRefinement(**params["refine"]))
         f = {k: np.asarray(v, dtype=float) for k, v in arrays.items()}
         m.net_ = MLPParams(f["W1"], f["b1"], f["W2"], f["b2"])
         m.K_, m.D_ = f["K"], f["D"]

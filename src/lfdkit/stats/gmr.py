@@ -202,13 +202,8 @@ def _check_queries(X_in: Any, d_in: int) -> tuple[np.ndarray, bool]:
 
 def _activations(pre: GMRPrecomputed, X: np.ndarray) -> np.ndarray:
     """``h`` (n, K) of eq. (3), one matrix product for all components."""
-    return _activations_raw(X, pre.log_weights, pre.whiten, pre.whiten_shift, pre.n_components, pre.d_in)
-
-
-def _activations_raw(
-    X: np.ndarray, log_weights: np.ndarray, whiten: np.ndarray, shift: np.ndarray, k: int, di: int
-) -> np.ndarray:
-    return _activations_from_m2(_mahalanobis2(X, whiten, shift, k, di), log_weights, overwrite=True)
+    m2 = _mahalanobis2(X, pre.whiten, pre.whiten_shift, pre.n_components, pre.d_in)
+    return _activations_from_m2(m2, pre.log_weights, overwrite=True)
 
 
 def _mahalanobis2(X: np.ndarray, whiten: np.ndarray, shift: np.ndarray, k: int, di: int) -> np.ndarray:
@@ -259,7 +254,8 @@ def responsibilities(
         i_in = _check_indices(in_idx, params.n_dims, "in_idx")
         log_weights, whiten, shift, _ = _input_terms(params, i_in)
         X, single = _check_queries(X_in, i_in.size)
-        h = _activations_raw(X, log_weights, whiten, shift, params.n_components, i_in.size)
+        m2 = _mahalanobis2(X, whiten, shift, params.n_components, i_in.size)
+        h = _activations_from_m2(m2, log_weights, overwrite=True)
     else:
         pre = _resolve(params, in_idx, None)
         X, single = _check_queries(X_in, pre.d_in)
