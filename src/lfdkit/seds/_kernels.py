@@ -36,6 +36,51 @@ GN_SKIP_LOG = -20.0
 (the matrix only steers the step; cost and gradient stay exact)."""
 
 
+@njit(cache=True, inline="always")
+def _sample_terms(X, n, c, Binv, Bmu, A, z, lk, h, act, g):  # pragma: no cover - compiled
+    """Per-sample terms shared by the cost kernels, written into the work arrays.
+
+    ``z[k] = Binv_k xi_n - Bmu_k``, ``lk[k] = l_nk``, ``g[k] = A_k xi_n`` and ``h[k]`` (normalised)
+    for the ``na`` active components ``act[:na]`` (log-activation above ``SKIP_LOG`` of the
+    largest; the others' contributions are far below rounding and are skipped entirely).
+
+    Returns
+    -------
+    na : int; m : float, the largest ``l_nk``.
+    """
+    K, D = c.shape[0], X.shape[1]
+    m = -np.inf
+    for k in range(K):
+        q = 0.0
+        for i in range(D):
+            s = -Bmu[k, i]
+            for j in range(D):
+                s += Binv[k, i, j] * X[n, j]
+            z[k, i] = s
+            q += s * s
+        lk[k] = c[k] - 0.5 * q
+        if lk[k] > m:
+            m = lk[k]
+    tot = 0.0
+    na = 0
+    for k in range(K):
+        e = lk[k] - m
+        if e > SKIP_LOG:
+            act[na] = k
+            na += 1
+            h[k] = np.exp(e)
+            tot += h[k]
+    for a in range(na):
+        k = act[a]
+        h[k] /= tot
+        for i in range(D):
+            t = 0.0
+            for j in range(D):
+                t += A[k, i, j] * X[n, j]
+            g[k, i] = t
+    return na, m
+
+
 @njit(cache=True, fastmath=False)
 def _mse_pass(X, Y, c, Binv, Bmu, A, want_grad, wts):  # pragma: no cover - compiled
     N, D = X.shape
@@ -53,37 +98,7 @@ def _mse_pass(X, Y, c, Binv, Bmu, A, want_grad, wts):  # pragma: no cover - comp
     cost = 0.0
     inv_n = 1.0 / N
     for n in range(N):
-        m = -np.inf
-        for k in range(K):
-            q = 0.0
-            for i in range(D):
-                s = -Bmu[k, i]
-                for j in range(D):
-                    s += Binv[k, i, j] * X[n, j]
-                z[k, i] = s
-                q += s * s
-            lk[k] = c[k] - 0.5 * q
-            if lk[k] > m:
-                m = lk[k]
-        # components whose activation is below 1e-22 of the largest one
-        # (relative contributions far below rounding) are skipped entirely
-        tot = 0.0
-        na = 0
-        for k in range(K):
-            e = lk[k] - m
-            if e > SKIP_LOG:
-                act[na] = k
-                na += 1
-                h[k] = np.exp(e)
-                tot += h[k]
-        for a in range(na):
-            k = act[a]
-            h[k] /= tot
-            for i in range(D):
-                t = 0.0
-                for j in range(D):
-                    t += A[k, i, j] * X[n, j]
-                g[k, i] = t
+        na, m = _sample_terms(X, n, c, Binv, Bmu, A, z, lk, h, act, g)
         r2 = 0.0
         for i in range(D):
             s = 0.0
@@ -336,35 +351,7 @@ def _mse_gn_pass(X, Y, c, Binv, Bmu, A, wts):  # pragma: no cover - compiled
     cost = 0.0
     for n in range(N):
         w = 2.0 * wts[n] / N
-        m = -np.inf
-        for k in range(K):
-            q = 0.0
-            for i in range(D):
-                s = -Bmu[k, i]
-                for j in range(D):
-                    s += Binv[k, i, j] * X[n, j]
-                z[k, i] = s
-                q += s * s
-            lk[k] = c[k] - 0.5 * q
-            if lk[k] > m:
-                m = lk[k]
-        tot = 0.0
-        na = 0
-        for k in range(K):
-            e = lk[k] - m
-            if e > SKIP_LOG:
-                act[na] = k
-                na += 1
-                h[k] = np.exp(e)
-                tot += h[k]
-        for a in range(na):
-            k = act[a]
-            h[k] /= tot
-            for i in range(D):
-                t = 0.0
-                for j in range(D):
-                    t += A[k, i, j] * X[n, j]
-                g[k, i] = t
+        na, m = _sample_terms(X, n, c, Binv, Bmu, A, z, lk, h, act, g)
         for i in range(D):
             s = 0.0
             for a in range(na):
