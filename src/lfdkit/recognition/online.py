@@ -64,7 +64,13 @@ shapes share one goal and differ by their start and early path):
   the per-sample negative log-likelihood then carries the Gaussian normaliser,
   ``d^2 / sigma_a^2 + D log sigma_a^2``, so that an action with a loose model does not win
   merely because its errors are divided by a larger scale.  ``lam = 1`` (default) is the
-  single pooled scale.
+  single pooled scale;
+* ``first_library={action: model}`` imagines the first-state path with other models than the
+  continuations, e.g. open-loop DMPs, which reproduce a whole motion from its start more closely
+  (on LASA the leave-one-out accuracy rose from 0.900 to 0.967).
+
+A recognizer calibrated by :meth:`OnlineRecognizer.calibrate` warns when it observes at another
+sampling period than the calibration data (the continuations then span another time).
 """
 
 from __future__ import annotations
