@@ -135,7 +135,7 @@ def test_numba_kernel_equals_numpy_references():
 def test_torque_command_kernel_matches_references_and_tracking_torque():
     """The fused per-period kernel = references_single (eq. 5.1-5.6, 5.10) + tracking_torque + clipping."""
     from lfdkit.control._kernels import references_single, torque_command
-    from lfdkit.robots.sim import tracking_torque
+    from lfdkit.robots.arm.sim import tracking_torque
 
     rng = np.random.default_rng(3)
     m, n = 6, 7

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from lfdkit.core.policy import FirstOrderDS
+from lfdkit.ds.base import FirstOrderDS
 from lfdkit.core.rollout import Hold, MoveGoal, Push, RolloutResult, StopRule, rollout
 
 

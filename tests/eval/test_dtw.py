@@ -1,4 +1,4 @@
-"""Tests of lfdkit.eval.dtw against a slow pure-Python reference."""
+"""Tests of lfdkit.core.dtw against a slow pure-Python reference."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from lfdkit.eval.dtw import dtw_distance, dtw_path
+from lfdkit.core.dtw import dtw_distance, dtw_path
 
 
 def _reference(a, b, window=None, squared=False):

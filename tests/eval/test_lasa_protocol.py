@@ -6,7 +6,7 @@ from scipy.interpolate import NearestNDInterpolator
 
 from lfdkit.core import DemoSet
 from lfdkit.datasets import load_lasa
-from lfdkit.eval.dtw import dtw_distance
+from lfdkit.core.dtw import dtw_distance
 from lfdkit.eval.lasa_protocol import converged_fraction, dsopt_rollouts, dsopt_split, evaluate_dsopt
 
 

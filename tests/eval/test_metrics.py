@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lfdkit.eval.dtw import dtw_distance
+from lfdkit.core.dtw import dtw_distance
 from lfdkit.eval.metrics import (
     direction_error,
     dsopt_edot,

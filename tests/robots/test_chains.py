@@ -6,7 +6,7 @@ import pytest
 
 from lfdkit.robots.chains import ICUB_RIGHT_ARM_TABLE, chain_from_table, get_robot, icub_arm, reduce_chain
 from lfdkit.robots.dh import DHChain, wam
-from lfdkit.robots.mjcf import build_model
+from lfdkit.robots.arm.mjcf import build_model
 
 CHAINS = {
     "wam": lambda: wam(0.1),

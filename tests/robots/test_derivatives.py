@@ -8,7 +8,7 @@ from lfdkit.robots._kernels import kinematics_single
 from lfdkit.robots.chains import icub_arm
 from lfdkit.robots.derivatives import chain_kinematics, jacobian_ddot, jacobian_dot
 from lfdkit.robots.dh import DHChain, wam
-from lfdkit.robots.mjcf import build_model
+from lfdkit.robots.arm.mjcf import build_model
 
 
 def _trajectory(n, rng):

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from lfdkit.datasets.mocap import load_deepmimic_clip
-from lfdkit.robots.humanoid import JOINT_NAMES, HumanoidSim, humanoid_mjcf, level_ankles, retarget_deepmimic
+from lfdkit.robots.humanoid.model import JOINT_NAMES, HumanoidSim, humanoid_mjcf, level_ankles, retarget_deepmimic
 
 
 @pytest.fixture(scope="module")
@@ -83,7 +83,7 @@ def test_mjcf_is_deterministic():
 
 
 def test_frontal_hip_roll_places_the_ankles(walk, sim):
-    from lfdkit.robots.humanoid import frontal_hip_roll
+    from lfdkit.robots.humanoid.model import frontal_hip_roll
 
     m, d = sim.model, sim.data
     rng = np.random.default_rng(0)
@@ -127,7 +127,7 @@ def test_sway_retargeting_shifts_the_pelvis_over_the_stance_foot(sim):
 
 
 def test_lipm_sway_solves_the_pendulum_equation():
-    from lfdkit.robots.humanoid import lipm_sway
+    from lfdkit.robots.humanoid.model import lipm_sway
 
     T, period, zc = 200, 1.2, 0.28
     t = np.arange(T) * period / T
@@ -146,7 +146,7 @@ def test_lipm_sway_solves_the_pendulum_equation():
 
 
 def test_leg_ik_reaches_the_ankle_targets(sim):
-    from lfdkit.robots.humanoid import leg_ik
+    from lfdkit.robots.humanoid.model import leg_ik
 
     m, d = sim.model, sim.data
     rng = np.random.default_rng(1)
@@ -189,7 +189,7 @@ def test_lipm_retargeting_puts_the_com_over_the_stance_sole(sim):
 
 
 def test_clean_footholds_stay_put_in_stance_and_advance_one_stride():
-    from lfdkit.robots.humanoid import _clean_footholds, _clean_swing
+    from lfdkit.robots.humanoid.model import _clean_footholds, _clean_swing
 
     T = 40
     t = np.arange(T)
@@ -209,7 +209,7 @@ def test_lipm_steps_retarget_has_exact_double_support():
     import mujoco
 
     from lfdkit.datasets.mocap import load_deepmimic_clip
-    from lfdkit.robots.humanoid import HumanoidSpec, humanoid_mjcf, retarget_deepmimic
+    from lfdkit.robots.humanoid.model import HumanoidSpec, humanoid_mjcf, retarget_deepmimic
 
     spec = HumanoidSpec()
     mo = retarget_deepmimic(load_deepmimic_clip("walk"), spec, lateral="lipm", knee_bend=0.5, footsteps=True, fold_pelvis_yaw=True, warn=False)
@@ -239,7 +239,7 @@ def test_constant_hip_yaw_and_smoothing_options():
     import warnings
 
     from lfdkit.datasets.mocap import load_deepmimic_clip
-    from lfdkit.robots.humanoid import JOINT_NAMES, retarget_deepmimic
+    from lfdkit.robots.humanoid.model import JOINT_NAMES, retarget_deepmimic
 
     clip = load_deepmimic_clip("walk")
     with warnings.catch_warnings():

@@ -4,8 +4,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from lfdkit.robots.mjcf import build_model, mjcf_from_chain
-from lfdkit.robots.sim import (
+from lfdkit.robots.arm.mjcf import build_model, mjcf_from_chain
+from lfdkit.robots.arm.sim import (
     ArmSimulation,
     DSPolicy,
     MoveTarget,
@@ -89,7 +89,7 @@ def test_closed_loop_linear_ds_reach_and_target_move(wam_sim):
     reason="ds-opt recordings (shared/data/dsopt beside the checkout) not found",
 )
 def test_closed_loop_seds_reach_ends_within_1cm(wam_sim):
-    from lfdkit.robots.experiments import cshape_seds, place_reach
+    from lfdkit.bench.robot_fixtures import cshape_seds, place_reach
 
     model, demos = cshape_seds(n_components=3, max_iter=60, n_points=40)
     setup = wam_sim.setup
@@ -114,7 +114,7 @@ def test_bad_inputs(wam_sim):
 
 
 def test_matplotlib_frames_and_gif(wam_sim, tmp_path):
-    from lfdkit.robots.render import render_frames, save_gif
+    from lfdkit.viz.render import render_frames, save_gif
 
     setup = wam_sim.setup
     x0 = setup.reduced().kinematics(setup.q_home).position

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from lfdkit.robots.experiments import (
+from lfdkit.bench.robot_fixtures import (
     WAM_TARGET, cshape_pose_demos, cshape_pose_models, minimum_jerk_slerp, place_pose_reach, wam_pose_goal,
 )
-from lfdkit.robots.sim import (
+from lfdkit.robots.arm.sim import (
     ArmSimulation, PosePolicy, arm_setup, orientation_error_deg, pose_inverse_kinematics, run_reach,
 )
 from lfdkit.stats import quaternion as quat

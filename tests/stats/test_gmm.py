@@ -9,7 +9,7 @@ from scipy.stats import multivariate_normal
 import lfdkit
 from lfdkit.core.validation import ConvergenceWarning, NotFittedError
 from lfdkit.stats import gmm as gmm_module
-from lfdkit.stats._kmeans import kmeans
+from lfdkit.stats.kmeans import kmeans
 from lfdkit.stats.gmm import GMM, GMMParams, em_step, gmm_logpdf, select_n_components_bic
 
 TRUE = GMMParams(

@@ -8,7 +8,7 @@ HELP = "Fig. 5.4: diverged closed-loop DMP rollouts (1000 random starts, >5 cm a
 
 
 def add_arguments(parser) -> None:
-    from lfdkit.dmp.experiments import add_selection_arguments
+    from lfdkit.bench.dmp_common import add_selection_arguments
 
     parser.add_argument("--sizes", default="15,30,45,60,75,90,105,120,135", help="training-set sizes")
     parser.add_argument("--actions", default="R,D,L")
@@ -20,7 +20,7 @@ def add_arguments(parser) -> None:
 
 def run(args) -> dict:
     from lfdkit.datasets.reaching import random_starts, reaching_training_set
-    from lfdkit.dmp.experiments import fit_reaching_cldmp
+    from lfdkit.bench.dmp_common import fit_reaching_cldmp
 
     rng = np.random.default_rng(args.seed)
     records = []

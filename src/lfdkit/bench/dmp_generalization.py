@@ -8,7 +8,7 @@ HELP = "Table 5.1: mean/std path distance to test trajectories, modified DMP vs 
 
 
 def add_arguments(parser) -> None:
-    from lfdkit.dmp.experiments import add_selection_arguments
+    from lfdkit.bench.dmp_common import add_selection_arguments
 
     parser.add_argument("--actions", default="R,D,L")
     parser.add_argument("--n-basis", type=int, default=20)
@@ -27,7 +27,7 @@ def _row(errs: dict) -> dict:
 def run(args) -> dict:
     from lfdkit.datasets.reaching import reaching_test_set, reaching_training_set
     from lfdkit.dmp import fit_dmp_averaging, fit_dmp_optimization
-    from lfdkit.dmp.experiments import fit_reaching_cldmp, path_errors
+    from lfdkit.bench.dmp_common import fit_reaching_cldmp, path_errors
 
     methods = ("modified", "optimization", "averaging")
     rec = {"reaching": {}, "units": "cm", "seed_overall": {"modified": 3.09, "optimization": 4.19, "averaging": 3.99}}
@@ -64,7 +64,7 @@ def run(args) -> dict:
 def _lasa(args) -> dict:
     from lfdkit.datasets import lasa_names, load_lasa
     from lfdkit.dmp import fit_dmp_averaging, fit_dmp_optimization
-    from lfdkit.dmp.experiments import fit_lasa_cldmp, path_errors
+    from lfdkit.bench.dmp_common import fit_lasa_cldmp, path_errors
 
     names = lasa_names() if args.lasa == "all" else args.lasa.split(",")
     out = {"units": "mm", "shapes": {}}

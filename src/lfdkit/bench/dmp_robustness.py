@@ -8,7 +8,7 @@ HELP = "robustness (Fig. 3.2/3.3, 5.9/5.10): hold the end-effector, restart from
 
 
 def add_arguments(parser) -> None:
-    from lfdkit.dmp.experiments import add_selection_arguments
+    from lfdkit.bench.dmp_common import add_selection_arguments
 
     parser.add_argument("--action", default="R")
     parser.add_argument("--plot", default=None, help="PNG prefix for the figures")
@@ -24,7 +24,7 @@ def _deviation(path: np.ndarray, ref: np.ndarray) -> float:
 def run(args) -> dict:
     from lfdkit.datasets.reaching import reaching_training_set
     from lfdkit.dmp import DMP
-    from lfdkit.dmp.experiments import fit_reaching_cldmp
+    from lfdkit.bench.dmp_common import fit_reaching_cldmp
 
     train = reaching_training_set(args.action, rng=args.seed)
     cl = fit_reaching_cldmp(train, args, progress=False).model

@@ -1,7 +1,7 @@
 """Benchmark: numba-compiled DTW against a pure-Python double loop.
 
 ``lfdkit bench dtw [--n-samples 1000] [--repeats 50] [--python-repeats 1] [--json FILE]``
-times :func:`lfdkit.eval.dtw.dtw_distance` on two seeded 2-D trajectories of
+times :func:`lfdkit.core.dtw.dtw_distance` on two seeded 2-D trajectories of
 ``n_samples`` points (the JIT is compiled and warmed up before timing; the
 median of ``repeats`` calls is reported) and the textbook pure-Python
 recursion on the same inputs (fastest of ``python_repeats`` calls, it is slow),
@@ -50,7 +50,7 @@ def _trajectories(n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndar
 
 
 def run(args: argparse.Namespace) -> dict:
-    from lfdkit.eval.dtw import dtw_distance
+    from lfdkit.core.dtw import dtw_distance
 
     n = int(args.n_samples)
     repeats = int(args.repeats)

@@ -32,9 +32,9 @@ PUBLISHED = {"seds": {"rmse_test": 6.34, "edot_test": 0.099, "dtwd_test": 3954.0
 
 
 def _fit_seds(train, args: argparse.Namespace, seed: int):
-    from ..core.validation import ConvergenceWarning
-    from ..eval.lasa_protocol import evaluate_dsopt
-    from ..seds import SEDS, bic_n_components
+    from lfdkit.core.validation import ConvergenceWarning
+    from lfdkit.eval.lasa_protocol import evaluate_dsopt
+    from lfdkit.ds.seds import SEDS, bic_n_components
 
     k = bic_n_components(train, args.max_components, rng=seed) if args.components == "bic" else int(args.components)
     opts = {"max_iter": args.max_iter} if args.max_iter else None
@@ -65,7 +65,7 @@ the model with the lowest e_dot on the *training* demonstrations is kept."""
 
 
 def _fit_lpvds(train, args: argparse.Namespace, seed: int):
-    from ..lpvds import fit_lasa_lpvds
+    from lfdkit.ds.lpvds import fit_lasa_lpvds
 
     return fit_lasa_lpvds(train, rng=seed)
 
@@ -73,7 +73,7 @@ def _fit_lpvds(train, args: argparse.Namespace, seed: int):
 def _fit_dmp(train, args: argparse.Namespace, seed: int):
     """Classic DMP, "optimization" baseline of seed 003 §5.5: the single-demo DMP that best reproduces
     the training set (goal at the LASA attractor, the origin)."""
-    from ..dmp import fit_dmp_optimization
+    from lfdkit.dmp import fit_dmp_optimization
 
     model, _ = fit_dmp_optimization(train, goals=np.zeros((len(train), train.n_dims)))
     return model
@@ -84,7 +84,7 @@ def _fit_cldmp(train, args: argparse.Namespace, seed: int):
     every candidate refined on its rollout error (:class:`~lfdkit.dmp.RolloutRefinement` defaults)."""
     from types import SimpleNamespace
 
-    from ..dmp.experiments import fit_lasa_cldmp
+    from lfdkit.bench.dmp_common import fit_lasa_cldmp
 
     return fit_lasa_cldmp(train, SimpleNamespace(seed=seed, weight_decay=1e-2), K=10.0, refine=True).model
 
@@ -142,14 +142,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def single_pattern_shapes() -> list[str]:
-    from ..datasets import lasa_names
+    from lfdkit.datasets import lasa_names
 
     return [n for n in lasa_names() if not n.lower().startswith("multi")]
 
 
 def _one(job, args):
-    from ..datasets import load_lasa
-    from ..eval.lasa_protocol import converged_fraction, dsopt_split, evaluate_dsopt
+    from lfdkit.datasets import load_lasa
+    from lfdkit.eval.lasa_protocol import converged_fraction, dsopt_split, evaluate_dsopt
 
     shape, rep = job
     demos = load_lasa(shape)
@@ -158,7 +158,7 @@ def _one(job, args):
     model = METHODS[args.method](train, args, rep)
     fit_s = time.perf_counter() - t0
     if args.method in SECOND_ORDER:
-        from ..eval.lasa_protocol import evaluate_dsopt_rollouts
+        from lfdkit.eval.lasa_protocol import evaluate_dsopt_rollouts
 
         scores = evaluate_dsopt_rollouts(_dmp_rollout_fn(model, train.n_dims), train, test)
         conv = _dmp_converged_fraction(model, train, args.n_starts, rep)
@@ -197,7 +197,7 @@ def run(args: argparse.Namespace) -> dict:
 def _run_method(args: argparse.Namespace) -> dict:
     from functools import partial
 
-    from ..core.parallel import sweep
+    from lfdkit.core.parallel import sweep
 
     shapes = single_pattern_shapes() if not args.shapes else [s.strip() for s in args.shapes.split(",") if s.strip()]
     if args.repetitions < 1:

@@ -2,7 +2,7 @@
 
 ``lfdkit bench quat-ds [--sets turn_left_pelvis,...] [--components 3] [--n-starts 1000] [--json FILE]``
 
-Sets (:data:`lfdkit.lpvds.mocap.ORIENTATION_SETS`): the world orientation of a
+Sets (:data:`lfdkit.datasets.mocap_orientation.ORIENTATION_SETS`): the world orientation of a
 body segment over DeepMimic clips shipped by ``pybullet`` (pelvis in the
 turning clips, right forearm in the punch and right shin in the kick, from the
 start to the farthest orientation).  Demonstrations are shifted to a common
@@ -56,9 +56,9 @@ def geodesic_dtw(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def evaluate_set(name: str, args: argparse.Namespace, rng: np.random.Generator) -> dict:
-    from ..lpvds.mocap import ORIENTATION_SETS, mocap_orientation_demos
-    from ..lpvds.quat_ds import QuaternionDS, prepare_orientation_demos
-    from ..stats import quaternion as quat
+    from lfdkit.datasets.mocap_orientation import ORIENTATION_SETS, mocap_orientation_demos
+    from lfdkit.ds.orientation import QuaternionDS, prepare_orientation_demos
+    from lfdkit.stats import quaternion as quat
 
     clips, segment, stroke = ORIENTATION_SETS[name]
     demos, dt = mocap_orientation_demos(clips, segment, stroke)
@@ -86,7 +86,7 @@ def evaluate_set(name: str, args: argparse.Namespace, rng: np.random.Generator) 
 
 
 def run(args: argparse.Namespace) -> dict:
-    from ..lpvds.mocap import ORIENTATION_SETS
+    from lfdkit.datasets.mocap_orientation import ORIENTATION_SETS
 
     names = list(ORIENTATION_SETS) if not args.sets else [s.strip() for s in args.sets.split(",") if s.strip()]
     unknown = [n for n in names if n not in ORIENTATION_SETS]

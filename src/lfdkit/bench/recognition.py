@@ -30,7 +30,7 @@ HELP = "online action recognition: reaching (3 actions x 2 objects) and LASA (30
 
 
 def add_arguments(parser) -> None:
-    from lfdkit.dmp.experiments import add_selection_arguments
+    from lfdkit.bench.dmp_common import add_selection_arguments
 
     parser.add_argument("--n-test", type=int, default=50, help="test motions per action and object (reaching)")
     parser.add_argument("--rule", default="predictive", choices=("predictive", "first"),
@@ -96,7 +96,7 @@ def _settings(args) -> dict:
 
 def run(args) -> dict:
     from lfdkit.datasets.reaching import ACTIONS, reaching_test_set, reaching_training_set
-    from lfdkit.dmp.experiments import fit_reaching_cldmp
+    from lfdkit.bench.dmp_common import fit_reaching_cldmp
     objects = {"left": np.array([-0.1, 0.0, 0.0]), "right": np.array([0.1, 0.0, 0.0])}
     train = {a: reaching_training_set(a, rng=args.seed) for a in ACTIONS}
     library = {a: fit_reaching_cldmp(train[a], args, progress=False).model for a in ACTIONS}
@@ -122,7 +122,7 @@ def run(args) -> dict:
 
 def _lasa(args) -> dict:
     from lfdkit.datasets import lasa_names, load_lasa
-    from lfdkit.dmp.experiments import fit_lasa_cldmp
+    from lfdkit.bench.dmp_common import fit_lasa_cldmp
 
     names = lasa_names() if args.lasa == "all" else args.lasa.split(",")
     data = {n: load_lasa(n) for n in names}

@@ -44,7 +44,7 @@ def run(args: argparse.Namespace) -> dict:
     from lfdkit.robots._kernels import kinematics_single
     from lfdkit.robots.derivatives import chain_kinematics
     from lfdkit.robots.dh import wam
-    from lfdkit.robots.mjcf import build_model
+    from lfdkit.robots.arm.mjcf import build_model
 
     reps = int(args.repeats)
     if reps < 1:
@@ -90,8 +90,8 @@ def run(args: argparse.Namespace) -> dict:
     fastest = min(v for k, v in times.items() if v is not None and k != "lfdkit_numba_with_jddot_us")
     ratio = times["lfdkit_numba_us"] / fastest
 
-    from lfdkit.robots.experiments import WAM_TARGET, cshape_seds, place_reach
-    from lfdkit.robots.sim import ArmSimulation, DSPolicy, arm_setup, run_reach
+    from lfdkit.bench.robot_fixtures import WAM_TARGET, cshape_seds, place_reach
+    from lfdkit.robots.arm.sim import ArmSimulation, DSPolicy, arm_setup, run_reach
 
     model, demos = cshape_seds()
     setup = arm_setup("wam")

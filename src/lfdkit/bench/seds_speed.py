@@ -18,7 +18,7 @@ time also counts the time other processes hold the cores).
 
 from __future__ import annotations
 
-from ..datasets.dsopt import find_shared_dsopt
+from lfdkit.datasets.dsopt import find_shared_dsopt
 
 import argparse
 import time
@@ -54,10 +54,10 @@ def _median_time(fn, n: int, repeats: int = 5, clock=time.perf_counter) -> float
 
 
 def run(args: argparse.Namespace) -> dict:
-    from ..core.preprocessing import shift_to_origin
-    from ..core.validation import ConvergenceWarning
-    from ..datasets import load_dataset
-    from ..seds import SEDS
+    from lfdkit.core.preprocessing import shift_to_origin
+    from lfdkit.core.validation import ConvergenceWarning
+    from lfdkit.datasets import load_dataset
+    from lfdkit.ds.seds import SEDS
 
     demos = shift_to_origin(load_dataset(args.data))
     out: dict = {"data": args.data, "n_samples": demos.n_samples, "n_demos": len(demos)}

@@ -14,7 +14,7 @@ printed beside ours (different demonstrations and units, so compare trends).
 
 from __future__ import annotations
 
-from ..datasets.dsopt import find_shared_dsopt
+from lfdkit.datasets.dsopt import find_shared_dsopt
 
 import argparse
 import time
@@ -47,8 +47,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _metrics(model, demos) -> dict:
-    from ..eval.dtw import dtw_distance
-    from ..eval.metrics import direction_error, mse
+    from lfdkit.core.dtw import dtw_distance
+    from lfdkit.eval.metrics import direction_error, mse
 
     X, V = demos.stacked("x"), demos.stacked("xdot")
     P = model.velocity(X)
@@ -60,10 +60,10 @@ def _metrics(model, demos) -> dict:
 
 
 def run(args: argparse.Namespace) -> dict:
-    from ..core.preprocessing import shift_to_origin
-    from ..core.validation import ConvergenceWarning
-    from ..datasets import load_dataset
-    from ..seds import SEDS
+    from lfdkit.core.preprocessing import shift_to_origin
+    from lfdkit.core.validation import ConvergenceWarning
+    from lfdkit.datasets import load_dataset
+    from lfdkit.ds.seds import SEDS
 
     demos = shift_to_origin(load_dataset(args.data))
     Ks = [int(k) for k in args.components.split(",") if k.strip()]

@@ -55,7 +55,7 @@ def run(args: argparse.Namespace) -> dict:
 
     from lfdkit.datasets.reaching import reaching_test_set, reaching_training_set
     from lfdkit.dmp import ClosedLoopDMP
-    from lfdkit.robots.sim import AccelerationPolicy, ArmSimulation, arm_setup, inverse_kinematics, run_reach
+    from lfdkit.robots.arm.sim import AccelerationPolicy, ArmSimulation, arm_setup, inverse_kinematics, run_reach
 
     actions = [a.strip() for a in str(args.actions).split(",") if a.strip()]
     if not actions or any(a not in ("R", "D", "L") for a in actions):

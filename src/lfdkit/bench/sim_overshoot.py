@@ -34,8 +34,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> dict:
     from tqdm import tqdm
 
-    from lfdkit.robots.experiments import CSHAPE_PATH, WAM_TARGET, cshape_seds, ideal_path, overshoot, path_deviation, place_reach
-    from lfdkit.robots.sim import ArmSimulation, DSPolicy, arm_setup, run_reach
+    from lfdkit.bench.robot_fixtures import CSHAPE_PATH, WAM_TARGET, cshape_seds, ideal_path, overshoot, path_deviation, place_reach
+    from lfdkit.robots.arm.sim import ArmSimulation, DSPolicy, arm_setup, run_reach
 
     try:
         idx = [int(s) for s in str(args.starts).split(",") if s.strip()]

@@ -6,9 +6,9 @@
 Demonstrations: the real C-shape positions (``3D_Cshape_bottom.mat``, seed 000
 §5.1.3 pre-processing) paired with **synthetic** orientation trajectories
 (minimum-jerk slerp from a random start orientation, 20-45 deg away, to a fixed
-goal orientation; :func:`lfdkit.robots.experiments.cshape_pose_demos`).  A SEDS
+goal orientation; :func:`lfdkit.bench.robot_fixtures.cshape_pose_demos`).  A SEDS
 model (positions) and a QuaternionDS (orientations) are fitted; a
-:class:`~lfdkit.robots.sim.PosePolicy` gives 6-D references (linear velocity +
+:class:`~lfdkit.robots.arm.sim.PosePolicy` gives 6-D references (linear velocity +
 world-frame angular velocity, and their derivatives) that the simulated WAM
 executes with all 7 joints and the full 6 x 7 Jacobian (pseudo-inverse
 derivatives, null space, torque tracking controller).  The goal pose is
@@ -49,8 +49,8 @@ def _entry_time(t: np.ndarray, err: np.ndarray, tol: float) -> float:
 def run(args: argparse.Namespace) -> dict:
     from tqdm import tqdm
 
-    from lfdkit.robots.experiments import CSHAPE_PATH, WAM_TARGET, cshape_pose_models, place_pose_reach, wam_pose_goal
-    from lfdkit.robots.sim import ArmSimulation, PosePolicy, arm_setup, run_reach
+    from lfdkit.bench.robot_fixtures import CSHAPE_PATH, WAM_TARGET, cshape_pose_models, place_pose_reach, wam_pose_goal
+    from lfdkit.robots.arm.sim import ArmSimulation, PosePolicy, arm_setup, run_reach
 
     try:
         idx = [int(s) for s in str(args.starts).split(",") if s.strip()]

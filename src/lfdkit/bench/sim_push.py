@@ -40,8 +40,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> dict:
-    from lfdkit.robots.experiments import WAM_TARGET, cshape_seds, place_reach
-    from lfdkit.robots.sim import AccelerationPolicy, ArmSimulation, DSPolicy, Push, arm_setup, run_reach, settle_time
+    from lfdkit.bench.robot_fixtures import WAM_TARGET, cshape_seds, place_reach
+    from lfdkit.robots.arm.sim import AccelerationPolicy, ArmSimulation, DSPolicy, Push, arm_setup, run_reach, settle_time
 
     force = _vec(args.force, "--force")
     model, demos = cshape_seds()

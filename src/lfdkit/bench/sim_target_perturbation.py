@@ -28,8 +28,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> dict:
     from tqdm import tqdm
 
-    from lfdkit.robots.experiments import WAM_TARGET, cshape_seds, place_reach
-    from lfdkit.robots.sim import ArmSimulation, DSPolicy, MoveTarget, arm_setup, run_reach, settle_time
+    from lfdkit.bench.robot_fixtures import WAM_TARGET, cshape_seds, place_reach
+    from lfdkit.robots.arm.sim import ArmSimulation, DSPolicy, MoveTarget, arm_setup, run_reach, settle_time
 
     model, demos = cshape_seds()
     if not 0 <= args.start < len(demos):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..core.demonstration import DemoSet
+from lfdkit.core.demonstration import DemoSet
 
 HELP = "GMM/GMR velocity field xdot = E[xdot | x] (unconstrained baseline)"
 
@@ -16,8 +16,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def fit(demos: DemoSet, args: argparse.Namespace):
-    from ..core.preprocessing import differentiate
-    from ..ds import GMRDS
+    from lfdkit.core.preprocessing import differentiate
+    from lfdkit.ds import GMRDS
 
     k = args.components if args.components == "bic" else _int(args.components)
     if not demos.has_velocities:

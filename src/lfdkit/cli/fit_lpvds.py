@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..core.demonstration import DemoSet
+from lfdkit.core.demonstration import DemoSet
 
 HELP = ("LPV-DS xdot = sum_k gamma_k(x) A_k (x - x*), globally stable (QLF / P-QLF SDPs), CLF-DM "
         "(GMR + learned WSAQF Lyapunov function), or 'auto' selection")
@@ -25,9 +25,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def fit(demos: DemoSet, args: argparse.Namespace):
-    from ..core.preprocessing import differentiate
-    from ..lpvds import CLFDM, LPVDS
-    from ..lpvds.selection import fit_select_by_training_dtw
+    from lfdkit.core.preprocessing import differentiate
+    from lfdkit.ds import CLFDM, LPVDS
+    from lfdkit.ds.lpvds.selection import fit_select_by_training_dtw
 
     if not demos.has_velocities:
         demos = differentiate(demos)

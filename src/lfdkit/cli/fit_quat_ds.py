@@ -2,14 +2,14 @@
 
 DATA must carry quaternions (a CSV/NPZ recording with ``qw,qx,qy,qz`` /
 ``demo_i_q``).  The DeepMimic motion-capture sets are reached through
-``lfdkit bench quat-ds`` (and :func:`lfdkit.lpvds.mocap.mocap_orientation_demos`).
+``lfdkit bench quat-ds`` (and :func:`lfdkit.datasets.mocap_orientation.mocap_orientation_demos`).
 """
 
 from __future__ import annotations
 
 import argparse
 
-from ..core.demonstration import DemoSet
+from lfdkit.core.demonstration import DemoSet
 
 HELP = "orientation DS on unit quaternions: sphere GMM + A_k, P under the Lyapunov LMIs (4.43)"
 
@@ -21,7 +21,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def fit(demos: DemoSet, args: argparse.Namespace):
-    from ..lpvds import QuaternionDS
+    from lfdkit.ds.orientation import QuaternionDS
 
     return QuaternionDS(n_components=args.components, eps=args.eps, shift_to_attractor=args.shift,
                         rng=args.seed).fit(demos)

@@ -6,7 +6,7 @@ import argparse
 
 import numpy as np
 
-from ..core.demonstration import DemoSet
+from lfdkit.core.demonstration import DemoSet
 
 HELP = "SEDS: stable GMM dynamical system xdot = sum_k h_k(x) A_k (x - x*), trained by Levenberg-Marquardt or IPOPT"
 
@@ -34,8 +34,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def fit(demos: DemoSet, args: argparse.Namespace):
-    from ..core.preprocessing import differentiate, shift_to_origin
-    from ..seds import SEDS, bic_n_components, seed_preprocessing
+    from lfdkit.core.preprocessing import differentiate, shift_to_origin
+    from lfdkit.ds.seds import SEDS, bic_n_components, seed_preprocessing
 
     data_attractor = demos.attractor()  # where the raw demonstrations end, in the data's frame
     if args.preprocess == "seed":

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..core.demonstration import DemoSet
+from lfdkit.core.demonstration import DemoSet
 
 HELP = "task-parameterized GMM over task frames (time-driven GMR reproduction, minimal intervention control)"
 
@@ -35,8 +35,8 @@ def frames_for(demos: DemoSet, spec: str, n_samples: int, hold: float = 0.1) -> 
     """Attach task frames to (resampled) demonstrations according to ``spec`` (``hold``: see lasa_frame_task)."""
     import numpy as np
 
-    from ..core.demonstration import Demonstration, TaskFrame
-    from ..tpgmm.tasks import lasa_frame_task
+    from lfdkit.core.demonstration import Demonstration, TaskFrame
+    from lfdkit.tpgmm.tasks import lasa_frame_task
 
     if spec == "start-end":
         if demos.n_dims != 2:
@@ -61,7 +61,7 @@ def frames_for(demos: DemoSet, spec: str, n_samples: int, hold: float = 0.1) -> 
 
 
 def fit(demos: DemoSet, args: argparse.Namespace):
-    from ..tpgmm import TPGMM
+    from lfdkit.tpgmm import TPGMM
 
     if args.components == "bic":
         k, cands = "bic", tuple(range(1, int(args.max_components) + 1))

@@ -20,6 +20,8 @@ import json
 import sys
 from pathlib import Path
 
+from lfdkit.datasets import load_demos
+
 FIT_PLUGINS: dict[str, str] = {
     "gmr": "lfdkit.cli.fit_gmr",
     "seds": "lfdkit.cli.fit_seds",
@@ -81,24 +83,6 @@ def _data_help() -> str:
 def _add_demo_selection(p: argparse.ArgumentParser) -> None:
     p.add_argument("--demos", default=None, help="1-based demo indices to use, e.g. 1,2,3,4 (default: all)")
     p.add_argument("--subsample", type=int, default=1, help="keep every N-th sample (default 1)")
-
-
-def load_demos(spec: str, demos: str | None = None, subsample: int = 1):
-    """Load DATA and apply ``--demos`` / ``--subsample`` (shared by every sub-command)."""
-    from lfdkit.datasets import load_dataset
-
-    ds = load_dataset(spec)
-    if demos:
-        try:
-            idx = [int(s) - 1 for s in demos.split(",") if s.strip()]
-        except ValueError:
-            raise ValueError(f"--demos must be comma-separated 1-based integers, got {demos!r}") from None
-        if any(i < 0 or i >= len(ds) for i in idx):
-            raise ValueError(f"--demos indices must be in 1..{len(ds)} for {spec}, got {demos!r}")
-        ds = ds.select(idx)
-    if subsample != 1:
-        ds = ds.subsample(subsample)
-    return ds
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -58,7 +58,7 @@ def cmd_recognize(args: argparse.Namespace) -> int:
 
     from lfdkit.recognition import OnlineRecognizer
 
-    from .main import load_demos
+    from lfdkit.datasets import load_demos
 
     library = _named_models(args.library, "--library")
     first_library = _named_models(args.first_library, "--first-library") if args.first_library else None

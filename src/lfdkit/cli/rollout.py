@@ -10,13 +10,13 @@ import numpy as np
 
 def rollout_command(args: argparse.Namespace) -> int:
     import lfdkit
-    from lfdkit.core.policy import FirstOrderDS
+    from lfdkit.ds.base import FirstOrderDS
 
-    from .main import load_demos
+    from lfdkit.datasets import load_demos
 
     model = lfdkit.load(args.model)
     if getattr(args, "frames", None) or getattr(type(model), "_registry_name", "") == "TPGMM":
-        from lfdkit.tpgmm import rollout_command_tpgmm
+        from lfdkit.cli.tpgmm import rollout_command_tpgmm
 
         return rollout_command_tpgmm(model, args.frames, args.controller, args.plot)
     spec = args.data

@@ -90,9 +90,9 @@ def _unit_quat(s: str, name: str) -> np.ndarray:
 def cmd_sim_pose(args: argparse.Namespace) -> int:
     """``sim reach --pose``: SEDS / LPV-DS positions + QuaternionDS orientations on the 7-DOF WAM."""
     import lfdkit
-    from lfdkit.robots.experiments import WAM_TARGET
+    from lfdkit.bench.robot_fixtures import WAM_TARGET
     from lfdkit.viz.robots import plot_pose_reach
-    from lfdkit.robots.sim import (
+    from lfdkit.robots.arm.sim import (
         ArmSimulation, MoveTarget, PosePolicy, arm_setup, inverse_kinematics, pose_inverse_kinematics, run_reach, settle_time,
     )
 
@@ -141,8 +141,8 @@ def cmd_sim_reach(args: argparse.Namespace) -> int:
         return cmd_sim_pose(args)
     import lfdkit
     from lfdkit.bench.sim_icub import ICUB_OBJECT
-    from lfdkit.robots.experiments import WAM_TARGET
-    from lfdkit.robots.sim import (
+    from lfdkit.bench.robot_fixtures import WAM_TARGET
+    from lfdkit.robots.arm.sim import (
         AccelerationPolicy, ArmSimulation, DSPolicy, MoveTarget, Push, arm_setup, inverse_kinematics, run_reach, settle_time,
     )
     from lfdkit.viz.robots import plot_reach
@@ -188,7 +188,7 @@ def cmd_sim_reach(args: argparse.Namespace) -> int:
     plot_reach(r, path=str(out / "reach.png"), title=f"{args.robot}, {args.refs} references, scale {args.scale:g}")
     msg = f"final error {r.final_error * 100:.2f} cm, peak speed {r.peak_speed:.2f} m/s -> {out}"
     if args.gif:
-        from lfdkit.robots.render import render_frames, save_gif
+        from lfdkit.viz.render import render_frames, save_gif
 
         frames, backend = render_frames(sim, r)
         save_gif(frames, out / "reach.gif")

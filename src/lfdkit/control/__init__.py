@@ -1,6 +1,6 @@
 """Control laws on models handed in: LQR / Riccati, PD baselines, kinematic helpers (pure maths, no robot)."""
 
-from .kinematics import (
+from lfdkit.control.kinematics import (
     damped_pinv,
     pan_tilt_jacobian,
     pullback_precision,
@@ -9,7 +9,7 @@ from .kinematics import (
     task_to_joint_acceleration,
     track_task_reference,
 )
-from .references import (
+from lfdkit.control.references import (
     DLS_DAMPING,
     RAMP_FACTORS,
     JointReferences,
@@ -23,7 +23,7 @@ from .references import (
     pseudo_inverse_derivatives,
     ramp_up,
 )
-from .lqr import (
+from lfdkit.control.lqr import (
     LQRSolution,
     TrackingLaw,
     TrackingLQRSolution,

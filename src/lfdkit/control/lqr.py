@@ -60,7 +60,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
-from ..core.validation import check_array, check_positive
+from lfdkit.core.validation import check_array, check_positive
 
 __all__ = [
     "double_integrator",
@@ -419,7 +419,7 @@ def double_integrator_tracking_lqr(
     k : ndarray, shape (T, d)
         ``u_n = -KP_n x_n - KV_n xdot_n + k_n``.
     """
-    from ._lqr_kernels import di_tracking_riccati
+    from lfdkit.control._lqr_kernels import di_tracking_riccati
 
     if check:
         Q_pos = check_array(Q_pos, "Q_pos", ndim=3)
@@ -530,7 +530,7 @@ def double_integrator_dare_gain(Q_pos: np.ndarray, R: np.ndarray, dt: float) -> 
     KP, KV : ndarray, shape (d, d)
         ``u = -KP x - KV xdot``.
     """
-    from ._lqr_kernels import di_dare_gains_batch
+    from lfdkit.control._lqr_kernels import di_dare_gains_batch
 
     Q_pos = np.asarray(Q_pos, dtype=float)
     r_half, r_mhalf = _sqrt_factors(np.asarray(R, dtype=float))
@@ -570,7 +570,7 @@ def infinite_horizon_gains(
     T, d, _ = Q_pos.shape
     R = check_weight_matrix(R, d, "R")
     if method == "discrete":
-        from ._lqr_kernels import di_dare_gains_batch
+        from lfdkit.control._lqr_kernels import di_dare_gains_batch
 
         r_half, r_mhalf = _sqrt_factors(R)
         return di_dare_gains_batch(np.ascontiguousarray(Q_pos), r_half, r_mhalf, float(check_positive(dt, "dt")))
@@ -891,7 +891,7 @@ def infinite_horizon_preview(
     KP, KV : ndarray, shape (T, d, d)
     u_ff : ndarray, shape (T, d)
     """
-    from ._lqr_kernels import di_tracking_riccati
+    from lfdkit.control._lqr_kernels import di_tracking_riccati
 
     Q_pos = check_array(Q_pos, "Q_pos", ndim=3)
     T, d, _ = Q_pos.shape

@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from ..core.validation import check_array, check_positive
+from lfdkit.core.validation import check_array, check_positive
 
 __all__ = [
     "DLS_DAMPING",

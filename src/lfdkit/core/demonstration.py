@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from .validation import check_array, check_positive, check_quaternions, check_time
+from lfdkit.core.validation import check_array, check_positive, check_quaternions, check_time
 
 __all__ = ["TaskFrame", "Demonstration", "DemoSet"]
 

@@ -44,8 +44,8 @@ from typing import Any, Literal
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
-from .demonstration import Demonstration, DemoSet, TaskFrame
-from .validation import check_array, check_positive
+from lfdkit.core.demonstration import Demonstration, DemoSet, TaskFrame
+from lfdkit.core.validation import check_array, check_positive
 
 __all__ = [
     "Pipeline",
@@ -614,7 +614,7 @@ def drop_near_attractor(
 
 
 def _medoid(demos: DemoSet, window: int | None) -> int:
-    from lfdkit.eval.dtw import dtw_distance
+    from lfdkit.core.dtw import dtw_distance
 
     n = len(demos)
     D = np.zeros((n, n))
@@ -630,7 +630,7 @@ def dtw_align(
     """Align demonstrations in time by dynamic time warping (seed 002 §II).
 
     Each demonstration's positions are matched to the reference's by
-    :func:`lfdkit.eval.dtw.dtw_path` (Euclidean point cost).  For every
+    :func:`lfdkit.core.dtw.dtw_path` (Euclidean point cost).  For every
     reference sample ``j`` the demonstration samples matched to it are found and
     the one at the rounded mean of their indices is kept, so every aligned
     demonstration has the reference's length and time stamps ``t_ref`` (and
@@ -648,14 +648,14 @@ def dtw_align(
         Index of the reference demonstration, or ``"medoid"``: the one with
         the smallest sum of DTW distances to the others.
     window : int, optional
-        Sakoe-Chiba band for DTW (see :func:`lfdkit.eval.dtw.dtw_distance`).
+        Sakoe-Chiba band for DTW (see :func:`lfdkit.core.dtw.dtw_distance`).
 
     Returns
     -------
     aligned : DemoSet
         ``meta["dtw_reference"]`` holds the reference index.
     """
-    from lfdkit.eval.dtw import dtw_path
+    from lfdkit.core.dtw import dtw_path
 
     demos = _check_demoset(demos, "dtw_align")
     n = len(demos)

@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from .validation import check_array, check_positive
+from lfdkit.core.validation import check_array, check_positive
 
 __all__ = ["StopRule", "Hold", "Push", "MoveGoal", "RolloutResult", "rollout"]
 

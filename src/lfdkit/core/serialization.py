@@ -8,7 +8,8 @@ A model file is a single ``.npz`` archive (``np.savez``) holding
 * one entry per array named in ``arrays``.
 
 Loading looks ``NAME`` up in :data:`MODEL_REGISTRY` (filled by the
-:func:`register_model` decorator when lfdkit's modules are imported), checks the
+:func:`register_model` decorator when a model's module is imported; :func:`lfdkit.io.load`
+imports every model family first), checks the
 SHA-256 of the arrays and header against the stored checksum, and calls
 ``cls.from_dict(params, arrays)``.  It never unpickles (``allow_pickle=False``)
 and never imports a module named in the file.
@@ -118,7 +119,6 @@ def load_model(path: str | Path) -> Any:
         damaged, fails its checksum, has an unsupported version or names a
         class that is not registered.
     """
-    _import_model_modules()
     path = Path(path)
     if not path.exists():
         raise ModelFileError(f"model file {str(path)!r} does not exist")
@@ -167,28 +167,3 @@ def load_model(path: str | Path) -> Any:
     if isinstance(training, dict):
         model.training_data_ = training
     return model
-
-
-def _import_model_modules() -> None:
-    """Import lfdkit's own model modules so that their classes are registered.
-
-    The list is fixed in code (never read from a file).
-    """
-    import importlib
-
-    for mod in _MODEL_MODULES:
-        try:
-            importlib.import_module(mod)
-        except ModuleNotFoundError as exc:  # a subsystem not built yet
-            if exc.name is None or not exc.name.startswith("lfdkit"):
-                raise
-
-
-_MODEL_MODULES = (
-    "lfdkit.stats.gmm",
-    "lfdkit.ds.gmr",
-    "lfdkit.seds",
-    "lfdkit.dmp",
-    "lfdkit.tpgmm",
-    "lfdkit.lpvds",
-)

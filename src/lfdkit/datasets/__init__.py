@@ -14,13 +14,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..core.demonstration import DemoSet
-from .dsopt import DSOPT_DEFAULT_DT, load_dsopt
-from .lasa import LASA_MULTI_MODELS, LASA_NAMES, LASA_SINGLE_PATTERN, lasa_names, load_lasa
-from .recordings import load_csv, load_npz, load_recording, save_csv, save_npz, save_recording
+from lfdkit.core.demonstration import DemoSet
+from lfdkit.datasets.dsopt import DSOPT_DEFAULT_DT, load_dsopt
+from lfdkit.datasets.lasa import LASA_MULTI_MODELS, LASA_NAMES, LASA_SINGLE_PATTERN, lasa_names, load_lasa
+from lfdkit.datasets.recordings import load_csv, load_npz, load_recording, save_csv, save_npz, save_recording
 
 __all__ = [
     "load_dataset",
+    "load_demos",
     "list_datasets",
     "lasa_names",
     "load_lasa",
@@ -79,9 +80,39 @@ def load_dataset(spec: str | Path) -> DemoSet:
     raise ValueError(f"cannot read dataset {spec!r}: expected {_FORMS}")
 
 
+def load_demos(spec: str | Path, demos: str | None = None, subsample: int = 1) -> DemoSet:
+    """Load ``DATA`` and keep the chosen demonstrations and samples.
+
+    Parameters
+    ----------
+    spec : str
+        A ``DATA`` specification of :func:`load_dataset`.
+    demos : str, optional
+        1-based demonstration indices, comma-separated (``"1,2,3,4"``); all when None.
+    subsample : int, default 1
+        Keep every ``subsample``-th sample.
+
+    Returns
+    -------
+    DemoSet
+    """
+    ds = load_dataset(spec)
+    if demos:
+        try:
+            idx = [int(s) - 1 for s in demos.split(",") if s.strip()]
+        except ValueError:
+            raise ValueError(f"--demos must be comma-separated 1-based integers, got {demos!r}") from None
+        if any(i < 0 or i >= len(ds) for i in idx):
+            raise ValueError(f"--demos indices must be in 1..{len(ds)} for {spec}, got {demos!r}")
+        ds = ds.select(idx)
+    if subsample != 1:
+        ds = ds.subsample(subsample)
+    return ds
+
+
 def _load_reaching(rest: str) -> DemoSet:
     """``reaching:ACTION[:train|test]``: the synthetic reaching sets of :mod:`lfdkit.datasets.reaching`."""
-    from .reaching import ACTIONS, reaching_test_set, reaching_training_set
+    from lfdkit.datasets.reaching import ACTIONS, reaching_test_set, reaching_training_set
 
     action, _, part = rest.partition(":")
     part = part or "train"

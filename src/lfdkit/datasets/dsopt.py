@@ -25,8 +25,8 @@ from typing import Any
 
 import numpy as np
 
-from ..core.demonstration import Demonstration, DemoSet
-from ..core.validation import check_positive
+from lfdkit.core.demonstration import Demonstration, DemoSet
+from lfdkit.core.validation import check_positive
 
 __all__ = ["load_dsopt", "DSOPT_DEFAULT_DT"]
 

@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.demonstration import Demonstration, DemoSet
+from lfdkit.core.demonstration import Demonstration, DemoSet
 
 __all__ = ["LASA_NAMES", "LASA_SINGLE_PATTERN", "LASA_MULTI_MODELS", "lasa_names", "load_lasa", "lasa_dir"]
 

@@ -42,7 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.demonstration import Demonstration, DemoSet
+from lfdkit.core.demonstration import Demonstration, DemoSet
 
 __all__ = ["load_csv", "save_csv", "load_npz", "save_npz", "load_recording", "save_recording"]
 

@@ -21,24 +21,22 @@ Public API
   rollout refinement (:class:`RolloutRefinement`: LM on the multiple-shooting rollout error);
 * :func:`select_stiffness` (Algorithm 1), :func:`select_network` (Algorithm 2);
 * :func:`levenberg_marquardt`; :func:`scale_to_robot` (§5.8);
-* :func:`demo_cldmp_lasa` -- the closed-loop DMP section of ``make demo``.
 
 Both models are registered for ``model.save`` / ``lfdkit.load`` ("DMP", "ClosedLoopDMP").
 """
 
-from ._rollout import DMPRollout, mean_path_error
-from .basis import basis_centers_widths, forcing_features, gaussian_basis
-from .canonical import phase, phase_alpha
-from .closed_loop import ClosedLoopDMP, envelope_factor, training_pairs
-from .correspondence import scale_to_robot
-from .demo import demo_cldmp_lasa
-from .dmp import DMP, FORMULATIONS, fit_forcing_weights, least_squares_weights
-from .forcing import Kinematics, demo_kinematics, forcing_targets
-from .lm import LMResult, levenberg_marquardt
-from .multi_demo import dmp_set_errors, fit_dmp_averaging, fit_dmp_optimization, fit_dmp_per_demo
-from .refinement import RolloutRefinement, ShootingSegments, refine_network, shooting_segments
-from .network import MLPParams, mlp_forward, mlp_init, mlp_pack, mlp_residuals_jacobian, mlp_unpack
-from .selection import NetworkSelection, StiffnessSelection, select_network, select_stiffness
+from lfdkit.dmp._rollout import DMPRollout, mean_path_error
+from lfdkit.dmp.basis import basis_centers_widths, forcing_features, gaussian_basis
+from lfdkit.dmp.canonical import phase, phase_alpha
+from lfdkit.dmp.closed_loop import ClosedLoopDMP, envelope_factor, training_pairs
+from lfdkit.dmp.correspondence import scale_to_robot
+from lfdkit.dmp.dmp import DMP, FORMULATIONS, fit_forcing_weights, least_squares_weights
+from lfdkit.dmp.forcing import Kinematics, demo_kinematics, forcing_targets
+from lfdkit.dmp.lm import LMResult, levenberg_marquardt
+from lfdkit.dmp.multi_demo import dmp_set_errors, fit_dmp_averaging, fit_dmp_optimization, fit_dmp_per_demo
+from lfdkit.dmp.refinement import RolloutRefinement, ShootingSegments, refine_network, shooting_segments
+from lfdkit.dmp.network import MLPParams, mlp_forward, mlp_init, mlp_pack, mlp_residuals_jacobian, mlp_unpack
+from lfdkit.dmp.selection import NetworkSelection, StiffnessSelection, select_network, select_stiffness
 
 __all__ = [
     "DMP", "FORMULATIONS", "ClosedLoopDMP", "DMPRollout",
@@ -48,5 +46,5 @@ __all__ = [
     "mlp_residuals_jacobian", "phase", "phase_alpha", "basis_centers_widths", "gaussian_basis",
     "forcing_features", "least_squares_weights", "fit_forcing_weights", "forcing_targets",
     "demo_kinematics", "Kinematics", "training_pairs", "RolloutRefinement", "ShootingSegments", "refine_network",
-    "shooting_segments", "envelope_factor", "mean_path_error", "scale_to_robot", "demo_cldmp_lasa",
+    "shooting_segments", "envelope_factor", "mean_path_error", "scale_to_robot",
 ]

@@ -33,12 +33,12 @@ from lfdkit.core.demonstration import DemoSet
 from lfdkit.core.serialization import register_model
 from lfdkit.core.validation import check_array, check_is_fitted, check_positive, check_rng
 
-from . import _kernels
-from ._rollout import DMPRollout, check_obstacles, check_starts, goal_schedule, hold_mask, mean_path_error
-from .forcing import Kinematics, forcing_targets, kinematics_of
-from .lm import levenberg_marquardt
-from .network import MLPParams, mlp_forward, mlp_init, mlp_pack, mlp_residuals_jacobian, mlp_unpack, n_params
-from .refinement import RolloutRefinement, refine_network, shooting_segments
+from lfdkit.dmp import _kernels
+from lfdkit.dmp._rollout import DMPRollout, check_obstacles, check_starts, goal_schedule, hold_mask, mean_path_error
+from lfdkit.dmp.forcing import Kinematics, forcing_targets, kinematics_of
+from lfdkit.dmp.lm import levenberg_marquardt
+from lfdkit.dmp.network import MLPParams, mlp_forward, mlp_init, mlp_pack, mlp_residuals_jacobian, mlp_unpack, n_params
+from lfdkit.dmp.refinement import RolloutRefinement, refine_network, shooting_segments
 
 __all__ = ["ClosedLoopDMP", "training_pairs", "envelope_factor", "shape_forcing"]
 
@@ -274,7 +274,7 @@ class ClosedLoopDMP:
         kins = kinematics_of(demos, self.cutoff_hz, goals)
         d = demos.n_dims
         if self.K is None:
-            from .selection import select_stiffness
+            from lfdkit.dmp.selection import select_stiffness
 
             K = select_stiffness(demos, cutoff_hz=self.cutoff_hz, goals=goals).K
         else:

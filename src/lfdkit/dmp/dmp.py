@@ -33,11 +33,11 @@ from lfdkit.core.demonstration import Demonstration, DemoSet
 from lfdkit.core.serialization import register_model
 from lfdkit.core.validation import check_array, check_is_fitted, check_positive
 
-from . import _kernels
-from ._rollout import DMPRollout, check_obstacles, check_starts, goal_schedule, hold_mask
-from .basis import basis_centers_widths, forcing_features
-from .canonical import phase, phase_alpha
-from .forcing import Kinematics, demo_kinematics, forcing_targets
+from lfdkit.dmp import _kernels
+from lfdkit.dmp._rollout import DMPRollout, check_obstacles, check_starts, goal_schedule, hold_mask
+from lfdkit.dmp.basis import basis_centers_widths, forcing_features
+from lfdkit.dmp.canonical import phase, phase_alpha
+from lfdkit.dmp.forcing import Kinematics, demo_kinematics, forcing_targets
 
 __all__ = ["DMP", "FORMULATIONS", "fit_forcing_weights", "least_squares_weights"]
 
@@ -318,7 +318,7 @@ class DMP:
 
     def rollout_demos(self, demos: DemoSet, plot: str | None = None) -> dict:
         """Roll out from every demo start to its goal; summary for ``lfdkit rollout``."""
-        from ._rollout import mean_path_error
+        from lfdkit.dmp._rollout import mean_path_error
 
         errs = [mean_path_error(self.reproduce(d), d.x) for d in demos]
         trajs = [self.reproduce(d) for d in demos]

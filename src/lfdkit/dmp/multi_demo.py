@@ -15,9 +15,9 @@ import numpy as np
 
 from lfdkit.core.demonstration import DemoSet
 
-from ._rollout import mean_path_error
-from .dmp import DMP
-from .forcing import kinematics_of
+from lfdkit.dmp._rollout import mean_path_error
+from lfdkit.dmp.dmp import DMP
+from lfdkit.dmp.forcing import kinematics_of
 
 __all__ = ["fit_dmp_per_demo", "fit_dmp_averaging", "fit_dmp_optimization", "dmp_set_errors"]
 

@@ -24,9 +24,9 @@ from typing import Any
 
 import numpy as np
 
-from .forcing import Kinematics
-from .lm import levenberg_marquardt
-from .network import mlp_pack, mlp_unpack
+from lfdkit.dmp.forcing import Kinematics
+from lfdkit.dmp.lm import levenberg_marquardt
+from lfdkit.dmp.network import mlp_pack, mlp_unpack
 
 __all__ = ["RolloutRefinement", "ShootingSegments", "shooting_segments", "refine_network"]
 

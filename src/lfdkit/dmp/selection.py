@@ -12,7 +12,7 @@ import numpy as np
 from lfdkit.core.demonstration import DemoSet
 from lfdkit.core.validation import check_rng
 
-from .forcing import average_forcing_work, kinematics_of
+from lfdkit.dmp.forcing import average_forcing_work, kinematics_of
 
 __all__ = ["StiffnessSelection", "select_stiffness", "NetworkSelection", "select_network"]
 
@@ -87,7 +87,7 @@ class NetworkSelection:
 
 def _train_and_score(job, demos, goals, objects, kwargs):
     hidden, seed = job
-    from .closed_loop import ClosedLoopDMP
+    from lfdkit.dmp.closed_loop import ClosedLoopDMP
 
     model = ClosedLoopDMP(n_hidden=hidden, rng=seed, **kwargs).fit(demos, goals=goals, objects=objects)
     with np.errstate(all="ignore"):

@@ -1,7 +1,7 @@
 """GMR dynamical system: a GMM over (x, xdot) conditioned on x (seed 002 eq. 3).
 
 No stability guarantee: this is the unconstrained baseline that SEDS
-(:mod:`lfdkit.seds`) constrains.
+(:mod:`lfdkit.ds.seds`) constrains.
 """
 
 from __future__ import annotations
@@ -10,10 +10,10 @@ from typing import Any
 
 import numpy as np
 
-from ..core.demonstration import DemoSet
-from ..core.policy import FirstOrderDS
-from ..core.serialization import register_model
-from ..core.validation import check_is_fitted
+from lfdkit.core.demonstration import DemoSet
+from lfdkit.ds.base import FirstOrderDS
+from lfdkit.core.serialization import register_model
+from lfdkit.core.validation import check_is_fitted
 
 __all__ = ["GMRDS"]
 
@@ -60,7 +60,7 @@ class GMRDS(FirstOrderDS):
 
     def fit(self, demos: DemoSet) -> GMRDS:
         """Fit on a :class:`DemoSet` carrying velocities (``differentiate`` first if not)."""
-        from ..stats.gmm import GMM, select_n_components_bic
+        from lfdkit.stats.gmm import GMM, select_n_components_bic
 
         if not isinstance(demos, DemoSet):
             raise ValueError(f"demos must be a DemoSet, got {type(demos).__name__}")
@@ -83,19 +83,19 @@ class GMRDS(FirstOrderDS):
         return self
 
     def _prepare(self) -> None:
-        from ..stats.gmr import precompute_gmr
+        from lfdkit.stats.gmr import precompute_gmr
 
         d = self.n_dims_
         self._pre = precompute_gmr(self.gmm_.params_, np.arange(d), np.arange(d, 2 * d))
 
     def _velocity(self, X: np.ndarray) -> np.ndarray:
-        from ..stats.gmr import gmr_mean_precomputed
+        from lfdkit.stats.gmr import gmr_mean_precomputed
 
         return gmr_mean_precomputed(self._pre, X)
 
     def velocity_covariance(self, X: Any) -> np.ndarray:
         """Conditional covariance of the velocity, shape (n, D, D) (seed 002 eq. 3)."""
-        from ..stats.gmr import gmr
+        from lfdkit.stats.gmr import gmr
 
         check_is_fitted(self, "n_dims_")
         X = np.atleast_2d(np.asarray(X, dtype=float))
@@ -118,7 +118,7 @@ class GMRDS(FirstOrderDS):
 
     @classmethod
     def from_dict(cls, params: dict, arrays: dict[str, np.ndarray]) -> GMRDS:
-        from ..stats.gmm import GMM, GMMParams
+        from lfdkit.stats.gmm import GMM, GMMParams
 
         model = cls(
             n_components=params["n_components"],

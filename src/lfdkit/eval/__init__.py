@@ -1,6 +1,6 @@
 """Evaluation: DTW and error metrics (seed 000 §4.6.1; LASA dsopt protocol).
 
-* :mod:`lfdkit.eval.dtw` -- numba-compiled dynamic time warping,
+* :mod:`lfdkit.core.dtw` -- numba-compiled dynamic time warping,
   :func:`dtw_distance` and :func:`dtw_path`;
 * :mod:`lfdkit.eval.metrics` -- :func:`mse` (eq. 4.44), :func:`direction_error`
   (eq. 4.45), :func:`dtw_error` (eq. 4.46), :func:`swept_area`,
@@ -8,8 +8,8 @@
 * :mod:`lfdkit.eval.lasa_protocol` -- the full LASA dsopt evaluation.
 """
 
-from .dtw import dtw_distance, dtw_path
-from .metrics import (
+from lfdkit.core.dtw import dtw_distance, dtw_path
+from lfdkit.eval.metrics import (
     direction_error,
     dsopt_edot,
     dsopt_rmse,

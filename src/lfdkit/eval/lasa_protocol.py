@@ -44,9 +44,9 @@ from typing import Any
 
 import numpy as np
 
-from ..core.demonstration import DemoSet
-from ..core.rollout import RolloutResult, StopRule, rollout
-from ..core.validation import check_array, check_positive, check_rng
+from lfdkit.core.demonstration import DemoSet
+from lfdkit.core.rollout import RolloutResult, StopRule, rollout
+from lfdkit.core.validation import check_array, check_positive, check_rng
 
 __all__ = [
     "evaluate_dsopt_rollouts",
@@ -131,7 +131,7 @@ def dsopt_rollouts(
     ----------
     velocity_fn : callable or model
         ``f(X (n, D)) -> Xdot (n, D)`` in the data's frame, or an object with
-        a ``velocity`` method (a fitted :class:`~lfdkit.core.policy.FirstOrderDS`).
+        a ``velocity`` method (a fitted :class:`~lfdkit.ds.base.FirstOrderDS`).
     demos : DemoSet
         The (sub-sampled) demonstrations; rollout ``i`` starts at sample
         ``start_sample`` (1-based) of demonstration ``i``.
@@ -157,8 +157,8 @@ def dsopt_rollouts(
 
 
 def _set_scores(fn: Callable[[np.ndarray], np.ndarray], demos: DemoSet) -> dict[str, Any]:
-    from .dtw import dtw_distance
-    from .metrics import dsopt_edot, dsopt_rmse
+    from lfdkit.core.dtw import dtw_distance
+    from lfdkit.eval.metrics import dsopt_edot, dsopt_rmse
 
     X, V = demos.stacked("x"), demos.stacked("xdot")
     V_pred = _predict(fn, X)
@@ -233,7 +233,7 @@ def evaluate_dsopt_rollouts(rollout_fn: Callable, train: DemoSet, test: DemoSet)
     dict
         The keys of :func:`evaluate_dsopt` (``rmse_*``, ``edot_*`` NaN).
     """
-    from .dtw import dtw_distance
+    from lfdkit.core.dtw import dtw_distance
 
     out: dict[str, Any] = {}
     for label, demos in (("test", test), ("train", train)):

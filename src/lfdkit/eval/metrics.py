@@ -23,8 +23,8 @@ from typing import Any
 
 import numpy as np
 
-from ..core.validation import check_array, check_positive
-from .dtw import dtw_distance
+from lfdkit.core.validation import check_array, check_positive
+from lfdkit.core.dtw import dtw_distance
 
 __all__ = [
     "mse",
@@ -151,7 +151,7 @@ def dtw_error(
     demonstrations : sequence of array_like, each shape (m_k, D)
         The demonstrations, paired by position with ``reproductions``.
     window, squared
-        As in :func:`lfdkit.eval.dtw.dtw_distance`: ``squared=False`` is the
+        As in :func:`lfdkit.core.dtw.dtw_distance`: ``squared=False`` is the
         dsopt DTWD (sum of Euclidean distances), ``squared=True`` seed 000
         eq. (4.46).
 

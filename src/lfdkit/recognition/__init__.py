@@ -11,7 +11,7 @@
 * :class:`RecognitionResult` -- the decision, when it was made and with what confidence.
 """
 
-from .online import (
+from lfdkit.recognition.online import (
     OnlineRecognizer,
     RecognitionResult,
     causal_state_estimate,

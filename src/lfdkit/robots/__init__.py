@@ -1,12 +1,12 @@
 """Robot models: D-H chains with forward kinematics and geometric Jacobians (uses :mod:`lfdkit.control`)."""
 
-from .chains import ReducedChain, chain_from_table, get_robot, icub_arm, reduce_chain
-from .derivatives import ChainKinematics, chain_kinematics, jacobian_ddot, jacobian_derivatives, jacobian_dot
-from .dh import WAM_DH_TABLE, DHChain, wam
+from lfdkit.robots.chains import ReducedChain, chain_from_table, get_robot, icub_arm, reduce_chain
+from lfdkit.robots.derivatives import ChainKinematics, chain_kinematics, jacobian_ddot, jacobian_derivatives, jacobian_dot
+from lfdkit.robots.dh import WAM_DH_TABLE, DHChain, wam
 
 __all__ = [
     "DHChain", "wam", "WAM_DH_TABLE",
-    # chains, derivatives (MuJoCo pieces live in lfdkit.robots.mjcf / .sim / .render, imported on demand)
+    # chains, derivatives (MuJoCo pieces live in lfdkit.robots.arm.mjcf / .sim / .render, imported on demand)
     "ReducedChain", "chain_from_table", "get_robot", "icub_arm", "reduce_chain",
     "ChainKinematics", "chain_kinematics", "jacobian_dot", "jacobian_ddot", "jacobian_derivatives",
 ]

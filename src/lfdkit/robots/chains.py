@@ -37,9 +37,9 @@ from typing import Any
 
 import numpy as np
 
-from ..core.validation import check_array
-from .derivatives import ChainKinematics, chain_kinematics, select_rows
-from .dh import DHChain, wam
+from lfdkit.core.validation import check_array
+from lfdkit.robots.derivatives import ChainKinematics, chain_kinematics, select_rows
+from lfdkit.robots.dh import DHChain, wam
 
 __all__ = [
     "ICUB_RIGHT_ARM_TABLE",

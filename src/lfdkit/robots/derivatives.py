@@ -32,8 +32,8 @@ from typing import Any
 
 import numpy as np
 
-from ..core.validation import check_array
-from .dh import DHChain
+from lfdkit.core.validation import check_array
+from lfdkit.robots.dh import DHChain
 
 __all__ = [
     "ChainKinematics",

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from ..core.validation import check_array
+from lfdkit.core.validation import check_array
 
 __all__ = ["DHChain", "wam", "WAM_DH_TABLE"]
 

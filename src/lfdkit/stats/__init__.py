@@ -11,7 +11,7 @@ Notation (seed 002 §II): D dimensions, n samples, K components; a mixture is a
 * :mod:`lfdkit.stats.gmr`: Gaussian mixture regression (eq. 3).
 """
 
-from .gaussian import (
+from lfdkit.stats.gaussian import (
     clip_eigenvalues,
     gaussian_logpdf,
     gaussian_logpdf_components,
@@ -19,8 +19,8 @@ from .gaussian import (
     regularize_covariance,
     transform_gaussian,
 )
-from .gmm import GMM, ConvergenceWarning, GMMParams, gmm_logpdf, select_n_components_bic
-from .gmr import (
+from lfdkit.stats.gmm import GMM, ConvergenceWarning, GMMParams, gmm_logpdf, select_n_components_bic
+from lfdkit.stats.gmr import (
     GMRPrecomputed,
     gmr,
     gmr_condition,

@@ -18,9 +18,10 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
-from ..core.validation import check_array, check_positive
+from lfdkit.core.validation import check_array, check_positive
 
 __all__ = [
+    "component_logpdf",
     "gaussian_logpdf",
     "gaussian_logpdf_components",
     "cholesky_covariances",
@@ -104,7 +105,7 @@ def _component_logpdf_from_invchol(X: np.ndarray, means: np.ndarray, inv_chol: n
     return -0.5 * maha + (half_logdet_prec - 0.5 * d * LOG_2PI)
 
 
-def _component_logpdf(X: np.ndarray, means: np.ndarray, covs: np.ndarray) -> np.ndarray:
+def component_logpdf(X: np.ndarray, means: np.ndarray, covs: np.ndarray) -> np.ndarray:
     """(n, K) log-densities on clean arrays; raises ``ValueError`` on a non-PD covariance."""
     chol = cholesky_covariances(covs, "covs")
     return _component_logpdf_from_invchol(X, means, _inverse_cholesky(chol))
@@ -167,7 +168,7 @@ def gaussian_logpdf_components(X: Any, means: Any, covs: Any) -> np.ndarray:
     k, d = means.shape
     covs = check_array(covs, "covs", shape=(k, d, d))
     X = check_array(X, "X", shape=(None, d))
-    return _component_logpdf(X, means, covs)
+    return component_logpdf(X, means, covs)
 
 
 def transform_gaussian(mean: Any, cov: Any, A: Any, b: Any | None = None) -> tuple[np.ndarray, np.ndarray]:

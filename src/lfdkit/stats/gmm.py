@@ -31,16 +31,16 @@ from typing import Any, Iterable
 
 import numpy as np
 
-from ..core.serialization import register_model
-from ..core.validation import (
+from lfdkit.core.serialization import register_model
+from lfdkit.core.validation import (
     ConvergenceWarning,
     check_array,
     check_is_fitted,
     check_positive,
     check_rng,
 )
-from ._kmeans import kmeans
-from .gaussian import (
+from lfdkit.stats.kmeans import kmeans
+from lfdkit.stats.gaussian import (
     LOG_2PI,
     _clip_eigenvalues,
     _component_logpdf_from_invchol,

@@ -29,9 +29,9 @@ from typing import Any, Iterable
 
 import numpy as np
 
-from ..core.validation import check_array
-from .gaussian import LOG_2PI, _inverse_cholesky, cholesky_covariances
-from .gmm import GMMParams, _check_indices
+from lfdkit.core.validation import check_array
+from lfdkit.stats.gaussian import LOG_2PI, _inverse_cholesky, cholesky_covariances
+from lfdkit.stats.gmm import GMMParams, _check_indices
 
 __all__ = [
     "GMRPrecomputed",

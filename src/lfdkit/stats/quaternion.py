@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from ..core.validation import check_array, check_quaternions
+from lfdkit.core.validation import check_array, check_quaternions
 
 __all__ = [
     "quat_multiply",

@@ -14,10 +14,10 @@ Modules: :mod:`.eigenposes`, :mod:`.cylindrical`, :mod:`.narx`,
 :mod:`.walk` (learn / save / play a walk from a DeepMimic clip).
 """
 
-from .action_selection import SearchSpace, gyro_cost, sample_search_space, select_action
-from .cylindrical import CylindricalEmbedding, cartesian_from_cylindrical, cylindrical_from_cartesian
-from .eigenposes import Eigenposes
-from .learning import (
+from lfdkit.subspace.action_selection import SearchSpace, gyro_cost, sample_search_space, select_action
+from lfdkit.subspace.cylindrical import CylindricalEmbedding, cartesian_from_cylindrical, cylindrical_from_cartesian
+from lfdkit.subspace.eigenposes import Eigenposes
+from lfdkit.subspace.learning import (
     EpisodeRecord,
     GaitModel,
     LearningConfig,
@@ -28,7 +28,7 @@ from .learning import (
     learn_gait,
     run_episode,
 )
-from .narx import ExtrapolationWarning, NARXPredictor
+from lfdkit.subspace.narx import ExtrapolationWarning, NARXPredictor
 
 __all__ = [
     "Eigenposes",

@@ -29,11 +29,11 @@ import numpy as np
 
 from lfdkit.core.validation import check_positive, check_rng
 
-from .action_selection import SearchSpace, sample_search_space, select_action
-from .clock import PhaseClock, fit_phase_clock
-from .cylindrical import CylindricalEmbedding
-from .eigenposes import Eigenposes
-from .narx import ExtrapolationWarning, NARXPredictor
+from lfdkit.subspace.action_selection import SearchSpace, sample_search_space, select_action
+from lfdkit.subspace.clock import PhaseClock, fit_phase_clock
+from lfdkit.subspace.cylindrical import CylindricalEmbedding
+from lfdkit.subspace.eigenposes import Eigenposes
+from lfdkit.subspace.narx import ExtrapolationWarning, NARXPredictor
 
 __all__ = [
     "GaitModel",

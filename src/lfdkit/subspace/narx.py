@@ -141,7 +141,7 @@ class NARXPredictor:
         self.z_scale_ = np.maximum(z.std(axis=0), 1e-6)
         Zs = (z - self.z_mean_) / self.z_scale_
         K = int(min(self.n_kernels, max(1, z.shape[0] // 3)))
-        from lfdkit.stats._kmeans import kmeans
+        from lfdkit.stats.kmeans import kmeans
 
         self.centers_, _ = kmeans(Zs, K, rng, n_iter=15)
         if K > 1:

@@ -13,8 +13,7 @@ K components with per-frame centers ``mu_i^(j)`` and covariances
 * :mod:`.commands`: ``lfdkit rollout`` / ``make demo`` helpers (the only code here that writes files).
 """
 
-from .commands import demo_tpgmm, parse_frames_spec, rollout_command_tpgmm
-from .frames import (
+from lfdkit.tpgmm.frames import (
     FrameSet,
     block_frame,
     lift_time,
@@ -24,17 +23,14 @@ from .frames import (
     rotation_from_pan_tilt,
     tensor_dataset,
 )
-from .model import TPGMM, TPGMMParams, distance_covariance_floor, shrink_covariances, tpgmm_bic, tpgmm_e_step, tpgmm_em, tpgmm_m_step
-from .mic import CONTROLLERS, MICResult, minimal_intervention_rollout
-from .reproduction import OnlineReproducer, Reproduction, gmr_per_step, product_of_transformed_gaussians, reproduce
-from .tasks import ConePose, FrameTask, frame_passing_distances, lasa_frame_task, moved_start_frames, peg_transport_task
+from lfdkit.tpgmm.model import TPGMM, TPGMMParams, distance_covariance_floor, shrink_covariances, tpgmm_bic, tpgmm_e_step, tpgmm_em, tpgmm_m_step
+from lfdkit.tpgmm.mic import CONTROLLERS, MICResult, minimal_intervention_rollout
+from lfdkit.tpgmm.reproduction import OnlineReproducer, Reproduction, gmr_per_step, product_of_transformed_gaussians, reproduce
+from lfdkit.tpgmm.tasks import ConePose, FrameTask, frame_passing_distances, lasa_frame_task, moved_start_frames, peg_transport_task
 
 __all__ = [
     "shrink_covariances",
     "distance_covariance_floor",
-    "demo_tpgmm",
-    "parse_frames_spec",
-    "rollout_command_tpgmm",
     "FrameSet",
     "block_frame",
     "lift_time",

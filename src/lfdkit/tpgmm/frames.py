@@ -19,8 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.demonstration import DemoSet, TaskFrame
-from ..core.validation import check_array
+from lfdkit.core.demonstration import DemoSet, TaskFrame
+from lfdkit.core.validation import check_array
 
 __all__ = [
     "FrameSet",

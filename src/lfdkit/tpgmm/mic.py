@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from ..control.lqr import (
+from lfdkit.control.lqr import (
     check_weight_matrix,
     double_integrator_tracking_lqr,
     precision_from_covariance,
@@ -40,8 +40,8 @@ from ..control.lqr import (
     stiffness_matched_R,
     tracking_law,
 )
-from ..core.validation import check_array
-from .frames import FrameSet
+from lfdkit.core.validation import check_array
+from lfdkit.tpgmm.frames import FrameSet
 
 __all__ = ["CONTROLLERS", "MICResult", "minimal_intervention_rollout"]
 

@@ -20,12 +20,12 @@ from typing import Any
 
 import numpy as np
 
-from ..core.demonstration import DemoSet
-from ..core.serialization import register_model
-from ..core.validation import check_array, check_is_fitted, check_positive, check_rng
-from ..stats._kmeans import kmeans
-from ..stats.gaussian import _component_logpdf, logsumexp_rows
-from .frames import FrameSet, frames_of_demos, tensor_dataset
+from lfdkit.core.demonstration import DemoSet
+from lfdkit.core.serialization import register_model
+from lfdkit.core.validation import check_array, check_is_fitted, check_positive, check_rng
+from lfdkit.stats.kmeans import kmeans
+from lfdkit.stats.gaussian import component_logpdf, logsumexp_rows
+from lfdkit.tpgmm.frames import FrameSet, frames_of_demos, tensor_dataset
 
 __all__ = [
     "TPGMMParams",
@@ -89,7 +89,7 @@ class TPGMMParams:
 
     def frame_gmm(self, j: int):
         """The local GMM of frame ``j`` as :class:`lfdkit.stats.gmm.GMMParams`."""
-        from ..stats.gmm import GMMParams
+        from lfdkit.stats.gmm import GMMParams
 
         return GMMParams(self.priors.copy(), self.means[j].copy(), self.covs[j].copy())
 
@@ -110,7 +110,7 @@ def tpgmm_log_joint(X: np.ndarray, params: TPGMMParams) -> np.ndarray:
     """
     out = np.zeros((X.shape[0], params.n_components))
     for j in range(params.n_frames):
-        out += _component_logpdf(X[:, j], params.means[j], params.covs[j])
+        out += component_logpdf(X[:, j], params.means[j], params.covs[j])
     with np.errstate(divide="ignore"):
         out += np.log(params.priors)
     return out
@@ -620,7 +620,7 @@ class TPGMM:
 
     def temporary_gmm(self, frames: FrameSet | Sequence) -> tuple[np.ndarray, np.ndarray]:
         """The temporary GMM of eq. (2) for given frames: ``(means (T, K, D), covs (T, K, D, D))``."""
-        from .reproduction import product_of_transformed_gaussians
+        from lfdkit.tpgmm.reproduction import product_of_transformed_gaussians
 
         frames = self.check_frames(frames)
         return product_of_transformed_gaussians(self.params_, frames.A, frames.b)
@@ -641,7 +641,7 @@ class TPGMM:
         -------
         Reproduction
         """
-        from .reproduction import reproduce
+        from lfdkit.tpgmm.reproduction import reproduce
 
         frames = self.check_frames(frames)
         if t is None:

@@ -19,9 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..stats.gaussian import LOG_2PI, gaussian_product, logsumexp_rows
-from .frames import FrameSet
-from .model import TPGMMParams
+from lfdkit.stats.gaussian import LOG_2PI, gaussian_product, logsumexp_rows
+from lfdkit.tpgmm.frames import FrameSet
+from lfdkit.tpgmm.model import TPGMMParams
 
 __all__ = [
     "Reproduction",
@@ -211,7 +211,7 @@ class OnlineReproducer:
 
     def step(self, x_in: float, A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Reference mean (d,) and covariance (d, d) at input ``x_in`` for frames ``A (P, D, D)``, ``b (P, D)``."""
-        from ._kernels import online_step
+        from lfdkit.tpgmm._kernels import online_step
 
         return online_step(float(x_in), np.ascontiguousarray(A, dtype=float), np.ascontiguousarray(b, dtype=float),
                            self._prec, self._prec_mu, self._log_priors)

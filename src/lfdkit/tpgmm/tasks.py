@@ -28,9 +28,9 @@ from typing import Any
 
 import numpy as np
 
-from ..core.demonstration import Demonstration, DemoSet, TaskFrame
-from ..core.validation import check_rng
-from .frames import FrameSet, block_frame, pan_tilt_from_direction, rotation_2d, rotation_from_pan_tilt
+from lfdkit.core.demonstration import Demonstration, DemoSet, TaskFrame
+from lfdkit.core.validation import check_rng
+from lfdkit.tpgmm.frames import FrameSet, block_frame, pan_tilt_from_direction, rotation_2d, rotation_from_pan_tilt
 
 __all__ = ["FrameTask", "ConePose", "peg_transport_task", "frame_passing_distances", "lasa_frame_task", "moved_start_frames"]
 
@@ -343,7 +343,7 @@ def lasa_frame_task(
         Rest phase appended at the end, as a fraction of the duration (>= 0; 0: none).
     """
     if demos is None:
-        from ..datasets import load_lasa
+        from lfdkit.datasets import load_lasa
 
         demos = load_lasa(name)
     if demos.n_dims != 2:

@@ -8,7 +8,7 @@ stacked time series) and returns the figure; :func:`save_figure` writes and
 closes it.
 """
 
-from .figures import (
+from lfdkit.viz.figures import (
     ellipse_geometry,
     new_figure,
     plot_demos,

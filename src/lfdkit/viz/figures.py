@@ -207,7 +207,7 @@ def plot_streamlines(
     ----------
     velocity_fn : callable or model
         ``velocity_fn(X (n, 2)) -> Xdot (n, 2)``, or a model with a
-        ``velocity`` method (a fitted :class:`~lfdkit.core.policy.FirstOrderDS`).
+        ``velocity`` method (a fitted :class:`~lfdkit.ds.base.FirstOrderDS`).
     bounds : ((xmin, xmax), (ymin, ymax)) or DemoSet
         Plotted region, or a 2-D demo set whose bounding box, widened by
         ``margin`` of its size on each side, is used.

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from .figures import new_figure, save_figure
+from lfdkit.viz.figures import new_figure, save_figure
 
 __all__ = ["plot_reach", "plot_arm_frames", "plot_pose_reach"]
 
@@ -17,7 +17,7 @@ def plot_reach(result: Any, ideal: np.ndarray | None = None, path: str | None = 
 
     Parameters
     ----------
-    result : lfdkit.robots.sim.SimResult
+    result : lfdkit.robots.arm.sim.SimResult
     ideal : ndarray (T, 3), optional
         Perfectly tracked path.
     path : str, optional
@@ -77,7 +77,7 @@ def plot_pose_reach(result: Any, path: str | Path | None = None, title: str = ""
 
     Parameters
     ----------
-    result : lfdkit.robots.sim.SimResult
+    result : lfdkit.robots.arm.sim.SimResult
         Of a pose run (``result.quat`` set).
     path : str or Path, optional
         PNG to write (the figure is returned either way).

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 from matplotlib.patches import Ellipse
 
-from .figures import ellipse_geometry, new_figure
+from lfdkit.viz.figures import ellipse_geometry, new_figure
 
 __all__ = ["plot_frames", "plot_flow_tube", "plot_tpgmm_reproductions", "plot_tpgmm_rollouts", "plot_mic_summary"]
 

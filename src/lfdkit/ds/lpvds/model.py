@@ -1,0 +1,366 @@
+"""LPV-DS for positions: ``xdot = sum_k gamma_k(x) (A_k x + b_k)`` with a Lyapunov guarantee.
+
+Figueroa & Billard (CoRL 2018), the position model that seed 000 §4.5 builds
+its orientation DS on.  ``b_k = -A_k x*`` so every local system has the
+attractor ``x*`` as equilibrium, and
+
+* ``lyapunov="qlf"``: ``A_k^T + A_k <= -2 eps I`` (``V = |x - x*|^2``);
+* ``lyapunov="pqlf"``: ``A_k^T P + P A_k <= -2 eps P`` with P estimated from the
+  data first (:func:`~lfdkit.ds.lpvds.optimization.estimate_lyapunov_matrix`),
+  ``V = (x - x*)^T P (x - x*)``.
+
+Either way ``dV/dt <= -2 eps V`` everywhere for any mixing weights, so ``x*``
+is globally exponentially stable.
+
+* ``lyapunov="poly"`` (an extension, not in the LPV-DS paper): a quadratic V
+  cannot certify motions that first move *away* from the attractor (LASA's
+  BendedLine, Leaf_1, Snake...).  V is then a star-shaped polynomial
+  ``z(x)^T Q z(x)`` learned from the data
+  (:func:`~lfdkit.ds.lpvds.optimization.estimate_polynomial_lyapunov`, an SDP
+  whose LMIs exclude critical points other than ``x*``); the ``A_k`` are
+  fitted by least squares under ``dV/dt <= -rho V`` at the samples and a grid
+  (a QP), and the evaluated field is projected at run time,
+  ``f <- f - max(0, grad V . f + rho V) grad V / |grad V|^2`` (the
+  control-Lyapunov correction of CLF-DM, Khansari-Zadeh & Billard 2014), so
+  ``dV/dt <= -rho V`` holds everywhere and ``x*`` is globally exponentially
+  stable by construction.  The mixing weights come from a
+directionality-aware clustering (:mod:`lfdkit.ds.lpvds.clustering`).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from lfdkit.core.demonstration import DemoSet
+from lfdkit.ds.base import FirstOrderDS
+from lfdkit.core.serialization import register_model
+from lfdkit.core.validation import check_is_fitted, check_positive, check_rng
+from lfdkit.stats.gmm import GMMParams
+from lfdkit.ds.lpvds.clustering import CLUSTERINGS, cluster_demonstrations, gmm_from_labels, mixing_weights
+from lfdkit.ds.lpvds.optimization import (
+    estimate_lyapunov_matrix,
+    estimate_polynomial_lyapunov,
+    lyapunov_margins,
+    polynomial_lyapunov,
+    refine_lyapunov_matrix,
+    solve_local_matrices,
+    solve_local_matrices_sampled,
+)
+
+__all__ = ["LPVDS", "lpvds_velocity"]
+
+LYAPUNOV = ("qlf", "pqlf", "poly")
+
+
+def lpvds_velocity(X: np.ndarray, gmm: GMMParams, A: np.ndarray, attractor: np.ndarray) -> np.ndarray:
+    """``xdot = sum_k gamma_k(x) A_k (x - x*)``, shape (n, D).
+
+    Parameters
+    ----------
+    X : ndarray, shape (n, D)
+    gmm : GMMParams
+        Position mixture of the mixing weights.
+    A : ndarray, shape (K, D, D)
+    attractor : ndarray, shape (D,)
+    """
+    gamma = mixing_weights(gmm, X)
+    Xt = X - attractor
+    return np.einsum("nk,kde,ne->nd", gamma, A, Xt)
+
+
+@register_model("LPVDS")
+class LPVDS(FirstOrderDS):
+    """Linear-parameter-varying DS with a (parametric) quadratic Lyapunov function.
+
+    Parameters
+    ----------
+    n_components : int, default 12
+        Number of local linear systems K.
+    lyapunov : {"pqlf", "qlf"}, default "pqlf"
+    clustering : {"phase", "directional", "em"}, default "phase"
+        How the samples are clustered for the mixing weights (see :mod:`lfdkit.ds.lpvds.clustering`).
+    beta, alpha : float
+        Weights of the heading and arc-length-phase features of the clustering.
+    eps : float, default 1e-3
+        Guaranteed exponential rate of ``V`` (1/s).
+    reg : float, default 1e-6
+        Relative ridge weight on the ``A_k``.
+    reg_covar : float, default 1e-3
+        Relative regularisation of the cluster covariances.
+    lyapunov_margin : float, default 0.0
+        Normalised decrease asked of the data when P is estimated.
+    cond_max : float, default 100
+        Largest condition number of P.
+    refine_p : bool, default False
+        Alternate once: re-estimate P as the one the unconstrained local
+        matrices violate least, then re-solve the A_k (convex steps).
+    poly_degree : int, default 2
+        Largest monomial degree of the polynomial Lyapunov function (``lyapunov="poly"``).
+    rho : float, default 0.05
+        Decrease rate of the polynomial V (1/s) near the data.
+    rho_far : float, default 0.5
+        Decrease rate far (beyond ~5 sigma) from every cluster, so that starts away
+        from the demonstrations converge quickly.
+    poly_grid : int, default 20
+        Grid points per axis (over the data's box enlarged by 50 %) where the
+        decrease is imposed on the ``A_k``; 0 = only the run-time projection.
+    n_init : int, default 5
+        Clustering restarts.
+    rng : None, int or Generator
+
+    Attributes
+    ----------
+    gmm_ : GMMParams
+        Position mixture (K components) of the mixing weights.
+    A_ : ndarray, shape (K, D, D)
+    b_ : ndarray, shape (K, D)
+        ``-A_k x*``.
+    P_ : ndarray, shape (D, D)
+        Lyapunov matrix (identity for QLF).
+    attractor_ : ndarray, shape (D,)
+        Mean end point of the demonstrations.
+    fit_time_ : float
+        Seconds spent in :meth:`fit`.
+    """
+
+    def __init__(
+        self,
+        n_components: int = 12,
+        lyapunov: str = "pqlf",
+        clustering: str = "phase",
+        beta: float = 1.0,
+        alpha: float = 2.0,
+        eps: float = 1e-3,
+        reg: float = 1e-6,
+        reg_covar: float = 1e-3,
+        lyapunov_margin: float = 0.0,
+        cond_max: float = 100.0,
+        refine_p: bool = False,
+        poly_degree: int = 2,
+        rho: float = 0.05,
+        rho_far: float = 0.5,
+        poly_grid: int = 20,
+        n_init: int = 5,
+        rng: Any = None,
+    ) -> None:
+        self.poly_degree = poly_degree
+        self.rho = rho
+        self.rho_far = rho_far
+        self.poly_grid = poly_grid
+        self.n_components = n_components
+        self.lyapunov = lyapunov
+        self.clustering = clustering
+        self.beta = beta
+        self.alpha = alpha
+        self.eps = eps
+        self.reg = reg
+        self.reg_covar = reg_covar
+        self.lyapunov_margin = lyapunov_margin
+        self.cond_max = cond_max
+        self.refine_p = refine_p
+        self.n_init = n_init
+        self.rng = rng
+
+    def _check_params(self) -> None:
+        if isinstance(self.n_components, bool) or int(self.n_components) != self.n_components or self.n_components < 1:
+            raise ValueError(f"n_components must be an integer >= 1, got {self.n_components!r}")
+        if self.lyapunov not in LYAPUNOV:
+            raise ValueError(f"lyapunov must be one of {LYAPUNOV}, got {self.lyapunov!r}")
+        if self.clustering not in CLUSTERINGS:
+            raise ValueError(f"clustering must be one of {CLUSTERINGS}, got {self.clustering!r}")
+        for name in ("beta", "alpha", "reg", "reg_covar", "lyapunov_margin"):
+            check_positive(getattr(self, name), name, strict=False)
+        check_positive(self.eps, "eps")
+        if check_positive(self.cond_max, "cond_max") < 1:
+            raise ValueError(f"cond_max must be >= 1, got {self.cond_max!r}")
+
+    def fit(self, demos: DemoSet) -> LPVDS:
+        """Learn the mixing GMM, P and the A_k from demonstrations with velocities.
+
+        Parameters
+        ----------
+        demos : DemoSet
+            Demonstrations with ``xdot``; the attractor is their mean end point.
+
+        Returns
+        -------
+        self
+        """
+        t0 = time.perf_counter()
+        self._check_params()
+        if not isinstance(demos, DemoSet):
+            raise ValueError(f"demos must be a DemoSet, got {type(demos).__name__}")
+        if not demos.has_velocities:
+            raise ValueError("LPV-DS needs velocities: the demonstrations have no xdot (use preprocessing.differentiate)")
+        k = int(self.n_components)
+        if demos.n_samples < 2 * k:
+            raise ValueError(f"{k} components need at least {2 * k} samples, got {demos.n_samples}")
+        rng = check_rng(self.rng)
+        xs, vs = [d.x for d in demos], [d.xdot for d in demos]
+        X, V = np.vstack(xs), np.vstack(vs)
+        attractor = demos.attractor()
+        labels = cluster_demonstrations(xs, vs, k, rng, method=self.clustering, beta=self.beta,
+                                        alpha=self.alpha, n_init=self.n_init)
+        gmm = gmm_from_labels(X, labels, reg=self.reg_covar)
+        gamma = mixing_weights(gmm, X)
+        d = X.shape[1]
+        poly = None
+        if self.lyapunov == "qlf" or self.lyapunov == "poly":
+            P = np.eye(d)
+        else:
+            P = estimate_lyapunov_matrix(X, V, attractor, margin=self.lyapunov_margin, cond_max=self.cond_max)
+        if self.lyapunov == "poly":
+            A, poly = self._fit_poly(X, V, gamma, gmm, attractor)
+        else:
+            A = solve_local_matrices(X, V, gamma, attractor, P, eps=self.eps, reg=self.reg)
+        if self.refine_p and self.lyapunov == "pqlf":
+            A_free = _unconstrained_local_matrices(X, V, gamma, attractor, self.reg)
+            P2 = refine_lyapunov_matrix(A_free, cond_max=self.cond_max)
+            A2 = solve_local_matrices(X, V, gamma, attractor, P2, eps=self.eps, reg=self.reg)
+            if _fit_error(X, V, gamma, attractor, A2) < _fit_error(X, V, gamma, attractor, A):
+                P, A = P2, A2
+        margins = lyapunov_margins(A, P)
+        self.poly_ = poly
+        self.gmm_ = gmm
+        self.A_ = A
+        self.b_ = -np.einsum("kde,e->kd", A, attractor)
+        self.P_ = P
+        self.attractor_ = attractor
+        self.labels_ = labels
+        self.lyapunov_margins_ = margins
+        self.n_dims_ = d
+        self.fit_time_ = time.perf_counter() - t0
+        return self
+
+    def _fit_poly(self, X, V, gamma, gmm, attractor) -> np.ndarray:
+        Q, E, scale = estimate_polynomial_lyapunov(X, V, attractor, degree=int(self.poly_degree))
+        rho = check_positive(self.rho, "rho")
+        if int(self.poly_grid) <= 0:
+            return _unconstrained_local_matrices(X, V, gamma, attractor, self.reg), (Q, E, scale)
+        d = X.shape[1]
+        lo, hi = X.min(axis=0), X.max(axis=0)
+        mg = 0.25 * (hi - lo)
+        axes = [np.linspace(lo[i] - mg[i], hi[i] + mg[i], int(self.poly_grid)) for i in range(d)]
+        grid = np.stack(np.meshgrid(*axes), axis=-1).reshape(-1, d)
+        C = np.vstack([X, grid])
+        A = solve_local_matrices_sampled(X, V, gamma, attractor, C, mixing_weights(gmm, C),
+                                         polynomial_lyapunov(C, Q, E, scale, attractor), rho, self.reg)
+        return A, (Q, E, scale)
+
+    def _rate(self, X: np.ndarray) -> np.ndarray:
+        """Decrease rate of the polynomial V: ``rho`` near the data, up to ``rho_far`` away from it.
+
+        ``rho(x) = rho + (rho_far - rho) (1 - w(x))`` with ``w = max_k exp(-m_k(x)^2 / 50)``,
+        ``m_k`` the Mahalanobis distance to cluster k (w > 0.6 within 5 sigma of a cluster).
+        """
+        from lfdkit.stats.gaussian import component_logpdf
+
+        d = X.shape[1]
+        logdet = np.linalg.slogdet(self.gmm_.covs)[1]
+        lp = component_logpdf(X, self.gmm_.means, self.gmm_.covs)
+        maha2 = -2.0 * lp - d * np.log(2 * np.pi) - logdet[None, :]
+        w = np.exp(-np.maximum(maha2.min(axis=1), 0.0) / 50.0)
+        return float(self.rho) + (float(self.rho_far) - float(self.rho)) * (1.0 - w)
+
+    def _velocity(self, X: np.ndarray) -> np.ndarray:
+        F = lpvds_velocity(X, self.gmm_, self.A_, self.attractor_)
+        if self.poly_ is None:
+            return F
+        Q, E, scale = self.poly_
+        Vv, G = polynomial_lyapunov(X, Q, E, scale, self.attractor_)
+        viol = np.einsum("nd,nd->n", G, F) + self._rate(X) * Vv
+        corr = np.maximum(viol, 0.0) / np.maximum(np.einsum("nd,nd->n", G, G), 1e-300)
+        return F - corr[:, None] * G
+
+    def mixing(self, X: Any) -> np.ndarray:
+        """Mixing weights ``gamma_k(x)``, shape (n, K)."""
+        check_is_fitted(self, "n_dims_")
+        from lfdkit.core.validation import check_array
+
+        return mixing_weights(self.gmm_, check_array(X, "X", shape=(None, self.n_dims_)))
+
+    def lyapunov_value(self, X: Any) -> np.ndarray:
+        """The Lyapunov function: ``(x - x*)^T P (x - x*)`` or the polynomial one, shape (n,)."""
+        check_is_fitted(self, "n_dims_")
+        from lfdkit.core.validation import check_array
+
+        X = check_array(X, "X", shape=(None, self.n_dims_))
+        if self.poly_ is not None:
+            Q, E, scale = self.poly_
+            return polynomial_lyapunov(X, Q, E, scale, self.attractor_)[0]
+        Xt = X - self.attractor_
+        return np.einsum("ni,ij,nj->n", Xt, self.P_, Xt)
+
+    # --- serialization -------------------------------------------------------
+    def to_dict(self) -> tuple[dict, dict[str, np.ndarray]]:
+        check_is_fitted(self, "n_dims_")
+        params = {
+            "n_components": int(self.n_components),
+            "lyapunov": self.lyapunov,
+            "clustering": self.clustering,
+            "beta": float(self.beta),
+            "alpha": float(self.alpha),
+            "eps": float(self.eps),
+            "reg": float(self.reg),
+            "reg_covar": float(self.reg_covar),
+            "lyapunov_margin": float(self.lyapunov_margin),
+            "cond_max": float(self.cond_max),
+            "refine_p": bool(self.refine_p),
+            "poly_degree": int(self.poly_degree),
+            "rho": float(self.rho),
+            "rho_far": float(self.rho_far),
+            "poly_grid": int(self.poly_grid),
+            "n_init": int(self.n_init),
+            "n_dims": int(self.n_dims_),
+        }
+        arrays = {
+            "priors": self.gmm_.priors,
+            "means": self.gmm_.means,
+            "covs": self.gmm_.covs,
+            "A": self.A_,
+            "P": self.P_,
+            "attractor": self.attractor_,
+        }
+        if self.poly_ is not None:
+            arrays["poly_Q"], arrays["poly_E"] = self.poly_[0], self.poly_[1].astype(float)
+            arrays["poly_scale"] = np.array([self.poly_[2]])
+        return params, arrays
+
+    @classmethod
+    def from_dict(cls, params: dict, arrays: dict[str, np.ndarray]) -> LPVDS:
+        model = cls(**{k: v for k, v in params.items() if k != "n_dims"})
+        d = int(params["n_dims"])
+        gmm = GMMParams(arrays["priors"], arrays["means"], arrays["covs"])
+        A = np.asarray(arrays["A"], dtype=float)
+        if gmm.n_dims != d or A.shape != (gmm.n_components, d, d):
+            raise ValueError(f"LPVDS file: inconsistent shapes (D={d}, means {gmm.means.shape}, A {A.shape})")
+        model.gmm_ = gmm
+        model.A_ = A
+        model.P_ = np.asarray(arrays["P"], dtype=float)
+        model.attractor_ = np.asarray(arrays["attractor"], dtype=float)
+        model.b_ = -np.einsum("kde,e->kd", A, model.attractor_)
+        model.poly_ = None
+        if "poly_Q" in arrays:
+            model.poly_ = (np.asarray(arrays["poly_Q"], float), np.asarray(arrays["poly_E"]).astype(int),
+                           float(np.asarray(arrays["poly_scale"]).ravel()[0]))
+        model.lyapunov_margins_ = lyapunov_margins(A, model.P_)
+        model.n_dims_ = d
+        return model
+
+
+def _unconstrained_local_matrices(X, V, gamma, attractor, reg) -> np.ndarray:
+    n, d = X.shape
+    k = gamma.shape[1]
+    Z = (gamma[:, :, None] * (X - attractor)[:, None, :]).reshape(n, k * d)
+    M = Z.T @ Z
+    M += (reg + 1e-9) * np.trace(M) / (k * d) * np.eye(k * d)
+    Th = np.linalg.solve(M, Z.T @ V)
+    return np.stack([Th[j * d : (j + 1) * d, :].T for j in range(k)])
+
+
+def _fit_error(X, V, gamma, attractor, A) -> float:
+    pred = np.einsum("nk,kde,ne->nd", gamma, A, X - attractor)
+    return float(np.mean(np.sum((pred - V) ** 2, axis=1)))

@@ -1,0 +1,605 @@
+"""Orientation DS on unit quaternions: seed 000 §4.5 (eq. 4.38-4.43, Algorithms 1-2).
+
+Notation: ``q_att`` the attractor orientation; ``x = log_{q_att}(q)`` in 3-D
+tangent coordinates at ``q_att`` (:func:`lfdkit.stats.quaternion.log_coords`,
+half the rotation vector of ``q_att* q``); ``K`` components.
+
+* **Labels** (Algorithm 2): for consecutive samples ``q_i, q_{i+1}`` of a
+  demonstration, ``y_i = Gamma_{q_i -> q_att}(log_{q_i} q_{i+1})`` (the step
+  taken, moved into the attractor's tangent space); ``y_N = 0``.
+* **GMM on the sphere** (4.39-4.42): EM in ``T_{q_att}`` on the ``x_i``, hard
+  assignment, per-component Frechet mean ``mu_k`` (4.39) and tangent-space
+  covariance at ``mu_k`` (4.40), mixing ``gamma_k(q) ~ pi_k N(log_{mu_k} q | 0,
+  S_k)`` (4.41-4.42).
+* **Model** (4.38): ``y_hat(q) = sum_k gamma_k(q) A_k x``, the desired step
+  in ``T_{q_att}``; the next orientation ``q_des`` and the body-frame angular
+  velocity ``omega_des = quat2rotvec(q* q_des) / dt`` follow Algorithm 1
+  (:func:`desired_orientation`, :func:`desired_angular_velocity`).  By default
+  ``q_des = exp_{q_att}(x + y_hat)`` (the certified state update); the literal
+  Algorithm 1 step ``exp_q(Gamma_{q_att -> q} y_hat)`` is ``method="transport"``
+  (it can break the decrease of V far from the attractor, see there).
+* **Stability** (4.43): the state moves ``x -> x + y_hat = (I + A(q)) x``, a
+  discrete LPV system with ``A(q) = sum_k gamma_k A_k``.  With the transition
+  matrices ``Abar_k = I + A_k`` and the Lyapunov function ``V(x) = x^T P x``, the
+  constraint ``sum_j sum_k gamma_j gamma_k Abar_j^T P Abar_k - P < 0`` (4.43, here
+  written for ``V = x^T P x``; the seed's form uses ``P^{-1}``) follows, by
+  matrix convexity of ``A -> A^T P A``, from the K LMIs
+  ``[[ (1 - eps) P, Abar_k^T P ], [ P Abar_k, P ]] >= 0`` (Schur complement),
+  which are linear in ``A_k`` for fixed ``P`` and linear in ``P`` for fixed ``A_k``.
+
+The joint problem in ``(A_k, P)`` is non-convex (bilinear).  We alternate
+convex steps: (1) ``P`` estimated from the demonstrations (hinge loss on the
+discrete decrease ``x_{i+1}^T P x_{i+1} - x_i^T P x_i``), (2) the ``A_k`` by
+least squares under the LMIs for that ``P``, (3) ``P`` re-chosen as the one
+the unconstrained least-squares ``A_k`` violate least, (4) the ``A_k`` again;
+the better of the two solutions (training error) is kept.  This is a
+block-coordinate heuristic, not a certificate of global optimality.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.linalg
+
+from lfdkit.core.serialization import register_model
+from lfdkit.core.validation import check_array, check_is_fitted, check_positive, check_quaternions, check_rng
+from lfdkit.stats import quaternion as quat
+from lfdkit.stats.gaussian import component_logpdf, logsumexp_rows
+from lfdkit.ds.lpvds.optimization import SolverError, _solve
+
+__all__ = [
+    "SphereGMMParams",
+    "QuaternionDS",
+    "orientation_labels",
+    "fit_sphere_gmm",
+    "sphere_mixing",
+    "quat_ds_output",
+    "desired_orientation",
+    "desired_angular_velocity",
+    "solve_orientation_matrices",
+    "estimate_orientation_lyapunov",
+    "generate_orientation_demos",
+    "prepare_orientation_demos",
+]
+
+
+@dataclass(frozen=True, eq=False)
+class SphereGMMParams:
+    """A GMM on S^3: priors (K,), Frechet means (K, 4), tangent covariances (K, 3, 3)."""
+
+    priors: np.ndarray
+    means: np.ndarray
+    covs: np.ndarray
+
+    @property
+    def n_components(self) -> int:
+        return int(self.priors.shape[0])
+
+
+# ----------------------------------------------------------------------------- data
+def prepare_orientation_demos(
+    demos: list[np.ndarray], shift_to_attractor: bool = False, end_tol_deg: float = 5.0
+) -> tuple[list[np.ndarray], np.ndarray]:
+    """Validate orientation demonstrations, remove sign flips, find (or impose) the attractor.
+
+    Parameters
+    ----------
+    demos : list of array_like, each shape (N_j, 4), N_j >= 2
+        Unit quaternions (w, x, y, z).
+    shift_to_attractor : bool, default False
+        Rotate each demonstration (left multiplication ``q_att e_j^* q``, ``e_j``
+        its end) so that all end at the Frechet mean of the end points (seed
+        §4.5.1: "all trajectories are shifted to end at the same attractor").
+    end_tol_deg : float, default 5
+        Without shifting, the largest accepted rotation angle between an end
+        point and the attractor.
+
+    Returns
+    -------
+    demos : list of ndarray, each (N_j, 4), sign-continuous and on ``q_att``'s hemisphere at the end
+    q_att : ndarray, shape (4,)
+    """
+    if isinstance(demos, np.ndarray) and demos.ndim == 2:
+        demos = [demos]
+    if not isinstance(demos, (list, tuple)) or len(demos) == 0:
+        raise ValueError(f"demos must be a non-empty list of (N, 4) quaternion arrays, got {type(demos).__name__}")
+    clean = []
+    for j, q in enumerate(demos):
+        q = check_quaternions(q, f"demos[{j}]")
+        if len(q) < 2:
+            raise ValueError(f"demos[{j}] needs at least 2 samples, got {len(q)}")
+        clean.append(quat.make_continuous(q))
+    ends = np.stack([q[-1] for q in clean])
+    q_att = quat.frechet_mean(ends)
+    if shift_to_attractor:
+        clean = [quat.make_continuous(quat.quat_multiply(quat.quat_multiply(q_att, quat.quat_conjugate(q[-1])), q))
+                 for q in clean]
+    else:
+        ang = np.degrees(quat.rotation_angle(ends, q_att))
+        if np.any(ang > end_tol_deg):
+            i = int(np.argmax(ang))
+            raise ValueError(
+                f"demonstrations must end at one attractor orientation: demo {i} ends {ang[i]:.1f} deg from the "
+                f"mean end orientation (tolerance {end_tol_deg:g} deg); pass shift_to_attractor=True to shift them"
+            )
+    clean = [q * (1.0 if q[-1] @ q_att >= 0 else -1.0) for q in clean]
+    return clean, q_att
+
+
+def orientation_labels(demos: list[np.ndarray], q_att: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Inputs ``x_i = log_{q_att} q_i`` and labels ``y_i`` of Algorithm 2 (seed 000).
+
+    Parameters
+    ----------
+    demos : list of ndarray, each (N_j, 4)
+        Clean demonstrations (:func:`prepare_orientation_demos`).
+    q_att : ndarray, shape (4,)
+
+    Returns
+    -------
+    X : ndarray, shape (n, 3)
+        Tangent coordinates of every sample at ``q_att``.
+    Y : ndarray, shape (n, 3)
+        ``Gamma_{q_i -> q_att}(log_{q_i} q_{i+1})`` in coordinates at ``q_att``; 0 for the last sample.
+    Q : ndarray, shape (n, 4)
+        The stacked samples (on ``q_att``'s hemisphere).
+    """
+    Xs, Ys, Qs = [], [], []
+    for q in demos:
+        qa = quat.align_sign(q, q_att)
+        nxt = np.vstack([qa[1:], qa[-1:]])
+        body = quat.quat_log(qa, nxt)  # (q_i)_body^des, in T_{q_i}
+        att = quat.parallel_transport(qa, np.broadcast_to(q_att, qa.shape), body)
+        Ys.append(quat.tangent_coords(q_att, att))
+        Xs.append(quat.log_coords(q_att, qa))
+        Qs.append(qa)
+    return np.vstack(Xs), np.vstack(Ys), np.vstack(Qs)
+
+
+# ----------------------------------------------------------------------------- GMM on the sphere
+def fit_sphere_gmm(
+    Q: np.ndarray, q_att: np.ndarray, n_components: int, rng: Any = None, reg: float = 1e-4, n_init: int = 3
+) -> SphereGMMParams:
+    """GMM on S^3 by EM in ``T_{q_att}`` and projection back (seed 000 §4.5.1, eq. 4.39-4.40).
+
+    Parameters
+    ----------
+    Q : ndarray, shape (n, 4)
+        Orientation samples.
+    q_att : ndarray, shape (4,)
+    n_components : int
+    rng : None, int or Generator
+    reg : float, default 1e-4
+        Added to the covariances' diagonal (rad^2).
+    n_init : int
+        EM restarts.
+
+    Returns
+    -------
+    SphereGMMParams
+    """
+    from lfdkit.stats.gmm import GMM
+
+    X = quat.log_coords(q_att, Q)
+    k = int(n_components)
+    gmm = GMM(k, reg_covar=reg, n_init=n_init, rng=check_rng(rng)).fit(X)
+    labels = gmm.predict(X)
+    used = np.unique(labels)
+    priors, means, covs = [], [], []
+    for j in used:
+        Qj = Q[labels == j]
+        mu = quat.frechet_mean(Qj)  # (4.39)
+        L = quat.log_coords(mu, Qj)
+        denom = max(len(Qj) - 1, 1)
+        S = L.T @ L / denom + reg * np.eye(3)  # (4.40)
+        priors.append(len(Qj) / len(Q))
+        means.append(mu)
+        covs.append(S)
+    return SphereGMMParams(np.array(priors), np.stack(means), np.stack(covs))
+
+
+def sphere_mixing(params: SphereGMMParams, Q: np.ndarray) -> np.ndarray:
+    """Mixing weights ``gamma_k(q)`` of eq. (4.41)-(4.42), shape (n, K)."""
+    a = np.empty((len(Q), params.n_components))
+    for k in range(params.n_components):
+        L = quat.log_coords(params.means[k], Q)
+        a[:, k] = component_logpdf(L, np.zeros((1, 3)), params.covs[k : k + 1])[:, 0] + np.log(params.priors[k])
+    return np.exp(a - logsumexp_rows(a)[:, None])
+
+
+# ----------------------------------------------------------------------------- model output
+def quat_ds_output(Q: np.ndarray, params: SphereGMMParams, A: np.ndarray, q_att: np.ndarray) -> np.ndarray:
+    """Eq. (4.38): ``(q_att)_des = sum_k gamma_k(q) A_k log_{q_att}(q)``, coordinates at ``q_att``, shape (n, 3)."""
+    X = quat.log_coords(q_att, Q)
+    return np.einsum("nk,kij,nj->ni", sphere_mixing(params, Q), A, X)
+
+
+def desired_orientation(Q: np.ndarray, Y: np.ndarray, q_att: np.ndarray, method: str = "attractor") -> np.ndarray:
+    """Next (desired) orientation ``q_des`` from the model output ``y`` (coordinates at ``q_att``), shape (n, 4).
+
+    * ``method="transport"``: Algorithm 1 of seed 000 literally,
+      ``q_des = exp_q(Gamma_{q_att -> q}(y))``;
+    * ``method="attractor"`` (default): ``q_des = exp_{q_att}(x + y)`` with
+      ``x = log_{q_att} q``, the state update ``x -> (I + A(q)) x`` that the
+      LMIs of (4.43) certify.  The two coincide for radial steps and near the
+      attractor (to first order in ``|x|``); for tangential steps the literal
+      version scales them by about ``|x| / sin|x|`` (the sphere's curvature), which for
+      large steps far from the attractor can break the decrease of V (we found
+      such orientations on dense samples of S^3), so the certified one is the default.
+    """
+    if method == "attractor":
+        return quat.exp_coords(q_att, quat.log_coords(q_att, Q) + Y)
+    if method != "transport":
+        raise ValueError(f"method must be 'attractor' or 'transport', got {method!r}")
+    qa = quat.align_sign(Q, q_att)
+    v_att = quat.from_tangent_coords(q_att, Y)
+    v_q = quat.parallel_transport(np.broadcast_to(q_att, qa.shape), qa, v_att)
+    return quat.quat_exp(qa, v_q)
+
+
+def desired_angular_velocity(
+    Q: np.ndarray, Y: np.ndarray, q_att: np.ndarray, dt: float, method: str = "attractor"
+) -> np.ndarray:
+    """Algorithm 1 of seed 000: body-frame ``omega_des = quat2rotvec(q* (x) q_des) / dt``, shape (n, 3).
+
+    ``q_des`` from :func:`desired_orientation` (``method`` as there).  Integrating
+    ``q <- q (x) exp(omega dt)`` for one step lands exactly on ``q_des``.
+    """
+    q_des = desired_orientation(Q, Y, q_att, method)
+    q_e = quat.quat_multiply(quat.quat_conjugate(quat.align_sign(Q, q_att)), q_des)
+    return quat.quat_to_rotvec(q_e) / dt
+
+
+# ----------------------------------------------------------------------------- optimisation
+def _ls_factor(Z: np.ndarray, Y: np.ndarray, reg: float) -> tuple[np.ndarray, np.ndarray]:
+    n = Z.shape[0]
+    M = Z.T @ Z / n
+    M = 0.5 * (M + M.T) + (reg + 1e-12) * max(np.trace(M), 1e-300) / M.shape[0] * np.eye(M.shape[0])
+    L = scipy.linalg.cholesky(M, lower=True)
+    R = scipy.linalg.solve_triangular(L, Z.T @ Y / n, lower=True)
+    return L, R
+
+
+def _design(X: np.ndarray, gamma: np.ndarray) -> np.ndarray:
+    n, d = X.shape
+    return (gamma[:, :, None] * X[:, None, :]).reshape(n, gamma.shape[1] * d)
+
+
+def _unstack(Th: np.ndarray, k: int, d: int) -> np.ndarray:
+    return np.stack([Th[j * d : (j + 1) * d, :].T for j in range(k)])
+
+
+def solve_orientation_matrices(
+    X: np.ndarray, Y: np.ndarray, gamma: np.ndarray, P: np.ndarray, eps: float = 1e-3, reg: float = 1e-6
+) -> np.ndarray:
+    """``A_k`` minimising ``sum_i |y_i - sum_k gamma_ik A_k x_i|^2`` under the LMIs of (4.43) for fixed P.
+
+    Parameters
+    ----------
+    X, Y : ndarray, shape (n, 3)
+        Inputs and labels (Algorithm 2).
+    gamma : ndarray, shape (n, K)
+    P : ndarray, shape (3, 3)
+        Lyapunov matrix of ``V(x) = x^T P x``.
+    eps : float
+        Required relative decrease of V per step.
+    reg : float
+        Relative ridge weight.
+
+    Returns
+    -------
+    A : ndarray, shape (K, 3, 3)
+    """
+    import cvxpy as cp
+
+    n, d = X.shape
+    k = gamma.shape[1]
+    L, R = _ls_factor(_design(X, gamma), Y, reg)
+    s = float(np.sqrt(np.mean(R**2))) or 1.0
+    Th = cp.Variable((k * d, d))
+    Pn = P / np.linalg.norm(P, 2)
+    I = np.eye(d)
+    cons = []
+    for j in range(k):
+        Abar = I + Th[j * d : (j + 1) * d, :].T
+        B = Pn @ Abar
+        lmi = cp.bmat([[(1.0 - eps) * Pn, B.T], [B, Pn]])
+        cons.append(0.5 * (lmi + lmi.T) >> 0)
+    prob = cp.Problem(cp.Minimize(cp.sum_squares(L.T @ Th / s - R / s)), cons)
+    _solve(prob, "orientation DS matrices A_k")
+    A = _unstack(Th.value, k, d)
+    # the solver's residual: scale I + A_k so that (I + A_k)^T P (I + A_k) <= (1 - eps) P holds exactly
+    lam = discrete_margins(A, P)
+    for j in np.flatnonzero(lam > 1.0 - eps):
+        A[j] = np.sqrt((1.0 - eps) / lam[j]) * (1 - 1e-12) * (np.eye(d) + A[j]) - np.eye(d)
+    return A
+
+
+def estimate_orientation_lyapunov(X: np.ndarray, Y: np.ndarray, cond_max: float = 100.0) -> np.ndarray:
+    """P of ``V = x^T P x`` from data: ``min sum_i max(0, (x_i+y_i)^T P (x_i+y_i) - x_i^T P x_i) / |x_i|^2``.
+
+    Subject to ``I <= P <= cond_max I``; returns P with ``lambda_min = 1``, shape (3, 3).
+    """
+    import cvxpy as cp
+
+    d = X.shape[1]
+    nx = np.sum(X**2, axis=1)
+    keep = nx > 1e-12
+    Xk, Nk = X[keep], (X + Y)[keep]
+    S = (np.einsum("ni,nj->nij", Nk, Nk) - np.einsum("ni,nj->nij", Xk, Xk)) / nx[keep, None, None]
+    P = cp.Variable((d, d), symmetric=True)
+    lin = S.reshape(len(S), -1) @ cp.vec(P, order="C")
+    prob = cp.Problem(cp.Minimize(cp.sum(cp.pos(lin)) / max(len(S), 1)),
+                      [P >> np.eye(d), P << float(cond_max) * np.eye(d)])
+    _solve(prob, "orientation Lyapunov matrix estimation")
+    Pv = 0.5 * (P.value + P.value.T)
+    return Pv / np.linalg.eigvalsh(Pv)[0]
+
+
+def _refine_orientation_lyapunov(A: np.ndarray, cond_max: float) -> np.ndarray:
+    """P that the transition matrices ``I + A_k`` violate least: ``min t`` s.t. ``Abar^T P Abar - P <= t I``."""
+    import cvxpy as cp
+
+    k, d, _ = A.shape
+    P = cp.Variable((d, d), symmetric=True)
+    t = cp.Variable()
+    cons = [P >> np.eye(d), P << float(cond_max) * np.eye(d)]
+    for Ak in A:
+        Ab = np.eye(d) + Ak
+        M = Ab.T @ P @ Ab - P
+        cons.append(0.5 * (M + M.T) << t * np.eye(d))
+    _solve(cp.Problem(cp.Minimize(t), cons), "orientation Lyapunov matrix refinement")
+    Pv = 0.5 * (P.value + P.value.T)
+    return Pv / np.linalg.eigvalsh(Pv)[0]
+
+
+def discrete_margins(A: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """Largest eigenvalue of ``P^{-1/2} (I + A_k)^T P (I + A_k) P^{-1/2}`` per k (< 1: contraction), shape (K,)."""
+    w, U = np.linalg.eigh(P)
+    Pmh = U @ np.diag(w**-0.5) @ U.T
+    Ab = np.eye(A.shape[1]) + A
+    M = np.einsum("ij,kjl,lm,kmn,no->kio", Pmh, Ab.transpose(0, 2, 1), P, Ab, Pmh)
+    return np.linalg.eigvalsh(0.5 * (M + M.transpose(0, 2, 1)))[:, -1]
+
+
+# ----------------------------------------------------------------------------- estimator
+@register_model("QuaternionDS")
+class QuaternionDS:
+    """Stable orientation DS on unit quaternions (seed 000 §4.5).
+
+    Parameters
+    ----------
+    n_components : int, default 3
+    eps : float, default 1e-3
+        Required relative decrease of the Lyapunov function per step (4.43).
+    reg : float, default 1e-6
+        Relative ridge weight on the ``A_k``.
+    reg_covar : float, default 1e-4
+        Added to the sphere-GMM covariances (rad^2).
+    shift_to_attractor : bool, default False
+        Shift the demonstrations to a common end orientation (else they must end within ``end_tol_deg``).
+    end_tol_deg : float, default 5
+    cond_max : float, default 100
+        Largest condition number of P.
+    rng : None, int or Generator
+
+    Attributes
+    ----------
+    q_att_ : ndarray, shape (4,)
+    gmm_ : SphereGMMParams
+    A_ : ndarray, shape (K, 3, 3)
+    P_ : ndarray, shape (3, 3)
+    dt_ : float
+        Sampling period of the demonstrations (Algorithm 1 divides by it).
+    margins_ : ndarray, shape (K,)
+        :func:`discrete_margins` (all < 1).
+    fit_time_ : float
+    """
+
+    def __init__(
+        self,
+        n_components: int = 3,
+        eps: float = 1e-3,
+        reg: float = 1e-6,
+        reg_covar: float = 1e-4,
+        shift_to_attractor: bool = False,
+        end_tol_deg: float = 5.0,
+        cond_max: float = 100.0,
+        rng: Any = None,
+    ) -> None:
+        self.n_components = n_components
+        self.eps = eps
+        self.reg = reg
+        self.reg_covar = reg_covar
+        self.shift_to_attractor = shift_to_attractor
+        self.end_tol_deg = end_tol_deg
+        self.cond_max = cond_max
+        self.rng = rng
+
+    def fit(self, demos: Any, dt: float | None = None) -> QuaternionDS:
+        """Learn from orientation demonstrations.
+
+        Parameters
+        ----------
+        demos : DemoSet with ``q`` on every demonstration, or list of (N_j, 4) arrays
+        dt : float, optional
+            Sampling period; default the DemoSet's ``dt`` (required for arrays).
+
+        Returns
+        -------
+        self
+        """
+        from lfdkit.core.demonstration import DemoSet
+
+        t0 = time.perf_counter()
+        if isinstance(self.n_components, bool) or int(self.n_components) != self.n_components or self.n_components < 1:
+            raise ValueError(f"n_components must be an integer >= 1, got {self.n_components!r}")
+        eps = check_positive(self.eps, "eps")
+        if eps >= 1:
+            raise ValueError(f"eps must be in (0, 1), got {self.eps!r}")
+        if isinstance(demos, DemoSet):
+            missing = [i for i, d in enumerate(demos) if d.q is None]
+            if missing:
+                raise ValueError(f"an orientation DS needs quaternions: demos {missing} have no q")
+            dt = float(demos.dt) if dt is None else dt
+            demos = [d.q for d in demos]
+        if dt is None:
+            raise ValueError("dt (the demonstrations' sampling period) is required when demos are arrays")
+        dt = check_positive(dt, "dt")
+        clean, q_att = prepare_orientation_demos(demos, self.shift_to_attractor, self.end_tol_deg)
+        X, Y, Q = orientation_labels(clean, q_att)
+        k = int(self.n_components)
+        if len(X) < 2 * k:
+            raise ValueError(f"{k} components need at least {2 * k} samples, got {len(X)}")
+        gmm = fit_sphere_gmm(Q, q_att, k, rng=self.rng, reg=self.reg_covar)
+        gamma = sphere_mixing(gmm, Q)
+
+        def err(A):
+            return float(np.mean(np.sum((np.einsum("nk,kij,nj->ni", gamma, A, X) - Y) ** 2, axis=1)))
+
+        P1 = estimate_orientation_lyapunov(X, Y, self.cond_max)
+        A1 = solve_orientation_matrices(X, Y, gamma, P1, eps, self.reg)
+        best = (err(A1), A1, P1)
+        L, R = _ls_factor(_design(X, gamma), Y, self.reg)
+        A_free = _unstack(scipy.linalg.solve_triangular(L.T, R, lower=False), gamma.shape[1], 3)
+        try:
+            P2 = _refine_orientation_lyapunov(A_free, self.cond_max)
+            A2 = solve_orientation_matrices(X, Y, gamma, P2, eps, self.reg)
+            if err(A2) < best[0]:
+                best = (err(A2), A2, P2)
+        except SolverError:
+            pass  # keep the first (feasible, certified) solution
+        _, A, P = best
+        self.q_att_ = q_att
+        self.gmm_ = gmm
+        self.A_ = A
+        self.P_ = P
+        self.dt_ = dt
+        self.margins_ = discrete_margins(A, P)
+        self.train_error_ = best[0]
+        self.fit_time_ = time.perf_counter() - t0
+        return self
+
+    # ---------------------------------------------------------------- evaluation
+    def _check_q(self, q: Any) -> tuple[np.ndarray, bool]:
+        check_is_fitted(self, "A_")
+        arr = np.asarray(q, dtype=np.float64)
+        single = arr.ndim == 1
+        return check_quaternions(arr[None] if single else arr, "q"), single
+
+    def output(self, q: Any) -> np.ndarray:
+        """Model output (4.38), the desired step in ``T_{q_att}`` coordinates, shape (n, 3)."""
+        Q, s = self._check_q(q)
+        Y = quat_ds_output(Q, self.gmm_, self.A_, self.q_att_)
+        return Y[0] if s else Y
+
+    def desired_orientation(self, q: Any) -> np.ndarray:
+        """Next orientation ``q_des`` (Algorithm 1), shape (n, 4)."""
+        Q, s = self._check_q(q)
+        out = desired_orientation(Q, quat_ds_output(Q, self.gmm_, self.A_, self.q_att_), self.q_att_)
+        return out[0] if s else out
+
+    def angular_velocity(self, q: Any, dt: float | None = None) -> np.ndarray:
+        """Body-frame angular-velocity reference ``omega_des`` (Algorithm 1), rad/s, shape (n, 3)."""
+        Q, s = self._check_q(q)
+        dt = self.dt_ if dt is None else check_positive(dt, "dt")
+        w = desired_angular_velocity(Q, quat_ds_output(Q, self.gmm_, self.A_, self.q_att_), self.q_att_, dt)
+        return w[0] if s else w
+
+    def lyapunov_value(self, q: Any) -> np.ndarray:
+        """``V(q) = x^T P x`` with ``x = log_{q_att} q``, shape (n,)."""
+        Q, s = self._check_q(q)
+        X = quat.log_coords(self.q_att_, Q)
+        v = np.einsum("ni,ij,nj->n", X, self.P_, X)
+        return float(v[0]) if s else v
+
+    def rollout(self, q0: Any, n_steps: int, tol_deg: float | None = None) -> np.ndarray:
+        """Iterate ``q <- q_des(q)`` (seed 000 §4.6.3) from ``q0`` (n, 4) for ``n_steps`` steps.
+
+        Parameters
+        ----------
+        q0 : array_like, shape (n, 4) or (4,)
+        n_steps : int
+        tol_deg : float, optional
+            Stop early once every orientation is within this angle of ``q_att``.
+
+        Returns
+        -------
+        traj : ndarray, shape (n, T, 4) (T <= n_steps + 1), or (T, 4) for a single start.
+        """
+        Q, s = self._check_q(q0)
+        if isinstance(n_steps, bool) or int(n_steps) != n_steps or n_steps < 0:
+            raise ValueError(f"n_steps must be an integer >= 0, got {n_steps!r}")
+        traj = [quat.align_sign(Q, self.q_att_)]
+        for _ in range(int(n_steps)):
+            q = traj[-1]
+            traj.append(quat.align_sign(desired_orientation(q, quat_ds_output(q, self.gmm_, self.A_, self.q_att_),
+                                                            self.q_att_), self.q_att_))
+            if tol_deg is not None and np.all(np.degrees(quat.rotation_angle(traj[-1], self.q_att_)) < tol_deg):
+                break
+        out = np.stack(traj, axis=1)
+        return out[0] if s else out
+
+    # ---------------------------------------------------------------- serialization
+    def to_dict(self) -> tuple[dict, dict[str, np.ndarray]]:
+        check_is_fitted(self, "A_")
+        params = {
+            "n_components": int(self.n_components), "eps": float(self.eps), "reg": float(self.reg),
+            "reg_covar": float(self.reg_covar), "shift_to_attractor": bool(self.shift_to_attractor),
+            "end_tol_deg": float(self.end_tol_deg), "cond_max": float(self.cond_max), "dt": float(self.dt_),
+        }
+        arrays = {"q_att": self.q_att_, "priors": self.gmm_.priors, "means": self.gmm_.means,
+                  "covs": self.gmm_.covs, "A": self.A_, "P": self.P_}
+        return params, arrays
+
+    @classmethod
+    def from_dict(cls, params: dict, arrays: dict[str, np.ndarray]) -> QuaternionDS:
+        model = cls(**{k: v for k, v in params.items() if k != "dt"})
+        A = check_array(arrays["A"], "A")
+        k = A.shape[0]
+        if A.shape != (k, 3, 3) or arrays["means"].shape != (k, 4) or arrays["covs"].shape != (k, 3, 3):
+            raise ValueError(f"QuaternionDS file: inconsistent shapes (A {A.shape}, means {arrays['means'].shape})")
+        model.q_att_ = check_quaternions(np.asarray(arrays["q_att"])[None], "q_att")[0]
+        model.gmm_ = SphereGMMParams(np.asarray(arrays["priors"], float), check_quaternions(arrays["means"], "means"),
+                                     np.asarray(arrays["covs"], float))
+        model.A_ = A
+        model.P_ = np.asarray(arrays["P"], dtype=float)
+        model.dt_ = float(params["dt"])
+        model.margins_ = discrete_margins(A, model.P_)
+        return model
+
+
+# ----------------------------------------------------------------------------- ground-truth generator
+def generate_orientation_demos(
+    A: Any, q_att: Any, starts: Any, n_steps: int, method: str = "transport"
+) -> list[np.ndarray]:
+    """Demonstrations of a known single-component orientation DS (``y = A x``), for tests.
+
+    With ``method="transport"`` each step is Algorithm 1's map
+    ``q <- exp_q(Gamma_{q_att -> q}(A log_{q_att} q))``, so Algorithm 2 recovers
+    exactly ``y_i = A x_i``.
+
+    Parameters
+    ----------
+    A : array_like, shape (3, 3)
+    q_att : array_like, shape (4,)
+    starts : array_like, shape (n_demos, 4)
+    n_steps : int
+
+    Returns
+    -------
+    list of ndarray, each shape (n_steps + 1, 4)
+    """
+    A = check_array(A, "A", shape=(3, 3))
+    q_att = check_quaternions(np.asarray(q_att, float)[None], "q_att")[0]
+    Q = quat.align_sign(check_quaternions(starts, "starts"), q_att)
+    traj = [Q]
+    for _ in range(int(n_steps)):
+        X = quat.log_coords(q_att, traj[-1])
+        traj.append(quat.align_sign(desired_orientation(traj[-1], X @ A.T, q_att, method), q_att))
+    T = np.stack(traj, axis=1)
+    return [T[i] for i in range(len(T))]

@@ -1,0 +1,1 @@
+"""Arm execution in MuJoCo: set-up, simulation, policies, runner."""

@@ -1,0 +1,1 @@
+"""The humanoid robot: spec, MJCF model and simulator."""
