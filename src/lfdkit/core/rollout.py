@@ -14,8 +14,9 @@ classical fourth-order Runge-Kutta (four calls per step; for ``order=2`` the
 pair ``(x, xdot)`` is integrated jointly) are provided.
 
 Stopping (:class:`StopRule`), perturbations (:class:`Hold`, :class:`Push`,
-:class:`MoveGoal`) and the result (:class:`RolloutResult`) are frozen
-dataclasses.
+:class:`MoveGoal`, from :mod:`lfdkit.core.perturbations`) and the result
+(:class:`RolloutResult`) are frozen dataclasses.  Every model's ``rollout``
+returns a :class:`RolloutResult`.
 
 Sample ``k`` of the result is the state at time ``t0 + k dt``; ``xdot[:, k]``
 is the velocity *at* that state (for ``order=1`` the policy output
@@ -36,9 +37,10 @@ from typing import Any
 
 import numpy as np
 
+from lfdkit.core.perturbations import ForcePush, Hold, MoveGoal, Push, finite_float as _finite
 from lfdkit.core.validation import check_array, check_positive
 
-__all__ = ["StopRule", "Hold", "Push", "MoveGoal", "RolloutResult", "rollout"]
+__all__ = ["StopRule", "Hold", "Push", "MoveGoal", "ForcePush", "RolloutResult", "rollout"]
 
 _METHODS = ("euler", "rk4")
 _TIME_EPS = 1e-9  # relative slack when mapping event times to steps
@@ -88,66 +90,6 @@ class StopRule:
             raise ValueError("a StopRule needs velocity_tol or goal_tol (or both), got neither")
 
 
-@dataclass(frozen=True)
-class Hold:
-    """Hold the state still for ``duration`` seconds from ``t_start``.
-
-    While held, ``x`` is fixed, the velocity is zero and time passes
-    (the "stopping the end-effector" perturbation of seed 003 §3.2 and §5.6).
-    Held steps are those whose time ``t_k`` satisfies
-    ``t_start <= t_k < t_start + duration``; after the hold a second-order
-    system restarts from zero velocity.
-    """
-
-    t_start: float
-    duration: float
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "t_start", _finite(self.t_start, "Hold.t_start"))
-        object.__setattr__(self, "duration", check_positive(self.duration, "Hold.duration"))
-
-
-@dataclass(frozen=True, eq=False)
-class Push:
-    """Displace the state at time ``t``: ``x += offset`` (and ``xdot += velocity_offset``).
-
-    Applied once, at the first step with ``t_k >= t``, before the policy is
-    evaluated there.  ``offset`` has shape (D,) (same for every start) or
-    (n_starts, D).  ``velocity_offset`` is only meaningful for ``order=2``.
-    """
-
-    t: float
-    offset: Any
-    velocity_offset: Any = None
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "t", _finite(self.t, "Push.t"))
-        object.__setattr__(self, "offset", check_array(self.offset, "Push.offset"))
-        if self.velocity_offset is not None:
-            object.__setattr__(
-                self, "velocity_offset", check_array(self.velocity_offset, "Push.velocity_offset")
-            )
-
-
-@dataclass(frozen=True, eq=False)
-class MoveGoal:
-    """From time ``t`` on, the goal (attractor) is ``new_goal``.
-
-    The moving-target experiment of seed 000 §5.3.5.  If ``f`` accepts a
-    keyword argument ``goal``, the current goal is passed to it; otherwise the
-    policy is taken to be learned in attractor-relative coordinates and is
-    evaluated at ``x - (goal_now - goal_0)``, which needs the initial goal
-    ``goal=`` in :func:`rollout`.  ``new_goal`` has shape (D,) or (n_starts, D).
-    """
-
-    t: float
-    new_goal: Any
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "t", _finite(self.t, "MoveGoal.t"))
-        object.__setattr__(self, "new_goal", check_array(self.new_goal, "MoveGoal.new_goal"))
-
-
 @dataclass(frozen=True, eq=False)
 class RolloutResult:
     """Integrated trajectories of ``n_starts`` start states.
@@ -172,6 +114,9 @@ class RolloutResult:
     diverged : ndarray of bool, shape (n_starts,)
         The policy returned, or the integration produced, non-finite values;
         the start was frozen at its last finite sample.
+    goals : ndarray, shape (n_starts, T, D), optional
+        The goal (attractor) in force at every sample, when the model has one
+        that can move during the rollout (DMPs); None otherwise.
     """
 
     t: np.ndarray
@@ -181,6 +126,7 @@ class RolloutResult:
     n_steps_taken: np.ndarray
     converged: np.ndarray
     diverged: np.ndarray
+    goals: np.ndarray | None = None
 
     @property
     def n_starts(self) -> int:
@@ -511,6 +457,11 @@ def _schedule(perturbations, t0, dt, T, n, d):
             pushes.setdefault(_step_index(ev.t, t0, dt), []).append((off, voff))
         elif isinstance(ev, MoveGoal):
             moves.append((_step_index(ev.t, t0, dt), _per_start(ev.new_goal, f"perturbations[{i}].new_goal", n, d)))
+        elif isinstance(ev, ForcePush):
+            raise ValueError(
+                f"perturbations[{i}] is a ForcePush, which needs a simulated robot; "
+                "a state-space rollout takes Push (a state offset)"
+            )
         else:
             raise ValueError(
                 f"perturbations[{i}] must be a Hold, Push or MoveGoal, got {type(ev).__name__}"
@@ -528,16 +479,6 @@ def _per_start(value: Any, name: str, n: int, d: int) -> np.ndarray:
     if arr.shape == (n, d):
         return arr
     raise ValueError(f"{name} must have shape ({d},) or ({n}, {d}), got {arr.shape}")
-
-
-def _finite(value: Any, name: str) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
-    if not np.isfinite(v):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return v
 
 
 def _accepts_goal(f: Callable[..., Any]) -> bool:
