@@ -16,7 +16,7 @@ def test_datasets_lists_lasa(capsys):
 
 
 def test_unknown_dataset_lists_known(capsys):
-    assert main(["show", "lasa:NoSuchShape", "--plot", "x.png"]) == 2
+    assert main(["show", "lasa:NoSuchShape", "--plot", "x.png"]) == 1
     err = capsys.readouterr().err
     assert "NoSuchShape" in err and "Angle" in err
 
@@ -40,7 +40,7 @@ def test_show_fit_rollout(tmp_path, capsys):
 
 
 def test_bad_demo_selection(capsys):
-    assert main(["fit", "gmr", "lasa:Angle", "--demos", "0,9", "--out", "x.npz"]) == 2
+    assert main(["fit", "gmr", "lasa:Angle", "--demos", "0,9", "--out", "x.npz"]) == 1
     assert "--demos" in capsys.readouterr().err
 
 
@@ -80,8 +80,42 @@ def test_recognize_with_calibration_and_first_library(tmp_path, capsys):
     assert all("CShape -> origin" in ln and "decided" in ln for ln in lines)
     # options of the predictive rule without the data they need are refused before any work
     assert main(["recognize", "--library", *lib, "--observed", "lasa:CShape", "--predictive", "10",
-                 "--first-weight", "0.5", "--sigma", "1.0"]) == 2
+                 "--first-weight", "0.5", "--sigma", "1.0"]) == 1
     assert "--calibrate" in capsys.readouterr().err
     assert main(["recognize", "--library", *lib, "--observed", "lasa:CShape", "--predictive", "10",
-                 "--calibrate", "Jump=lasa:Angle"]) == 2
+                 "--calibrate", "Jump=lasa:Angle"]) == 1
     assert "Jump=lasa:Angle" in capsys.readouterr().err
+
+
+def test_every_failure_is_one_line_with_status_1(tmp_path, capsys):
+    bare = tmp_path / "bare.npz"
+    np.save(tmp_path / "bare.npy", np.zeros(3))
+    (tmp_path / "bare.npy").rename(bare)
+    assert main(["rollout", str(bare)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("lfdkit: error: ") and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_fit_refuses_bad_outputs_before_any_work(tmp_path, capsys):
+    from lfdkit.datasets import load_lasa, save_recording
+
+    rec = tmp_path / "rec.npz"
+    save_recording(load_lasa("Angle").select([0]).subsample(50), rec)
+    before = rec.read_bytes()
+    assert main(["fit", "gmr", str(rec), "--components", "1", "--out", str(rec)]) == 1
+    assert "input" in capsys.readouterr().err and rec.read_bytes() == before
+    folder = tmp_path / "models"
+    folder.mkdir()
+    assert main(["fit", "gmr", "lasa:Angle", "--out", str(folder)]) == 1
+    assert "folder" in capsys.readouterr().err and not (tmp_path / "models.npz").exists()
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert main(["fit", "gmr", "lasa:Angle", "--out", str(blocker / "m.npz")]) == 1
+    assert "not a folder" in capsys.readouterr().err
+    assert main(["fit", "gmr", "lasa:Angle", "--out", "/dev/null"]) == 1
+    assert "regular file" in capsys.readouterr().err
+
+
+def test_debug_shows_the_traceback(tmp_path):
+    with pytest.raises(ValueError):
+        main(["--debug", "show", "lasa:NoSuchShape", "--plot", str(tmp_path / "x.png")])

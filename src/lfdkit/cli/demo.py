@@ -97,7 +97,7 @@ def _write_table(rows: list[dict], out: Path) -> None:
         f"# lfdkit demo: LASA {SHAPE}\n\nFirst-order systems: protocol dsopt (train demos 1-4, test demos 5-7, "
         "every 2nd sample; DTWD from the 20th test sample, Euler dt = 0.01). GMR has no stability guarantee: "
         "its rollouts can leave the data and never reach the attractor, which is what SEDS and LPV-DS fix. "
-        "TP-GMM runs on its synthetic peg-transport task (seed 002 §III).\n\n"
+        "TP-GMM runs on a synthetic peg-transport task between two moving frames (the experiment of Calinon et al. 2014, section III).\n\n"
     )
     (out / "metrics.md").write_text(header + table + "\n")
     (out / "metrics.json").write_text(json.dumps(rows, indent=2, default=float))

@@ -65,14 +65,10 @@ BENCH_PLUGINS: dict[str, str] = {
 
 
 def _available(plugins: dict[str, str]) -> dict[str, object]:
-    """Import the plug-ins that exist in this installation."""
+    """Import the plug-in modules (a fixed list in code, never read from a file)."""
     found = {}
     for name, mod in plugins.items():
-        try:
-            found[name] = importlib.import_module(mod)
-        except ModuleNotFoundError as exc:  # a subsystem not part of this installation
-            if exc.name is None or not exc.name.startswith("lfdkit"):
-                raise
+        found[name] = importlib.import_module(mod)
     return found
 
 
@@ -89,7 +85,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="lfdkit",
         description="Teach robots motion skills from demonstrations: SEDS, DMPs, TP-GMM, GMR.",
-        epilog=_data_help(),
+        epilog=_data_help() + "; --debug (anywhere) shows the traceback of a failure",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
@@ -172,6 +168,9 @@ def cmd_show(args: argparse.Namespace) -> int:
 
 
 def cmd_fit(args: argparse.Namespace) -> int:
+    from lfdkit.core.files import check_output_path
+
+    check_output_path(args.out, inputs=[args.data.partition(":")[2] or args.data, args.data], suffix=".npz")
     ds = load_demos(args.data, args.demos, args.subsample)
     model = args.plugin.fit(ds, args)
     model.training_data_ = {"data": args.data, "demos": args.demos, "subsample": args.subsample}
@@ -193,11 +192,14 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
+    from lfdkit.core.files import atomic_write, check_output_path
+
+    path = check_output_path(args.json) if args.json else None
     record = args.plugin.run(args)
-    if args.json:
-        path = Path(args.json)
+    if path is not None:
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(record, indent=2, default=float))
+        with atomic_write(path, "w") as fh:
+            fh.write(json.dumps(record, indent=2, default=float))
         print(f"wrote {path}")
     return 0
 
@@ -217,16 +219,42 @@ def cmd_bench_all(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the ``lfdkit`` command.
+
+    Every failure reaches the user as one line ``lfdkit: error: ...`` with exit status 1 (argparse's
+    usage errors exit with 2); ``--debug`` shows the traceback instead.  Ctrl-C prints
+    ``interrupted`` and exits with 130; files are written atomically, so none is left half-written.
+    """
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv
+    if debug:
+        argv.remove("--debug")
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except (ValueError, FileNotFoundError) as exc:
-        print(f"lfdkit {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
     except BrokenPipeError:  # e.g. `lfdkit datasets | head`
         sys.stderr.close()
         return 0
+    except Exception as exc:  # noqa: BLE001 - the one place where every failure becomes a message
+        if debug:
+            raise
+        print(f"lfdkit: error: {_message(exc)}", file=sys.stderr)
+        return 1
+
+
+def _message(exc: BaseException) -> str:
+    """One line saying what failed (the exception's own text, or its kind when it has none)."""
+    if isinstance(exc, OSError) and exc.filename is not None:
+        text = f"{exc.strerror or type(exc).__name__}: {exc.filename}"
+    else:
+        text = str(exc) or type(exc).__name__
+    if not isinstance(exc, (ValueError, OSError)):
+        text = f"{type(exc).__name__}: {text} (run with --debug for the traceback)"
+    return " ".join(text.split())
 
 
 if __name__ == "__main__":  # pragma: no cover
