@@ -4,7 +4,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from lfdkit.robots._kernels import kinematics_single
+from lfdkit.robots.kernels import kinematics_single
 from lfdkit.robots.chains import icub_arm
 from lfdkit.robots.derivatives import chain_kinematics, jacobian_ddot, jacobian_dot
 from lfdkit.robots.dh import DHChain, wam

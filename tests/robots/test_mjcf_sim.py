@@ -5,11 +5,10 @@ import numpy as np
 import pytest
 
 from lfdkit.robots.arm.mjcf import build_model, mjcf_from_chain
-from lfdkit.robots.arm.sim import (
+from lfdkit.core.perturbations import ForcePush, MoveGoal
+from lfdkit.robots.arm import (
     ArmSimulation,
     DSPolicy,
-    MoveTarget,
-    Push,
     arm_setup,
     inverse_kinematics,
     run_reach,
@@ -76,11 +75,11 @@ def test_closed_loop_linear_ds_reach_and_target_move(wam_sim):
     r = run_reach(wam_sim, DSPolicy(LinearDS()), target, duration=2.0, control_dt=0.01)
     assert r.final_error < 0.01
     moved = run_reach(wam_sim, DSPolicy(LinearDS()), target, duration=3.0, control_dt=0.01,
-                      perturbations=[MoveTarget(1.0, np.array([0.0, -0.1, 0.0]))])
+                      perturbations=[MoveGoal(1.0, target + np.array([0.0, -0.1, 0.0]))])
     np.testing.assert_allclose(moved.target[-1], target + [0, -0.1, 0])
     assert moved.final_error < 0.01
     pushed = run_reach(wam_sim, DSPolicy(LinearDS()), target, duration=3.0, control_dt=0.01,
-                       perturbations=[Push(0.5, np.array([0.0, 0.0, 40.0]), 0.1)])
+                       perturbations=[ForcePush(0.5, np.array([0.0, 0.0, 40.0]), 0.1)])
     assert pushed.final_error < 0.01 and settle_time(pushed) < 3.0
 
 
@@ -123,3 +122,12 @@ def test_matplotlib_frames_and_gif(wam_sim, tmp_path):
     assert backend == "matplotlib" and len(frames) == 3 and frames[0].shape == (120, 160, 3)
     path = save_gif(frames, tmp_path / "a.gif", fps=10)
     assert path.stat().st_size > 0
+
+
+def test_reach_accepts_only_robot_perturbations(wam_sim):
+    from lfdkit.core.perturbations import Push
+
+    with pytest.raises(ValueError, match="MoveGoal or ForcePush"):
+        run_reach(wam_sim, DSPolicy(LinearDS()), np.zeros(3), duration=0.01, perturbations=[Push(0.0, np.zeros(3))])
+    with pytest.raises(ValueError, match="new_goal"):
+        run_reach(wam_sim, DSPolicy(LinearDS()), np.zeros(3), duration=0.01, perturbations=[MoveGoal(0.0, np.zeros(2))])

@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from lfdkit.bench.robot_fixtures import (
-    WAM_TARGET, cshape_pose_demos, cshape_pose_models, minimum_jerk_slerp, place_pose_reach, wam_pose_goal,
+    cshape_pose_demos, cshape_pose_models, minimum_jerk_slerp, place_pose_reach, wam_pose_goal,
 )
-from lfdkit.robots.arm.sim import (
-    ArmSimulation, PosePolicy, arm_setup, orientation_error_deg, pose_inverse_kinematics, run_reach,
+from lfdkit.robots.arm import (
+    WAM_TARGET, ArmSimulation, PosePolicy, arm_setup, orientation_error_deg, pose_inverse_kinematics, run_reach,
 )
 from lfdkit.stats import quaternion as quat
 

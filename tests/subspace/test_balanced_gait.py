@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from lfdkit.robots.humanoid.model import HumanoidSim
+from lfdkit.robots.humanoid import HumanoidSim
 from lfdkit.subspace.cylindrical import CylindricalEmbedding, phase_steps
 from lfdkit.subspace.learning import NominalController, run_episode
 from lfdkit.subspace.walk import DEFAULT_PRESET, PRESETS, make_spec, prepare_gait, preset_space

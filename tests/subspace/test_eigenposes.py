@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from lfdkit.datasets.mocap import load_deepmimic_clip
-from lfdkit.robots.humanoid.model import retarget_deepmimic
+from lfdkit.subspace.retargeting import retarget_deepmimic
 from lfdkit.subspace.eigenposes import Eigenposes, pca_fit
 
 

@@ -3,7 +3,7 @@ import warnings
 import numpy as np
 import pytest
 
-from lfdkit.robots.humanoid.model import HumanoidSim
+from lfdkit.robots.humanoid import HumanoidSim
 from lfdkit.subspace.learning import LearningConfig, NominalController, default_space, learn_gait, run_episode
 from lfdkit.subspace.walk import ReplayController, learn_walk, load_walk, play_walk, prepare_gait
 

@@ -1,16 +1,16 @@
-"""Shared pieces of the execution experiments (seed 000 §5.3, seed 003 §5.8): models, placement, metrics.
+"""Shared pieces of the simulated-arm benchmarks (the reaching experiments of the SEDS-on-neoDavid thesis
+and the iCub set-up of the closed-loop DMP thesis, METU 2010): models, placement, metrics.
 
-* :func:`cshape_seds` -- the SEDS reaching model of seed 000 §5.3 trained on
-  ``3D_Cshape_bottom.mat`` (seed pre-processing, attractor at the origin);
+* :func:`cshape_seds` -- the SEDS reaching model of the SEDS-on-neoDavid thesis trained on
+  ``3D_Cshape_bottom.mat`` (that thesis's pre-processing, attractor at the origin);
 * :func:`place_reach` -- the demonstrations' starts expressed around a target in
   the robot's workspace, with IK start configurations (residual reported);
 * :func:`ideal_path` -- the policy integrated kinematically (perfect tracking);
 * :func:`minimum_jerk_slerp`, :func:`cshape_pose_demos`, :func:`cshape_pose_models`,
-  :func:`wam_pose_goal`, :func:`place_pose_reach` -- the full-pose reaching set-up
-  (issue 7 item 5): the C-shape positions paired with *synthetic* orientation
-  demonstrations, a SEDS + QuaternionDS pair, the WAM goal pose and pose-IK starts;
+  :func:`wam_pose_goal`, :func:`place_pose_reach` -- the full-pose reaching set-up:
+  the C-shape positions paired with *synthetic* orientation demonstrations, a SEDS + QuaternionDS pair, the WAM goal pose and pose-IK starts;
 * :func:`overshoot` -- how far the executed path leaves the ideal path's extent,
-  per axis (the seed's "overshoot of 10 cm along the x and y axes").
+  per axis (the thesis reports "an overshoot of 10 cm along the x and y axes" with velocity-only references).
 """
 
 from __future__ import annotations
@@ -21,22 +21,20 @@ from typing import Any
 import numpy as np
 
 from lfdkit.datasets.dsopt import find_shared_dsopt as _find_dsopt
-from lfdkit.robots.arm.sim import ArmSetup, inverse_kinematics
+from lfdkit.robots.arm import WAM_TARGET, ArmSetup, inverse_kinematics
+from lfdkit.robots.kernels import quat_from_rotation
 
 __all__ = [
-    "CSHAPE_PATH", "WAM_TARGET", "cshape_seds", "place_reach", "ideal_path", "overshoot", "path_deviation",
+    "CSHAPE_PATH", "cshape_seds", "place_reach", "ideal_path", "overshoot", "path_deviation",
     "minimum_jerk_slerp", "cshape_pose_demos", "cshape_pose_models", "wam_pose_goal", "place_pose_reach",
 ]
 
 CSHAPE_PATH = str(_find_dsopt("3D_Cshape_bottom.mat") or "../shared/data/dsopt/3D_Cshape_bottom.mat")
 """The real C-shape recordings beside the checkout (tests and benchmarks only; the library never needs them)."""
-WAM_TARGET = np.array([0.5, 0.0, 0.55])
-"""Attractor of the WAM reaching experiments in the WAM base frame (m): the C-shape's 35 cm rise and
-+-20 cm sideways sweep then stay in a well-conditioned region (smallest singular value of J > 0.2)."""
 
 
 def cshape_seds(path: str = CSHAPE_PATH, n_components: int = 4, max_iter: int = 300, n_points: int = 100, rng: Any = 0):
-    """SEDS on the C-shape demonstrations (seed 000 §5.1.3 pre-processing); returns ``(model, demos)``.
+    """SEDS on the C-shape demonstrations (pre-processing of the SEDS-on-neoDavid thesis); returns ``(model, demos)``.
 
     ``demos`` are the pre-processed demonstrations (ending at the origin).
     """
@@ -129,7 +127,7 @@ def cshape_pose_demos(q_goal: Any, path: str = CSHAPE_PATH, n_points: int = 100,
     """Pose-reaching demonstrations: the C-shape positions with synthetic orientation trajectories.
 
     The positions are the real, position-only recordings of ``3D_Cshape_bottom.mat``
-    (seed 000 §5.1.3 pre-processing, ending at the origin).  **The orientations are
+    (pre-processing of the SEDS-on-neoDavid thesis, ending at the origin).  **The orientations are
     synthetic**: for each demonstration a start orientation is drawn by rotating
     ``q_goal`` about a random axis by a random angle in ``angle_deg`` and the
     trajectory is :func:`minimum_jerk_slerp` to ``q_goal`` over the
@@ -177,8 +175,6 @@ def wam_pose_goal(setup: ArmSetup, target: np.ndarray = WAM_TARGET) -> tuple[np.
 
     Returns ``(q_goal (n,), quat_goal (4,))``.
     """
-    from lfdkit.robots.arm.sim import quat_from_rotation
-
     task = setup.reduced("full")
     q, res = inverse_kinematics(setup.reduced("position"), target, setup.q_home)
     if res > 1e-4:
@@ -192,10 +188,10 @@ def place_pose_reach(setup: ArmSetup, starts_rel: np.ndarray, quats: np.ndarray,
     """Start poses ``(target + starts_rel, quats)``: IK configurations (k, n) and the position (m) / orientation (deg)
     residuals (k,) of each; returns ``(starts, q0s, pos_res, ang_res)``.
 
-    Pose IK (:func:`~lfdkit.robots.arm.sim.pose_inverse_kinematics`) from ``q_init`` (default
+    Pose IK (:func:`~lfdkit.robots.arm.pose_inverse_kinematics`) from ``q_init`` (default
     home), then from home and 8 seeded perturbations of ``q_init`` until one converges;
     the best is kept and its residuals are reported (never dropped silently)."""
-    from lfdkit.robots.arm.sim import pose_inverse_kinematics
+    from lfdkit.robots.arm import pose_inverse_kinematics
 
     task = setup.reduced("full")
     starts = np.asarray(target)[None, :] + np.asarray(starts_rel)

@@ -4,7 +4,7 @@
 
 Times one configuration at a time (the closed loop's use): lfdkit's vectorised
 numpy path (:func:`lfdkit.robots.derivatives.chain_kinematics`), its numba kernel
-(:func:`lfdkit.robots._kernels.kinematics_single`, used by the runner) and
+(:func:`lfdkit.robots.kernels.kinematics_single`, used by the runner) and
 MuJoCo on the model generated from the same chain (``mj_kinematics`` +
 ``mj_comPos`` + ``mj_jacSite`` + ``mj_jacDot``); ``roboticstoolbox-python`` when it
 is importable.  Also the real-time factor of a closed-loop SEDS reach on the
@@ -41,7 +41,7 @@ def _time(fn, repeats: int) -> float:
 def run(args: argparse.Namespace) -> dict:
     import mujoco
 
-    from lfdkit.robots._kernels import kinematics_single
+    from lfdkit.robots.kernels import kinematics_single
     from lfdkit.robots.derivatives import chain_kinematics
     from lfdkit.robots.dh import wam
     from lfdkit.robots.arm.mjcf import build_model
@@ -90,8 +90,8 @@ def run(args: argparse.Namespace) -> dict:
     fastest = min(v for k, v in times.items() if v is not None and k != "lfdkit_numba_with_jddot_us")
     ratio = times["lfdkit_numba_us"] / fastest
 
-    from lfdkit.bench.robot_fixtures import WAM_TARGET, cshape_seds, place_reach
-    from lfdkit.robots.arm.sim import ArmSimulation, DSPolicy, arm_setup, run_reach
+    from lfdkit.bench.robot_fixtures import cshape_seds, place_reach
+    from lfdkit.robots.arm import WAM_TARGET, ArmSimulation, DSPolicy, arm_setup, run_reach
 
     model, demos = cshape_seds()
     setup = arm_setup("wam")

@@ -1,12 +1,12 @@
-"""Benchmark: the seed 003 §5.8 set-up -- closed-loop DMP actions R, D, L on the simulated iCub right arm.
+"""Benchmark: the robot-execution set-up of the closed-loop DMP thesis (METU 2010) -- actions R, D, L on the simulated iCub right arm.
 
 ``lfdkit bench sim-icub [--actions R,D,L] [--n-starts 3] [--max-iter 60] [--plot DIR] [--json FILE]``
 
 For each action a :class:`lfdkit.dmp.ClosedLoopDMP` is trained on the
 (SYNTHETIC, :mod:`lfdkit.datasets.reaching`) demonstrations scaled by 1 / 1.5
-(demonstrator-to-robot arm length, §5.8) and mirrored into the iCub root frame
-(face to face: x and z flipped), with the object at :data:`ICUB_OBJECT`.  On
-the simulated iCub right arm (seed 003 Table B.1, torso locked) the network's
+(demonstrator-to-robot arm length, as in the thesis) and mirrored into the iCub root frame
+(face to face: x and z flipped), with the object at :data:`lfdkit.robots.arm.ICUB_OBJECT`.  On
+the simulated iCub right arm (the thesis's right-arm D-H table, torso locked) the network's
 accelerations are integrated to Cartesian velocities and turned into joint
 velocities by inverse velocity kinematics every 10 ms (velocity references
 only).  Reported: final error to the goal per start, and a figure per action.
@@ -18,10 +18,8 @@ import argparse
 
 import numpy as np
 
-HELP = "closed-loop DMP actions R, D, L on the simulated iCub right arm at 10 ms (seed 003 §5.8)"
+HELP = "closed-loop DMP actions R, D, L on the simulated iCub right arm at 10 ms (closed-loop DMP thesis, METU 2010)"
 
-ICUB_OBJECT = np.array([-0.007, -0.142, 0.292])
-"""Object position in the iCub root frame of Table B.1 (m): 26 of the 27 scaled training starts are reachable."""
 MIRROR = np.diag([-1.0, 1.0, -1.0])
 
 
@@ -36,6 +34,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _to_robot(demos, ratio: float):
     from lfdkit.dmp import scale_to_robot
+    from lfdkit.robots.arm import ICUB_OBJECT
 
     s = scale_to_robot(demos, ratio)
 
@@ -55,7 +54,7 @@ def run(args: argparse.Namespace) -> dict:
 
     from lfdkit.datasets.reaching import reaching_test_set, reaching_training_set
     from lfdkit.dmp import ClosedLoopDMP
-    from lfdkit.robots.arm.sim import AccelerationPolicy, ArmSimulation, arm_setup, inverse_kinematics, run_reach
+    from lfdkit.robots.arm import ICUB_OBJECT, AccelerationPolicy, ArmSimulation, arm_setup, inverse_kinematics, run_reach
 
     actions = [a.strip() for a in str(args.actions).split(",") if a.strip()]
     if not actions or any(a not in ("R", "D", "L") for a in actions):

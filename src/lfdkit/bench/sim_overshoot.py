@@ -1,16 +1,18 @@
-"""Benchmark: overshoot of a scaled SEDS reach with velocity-only vs full references (seed 000 §5.3.2-5.3.3).
+"""Benchmark: overshoot of a scaled SEDS reach with velocity-only vs full references (SEDS-on-neoDavid thesis).
 
 ``lfdkit bench sim-overshoot [--scale 5] [--starts 0,3,6] [--robot wam] [--json FILE] [--plot DIR]``
 
-A SEDS model trained on ``3D_Cshape_bottom.mat`` (seed pre-processing), its
+Reproduces the scaled-reach result of the SEDS-on-neoDavid thesis.  A SEDS model trained on
+``3D_Cshape_bottom.mat`` (that thesis's pre-processing), its
 velocity scaled by ``--scale``, runs in closed loop on the simulated arm (1 kHz)
-from the demonstrations' starts placed around :data:`WAM_TARGET`; the controller
-gets (a) only the joint velocity reference (acceleration and jerk set to zero,
-§5.3.2) or (b) velocity + acceleration + jerk (§5.3.3).  Reported per mode:
+from the demonstrations' starts placed around :data:`lfdkit.robots.arm.WAM_TARGET`; the controller
+gets (a) only the joint velocity reference (acceleration and jerk set to zero)
+or (b) velocity + acceleration + jerk.  Reported per mode:
 overshoot beyond the ideal (perfectly tracked) path in cm (largest axis, worst
 start), peak end-effector speed (m/s), final error (cm), largest deviation from
 the ideal path (cm), RMS joint velocity / acceleration tracking errors.
-Seed: 10 cm and 1.43 m/s (velocity only), no overshoot and 1.63 m/s (all).
+Published (the thesis): 10 cm and 1.43 m/s (velocity only), no overshoot and 1.63 m/s (all);
+the record's ``"published"`` entry holds these figures.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ import argparse
 
 import numpy as np
 
-HELP = "scaled SEDS reach on the simulated arm: overshoot with velocity-only vs full references (seed 000 §5.3)"
+HELP = "scaled SEDS reach on the simulated arm: overshoot with velocity-only vs full references"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -34,8 +36,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> dict:
     from tqdm import tqdm
 
-    from lfdkit.bench.robot_fixtures import CSHAPE_PATH, WAM_TARGET, cshape_seds, ideal_path, overshoot, path_deviation, place_reach
-    from lfdkit.robots.arm.sim import ArmSimulation, DSPolicy, arm_setup, run_reach
+    from lfdkit.bench.robot_fixtures import CSHAPE_PATH, cshape_seds, ideal_path, overshoot, path_deviation, place_reach
+    from lfdkit.robots.arm import WAM_TARGET, ArmSimulation, DSPolicy, arm_setup, run_reach
 
     try:
         idx = [int(s) for s in str(args.starts).split(",") if s.strip()]
@@ -94,7 +96,7 @@ def run(args: argparse.Namespace) -> dict:
         "qdot_rms_full": float(np.mean([r["qdot_rms"] for r in rows if r["refs"] == "full"])),
         "qdot_rms_velocity": float(np.mean([r["qdot_rms"] for r in rows if r["refs"] == "velocity"])),
         "realtime_factor_min": worst("full", "realtime_factor", min),
-        "seed": {"overshoot_cm_velocity": 10.0, "overshoot_cm_full": 0.0, "peak_speed_velocity": 1.43, "peak_speed_full": 1.63},
+        "published": {"overshoot_cm_velocity": 10.0, "overshoot_cm_full": 0.0, "peak_speed_velocity": 1.43, "peak_speed_full": 1.63},
         "runs": rows,
     }
     print(f"overshoot: velocity-only {record['overshoot_cm_velocity']:.2f} cm, full {record['overshoot_cm_full']:.2f} cm; "

@@ -1,18 +1,18 @@
-"""Benchmark: full-pose reaching on the 7-DOF WAM (issue 7 item 5): SEDS positions + QuaternionDS orientations.
+"""Benchmark: full-pose reaching on the 7-DOF WAM: SEDS positions + QuaternionDS orientations.
 
 ``lfdkit bench sim-pose [--starts 0,3,6,10,12] [--scale 2] [--orientation-scale 4] [--duration 3]
 [--control-dt 0.004] [--refs full] [--json FILE] [--plot DIR]``
 
-Demonstrations: the real C-shape positions (``3D_Cshape_bottom.mat``, seed 000
-§5.1.3 pre-processing) paired with **synthetic** orientation trajectories
+Demonstrations: the real C-shape positions (``3D_Cshape_bottom.mat``, pre-processing of the
+SEDS-on-neoDavid thesis) paired with **synthetic** orientation trajectories
 (minimum-jerk slerp from a random start orientation, 20-45 deg away, to a fixed
 goal orientation; :func:`lfdkit.bench.robot_fixtures.cshape_pose_demos`).  A SEDS
 model (positions) and a QuaternionDS (orientations) are fitted; a
-:class:`~lfdkit.robots.arm.sim.PosePolicy` gives 6-D references (linear velocity +
+:class:`~lfdkit.robots.arm.PosePolicy` gives 6-D references (linear velocity +
 world-frame angular velocity, and their derivatives) that the simulated WAM
 executes with all 7 joints and the full 6 x 7 Jacobian (pseudo-inverse
 derivatives, null space, torque tracking controller).  The goal pose is
-:data:`WAM_TARGET` with the orientation of the position-IK solution there;
+:data:`lfdkit.robots.arm.WAM_TARGET` with the orientation of the position-IK solution there;
 starts are the demonstrations' start poses placed around it (pose IK).
 Reported per start: final position error (cm) and orientation error (deg),
 the times to enter 1 cm / 2 deg, peak speed.  Targets: < 1 cm and < 2 deg.
@@ -49,8 +49,8 @@ def _entry_time(t: np.ndarray, err: np.ndarray, tol: float) -> float:
 def run(args: argparse.Namespace) -> dict:
     from tqdm import tqdm
 
-    from lfdkit.bench.robot_fixtures import CSHAPE_PATH, WAM_TARGET, cshape_pose_models, place_pose_reach, wam_pose_goal
-    from lfdkit.robots.arm.sim import ArmSimulation, PosePolicy, arm_setup, run_reach
+    from lfdkit.bench.robot_fixtures import CSHAPE_PATH, cshape_pose_models, place_pose_reach, wam_pose_goal
+    from lfdkit.robots.arm import WAM_TARGET, ArmSimulation, PosePolicy, arm_setup, run_reach
 
     try:
         idx = [int(s) for s in str(args.starts).split(",") if s.strip()]

@@ -6,8 +6,8 @@ The C-shape SEDS model (see ``sim-overshoot``) runs on the simulated WAM with
 full references; at ``--at`` s a force ``--force`` (N) acts on the tool point for
 ``--duration-push`` s (impulse = force x duration).  Reported: final error, time
 to settle within 1 cm with and without the push, the recovery delay (difference)
-and the largest displacement the push caused.  The closed-loop DMP of seed 003
-is run the same way with ``--cldmp MODEL`` (a saved :class:`lfdkit.dmp.ClosedLoopDMP`
+and the largest displacement the push caused (a :class:`lfdkit.core.perturbations.ForcePush`).
+The closed-loop DMP of the closed-loop DMP thesis (METU 2010) is run the same way with ``--cldmp MODEL`` (a saved :class:`lfdkit.dmp.ClosedLoopDMP`
 trained on goal-centred C-shape demonstrations).
 """
 
@@ -40,8 +40,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> dict:
-    from lfdkit.bench.robot_fixtures import WAM_TARGET, cshape_seds, place_reach
-    from lfdkit.robots.arm.sim import AccelerationPolicy, ArmSimulation, DSPolicy, Push, arm_setup, run_reach, settle_time
+    from lfdkit.bench.robot_fixtures import cshape_seds, place_reach
+    from lfdkit.core.perturbations import ForcePush
+    from lfdkit.robots.arm import WAM_TARGET, AccelerationPolicy, ArmSimulation, DSPolicy, arm_setup, run_reach, settle_time
 
     force = _vec(args.force, "--force")
     model, demos = cshape_seds()
@@ -59,7 +60,7 @@ def run(args: argparse.Namespace) -> dict:
     for name, pol in policies.items():
         free = run_reach(sim, pol, target, duration=args.duration, q0=q0s[0], refs="full")
         pushed = run_reach(sim, pol, target, duration=args.duration, q0=q0s[0], refs="full",
-                           perturbations=[Push(args.at, force, args.duration_push)])
+                           perturbations=[ForcePush(args.at, force, args.duration_push)])
         n = min(free.x.shape[0], pushed.x.shape[0])
         disp = float(np.max(np.linalg.norm(pushed.x[:n] - free.x[:n], axis=1)))
         ts_free, ts_push = settle_time(free), settle_time(pushed)

@@ -1,11 +1,12 @@
-"""Benchmark: the attractor moves during a SEDS reach on the simulated arm (seed 000 §5.3.5).
+"""Benchmark: the attractor moves during a SEDS reach on the simulated arm (the moving-target test of the SEDS-on-neoDavid thesis).
 
 ``lfdkit bench sim-target-perturbation [--scale 2] [--shift 0.1] [--at 0.4] [--json FILE]``
 
 The C-shape SEDS model (see ``sim-overshoot``) runs with full references; at
 ``--at`` seconds the target jumps by ``+-shift`` along x, y and z in turn (six
 runs).  The arm must reach the new target every time (final error under 1 cm)
-with no explicit obstacle avoidance.
+with no explicit obstacle avoidance.  Each jump is a
+:class:`lfdkit.core.perturbations.MoveGoal` to ``target + delta``.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import argparse
 
 import numpy as np
 
-HELP = "move the SEDS attractor along each axis mid-reach; the simulated arm must reach the new target (seed 000 §5.3.5)"
+HELP = "move the SEDS attractor along each axis mid-reach; the simulated arm must reach the new target"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -28,8 +29,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> dict:
     from tqdm import tqdm
 
-    from lfdkit.bench.robot_fixtures import WAM_TARGET, cshape_seds, place_reach
-    from lfdkit.robots.arm.sim import ArmSimulation, DSPolicy, MoveTarget, arm_setup, run_reach, settle_time
+    from lfdkit.bench.robot_fixtures import cshape_seds, place_reach
+    from lfdkit.core.perturbations import MoveGoal
+    from lfdkit.robots.arm import WAM_TARGET, ArmSimulation, DSPolicy, arm_setup, run_reach, settle_time
 
     model, demos = cshape_seds()
     if not 0 <= args.start < len(demos):
@@ -44,7 +46,7 @@ def run(args: argparse.Namespace) -> dict:
         delta = np.zeros(3)
         delta[axis // 2] = args.shift * (1 if axis % 2 == 0 else -1)
         r = run_reach(sim, policy, target, duration=args.duration, q0=q0s[0], refs="full",
-                      perturbations=[MoveTarget(args.at, delta)])
+                      perturbations=[MoveGoal(args.at, target + delta)])
         rows.append({"axis": "xyz"[axis // 2], "delta": delta.tolist(), "final_error_cm": r.final_error * 100,
                      "settle_time_s": settle_time(r), "peak_speed": r.peak_speed,
                      "saturated_fraction": float(r.saturated.mean())})

@@ -71,7 +71,7 @@ def _speed(sim, gait, repeats: int = 3) -> float:
 
 
 def bench_clip(clip: str, episodes: int, episode_s: float, seed: int, retarget: str | None = None) -> dict:
-    from lfdkit.robots.humanoid.model import HumanoidSim
+    from lfdkit.robots.humanoid import HumanoidSim
     from lfdkit.subspace.learning import LearningConfig, NominalController, run_episode
     from lfdkit.subspace.walk import DEFAULT_PRESET, learn_walk
 

@@ -64,8 +64,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     r.add_argument("--refs", default="full", choices=["velocity", "full"], help="reference signals (default full)")
     r.add_argument("--target", default=None, help="target X,Y,Z in the robot base frame (m)")
     r.add_argument("--start", default=None, help="start X,Y,Z (default: target + the model's first demo start, or home)")
-    r.add_argument("--move-target", action="append", default=[], metavar="T:DX,DY,DZ", help="move the target at time T")
-    r.add_argument("--push", action="append", default=[], metavar="T:FX,FY,FZ", help="push the tool for 0.1 s at T")
+    r.add_argument("--move-target", action="append", default=[], metavar="T:DX,DY,DZ", help="move the target by DX,DY,DZ (m) at time T (s)")
+    r.add_argument("--push", action="append", default=[], metavar="T:FX,FY,FZ", help="push the tool with force FX,FY,FZ (N) for 0.1 s from time T (s)")
     r.add_argument("--duration", type=float, default=4.0, help="simulated seconds (default 4)")
     r.add_argument("--control-dt", type=float, default=None, help="control period in s (default 0.001; 0.01 on the iCub)")
     r.add_argument("--pose", action="store_true", help="full-pose reach: position model + --orientation-model")
@@ -79,6 +79,21 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
+def _goal_moves(specs: list[str], target: np.ndarray) -> list:
+    """``--move-target T:DX,DY,DZ`` options as :class:`~lfdkit.core.perturbations.MoveGoal` (absolute goals).
+
+    The moves apply in time order, each displacing the goal left by the previous ones.
+    """
+    from lfdkit.core.perturbations import MoveGoal
+
+    goal = np.asarray(target, dtype=float).copy()
+    moves = []
+    for t, delta in sorted((_timed(s, "--move-target") for s in specs), key=lambda m: m[0]):
+        goal = goal + delta
+        moves.append(MoveGoal(t, goal.copy()))
+    return moves
+
+
 def _unit_quat(s: str, name: str) -> np.ndarray:
     q = _vec(s, name, 4)
     nrm = np.linalg.norm(q)
@@ -90,11 +105,10 @@ def _unit_quat(s: str, name: str) -> np.ndarray:
 def cmd_sim_pose(args: argparse.Namespace) -> int:
     """``sim reach --pose``: SEDS / LPV-DS positions + QuaternionDS orientations on the 7-DOF WAM."""
     import lfdkit
-    from lfdkit.bench.robot_fixtures import WAM_TARGET
-    from lfdkit.viz.robots import plot_pose_reach
-    from lfdkit.robots.arm.sim import (
-        ArmSimulation, MoveTarget, PosePolicy, arm_setup, inverse_kinematics, pose_inverse_kinematics, run_reach, settle_time,
+    from lfdkit.robots.arm import (
+        WAM_TARGET, ArmSimulation, PosePolicy, arm_setup, inverse_kinematics, pose_inverse_kinematics, run_reach, settle_time,
     )
+    from lfdkit.viz.robots import plot_pose_reach
 
     if not args.orientation_model:
         raise ValueError("--pose needs --orientation-model QUAT_MODEL (lfdkit fit quat-ds ...)")
@@ -113,7 +127,7 @@ def cmd_sim_pose(args: argparse.Namespace) -> int:
     q0, pres, ares = pose_inverse_kinematics(setup.reduced("full"), x0, quat0, q_goal)
     if pres > 1e-3 or ares > 0.5:
         print(f"warning: start pose out of reach; starting {pres * 100:.1f} cm / {ares:.1f} deg from it")
-    perts = [MoveTarget(*_timed(s, "--move-target")) for s in args.move_target] if args.move_target else []
+    perts = _goal_moves(args.move_target, target)
     sim = ArmSimulation(setup)
     cdt = args.control_dt or 0.004
     r = run_reach(sim, policy, target, duration=args.duration, q0=q0, control_dt=cdt, refs=args.refs, perturbations=perts)
@@ -140,10 +154,9 @@ def cmd_sim_reach(args: argparse.Namespace) -> int:
     if getattr(args, "pose", False):
         return cmd_sim_pose(args)
     import lfdkit
-    from lfdkit.bench.sim_icub import ICUB_OBJECT
-    from lfdkit.bench.robot_fixtures import WAM_TARGET
-    from lfdkit.robots.arm.sim import (
-        AccelerationPolicy, ArmSimulation, DSPolicy, MoveTarget, Push, arm_setup, inverse_kinematics, run_reach, settle_time,
+    from lfdkit.core.perturbations import ForcePush
+    from lfdkit.robots.arm import (
+        AccelerationPolicy, ArmSimulation, DSPolicy, arm_setup, default_target, inverse_kinematics, run_reach, settle_time,
     )
     from lfdkit.viz.robots import plot_reach
 
@@ -160,8 +173,7 @@ def cmd_sim_reach(args: argparse.Namespace) -> int:
         raise ValueError(f"{args.model}: a {type(model).__name__} is not a policy lfdkit can run (needs velocity or acceleration)")
     if policy.n_dims != task.n_rows:
         raise ValueError(f"{args.model} is a {policy.n_dims}-D model; the robot's task space is {task.n_rows}-D (x, y, z)")
-    default_target = ICUB_OBJECT if args.robot.startswith("icub") else WAM_TARGET
-    target = _vec(args.target, "--target") if args.target else default_target.copy()
+    target = _vec(args.target, "--target") if args.target else default_target(args.robot)
     if args.start:
         x0 = _vec(args.start, "--start")
     else:
@@ -169,8 +181,8 @@ def cmd_sim_reach(args: argparse.Namespace) -> int:
     q0, res = inverse_kinematics(task, x0, setup.q_home, max_iter=300)
     if res > 1e-3:
         print(f"warning: start {x0.tolist()} is out of reach; starting {res * 100:.1f} cm from it")
-    perts = [MoveTarget(*_timed(s, "--move-target")) for s in args.move_target]
-    perts += [Push(*_timed(s, "--push")) for s in args.push]
+    perts = _goal_moves(args.move_target, target)
+    perts += [ForcePush(*_timed(s, "--push")) for s in args.push]
     cdt = args.control_dt or (0.01 if args.robot.startswith("icub") else 1e-3)
     sim = ArmSimulation(setup)
     r = run_reach(sim, policy, target, duration=args.duration, q0=q0, control_dt=cdt, refs=args.refs, perturbations=perts)

@@ -103,7 +103,7 @@ def write_figures(result, out: Path) -> list[Path]:
     """Seed Fig. 6/7-style eigenpose plots, joint trajectories, gyro before/after, learning curve, GIF."""
     import numpy as np
 
-    from lfdkit.robots.humanoid.model import JOINT_NAMES, HumanoidSim
+    from lfdkit.robots.humanoid import JOINT_NAMES, HumanoidSim
     from lfdkit.subspace.action_selection import sample_search_space
     from lfdkit.subspace.learning import NominalController, run_episode
     from lfdkit.subspace.walk import ReplayController, preset_space
@@ -153,7 +153,7 @@ def write_figures(result, out: Path) -> list[Path]:
 
 def cmd_play(args: argparse.Namespace) -> int:
     os.environ.setdefault("MUJOCO_GL", "egl")
-    from lfdkit.robots.humanoid.model import HumanoidSim
+    from lfdkit.robots.humanoid import HumanoidSim
     from lfdkit.subspace.learning import NominalController
     from lfdkit.subspace.walk import ReplayController, _spec_from_json, load_walk, play_walk
 

@@ -49,7 +49,7 @@ class GaitPreset:
     Attributes
     ----------
     retarget : dict
-        Keyword arguments of :func:`lfdkit.robots.humanoid.model.retarget_deepmimic`.
+        Keyword arguments of :func:`lfdkit.subspace.retargeting.retarget_deepmimic`.
     phase_clock : bool
         Give the gait the clip's phase clock (:func:`lfdkit.subspace.clock.fit_phase_clock`).
     n_components : int
@@ -59,7 +59,7 @@ class GaitPreset:
     phase_plane : {"leading", "fundamental"}
         See :class:`lfdkit.subspace.cylindrical.CylindricalEmbedding`.
     spec : dict
-        :class:`lfdkit.robots.humanoid.model.HumanoidSpec` overrides (servo dynamics, friction).
+        :class:`lfdkit.robots.humanoid.HumanoidSpec` overrides (servo dynamics, friction).
     phase_step_range : (float, float)
         Phase steps the optimiser may take, as multiples of the nominal step
         (:func:`lfdkit.subspace.learning.default_space`).
@@ -110,8 +110,8 @@ def _preset(retarget: str) -> GaitPreset:
 
 
 def make_spec(retarget: str = DEFAULT_PRESET, **overrides):
-    """The :class:`~lfdkit.robots.humanoid.model.HumanoidSpec` of a preset (plus ``overrides``)."""
-    from lfdkit.robots.humanoid.model import HumanoidSpec
+    """The :class:`~lfdkit.robots.humanoid.HumanoidSpec` of a preset (plus ``overrides``)."""
+    from lfdkit.robots.humanoid import HumanoidSpec
 
     return HumanoidSpec(**{**_preset(retarget).spec, **overrides})
 
@@ -128,7 +128,7 @@ def _spec_to_json(spec) -> dict:
 
 
 def _spec_from_json(d: dict | None):
-    from lfdkit.robots.humanoid.model import HumanoidSpec
+    from lfdkit.robots.humanoid import HumanoidSpec
 
     if not d:
         return HumanoidSpec()
@@ -184,7 +184,7 @@ def prepare_gait(
 
     ``period_s`` defaults to the clip's own cycle duration.  ``retarget`` names a
     preset (:data:`PRESETS`: retargeting options of
-    :func:`lfdkit.robots.humanoid.model.retarget_deepmimic`, subspace size, phase
+    :func:`lfdkit.subspace.retargeting.retarget_deepmimic`, subspace size, phase
     plane); ``n_components``, ``n_harmonics``, ``phase_clock`` and
     ``phase_plane`` default to the preset's.
     """
@@ -197,7 +197,7 @@ def prepare_gait(
     import warnings
 
     from lfdkit.datasets.mocap import load_deepmimic_clip
-    from lfdkit.robots.humanoid.model import retarget_deepmimic
+    from lfdkit.subspace.retargeting import retarget_deepmimic
 
     mocap = load_deepmimic_clip(clip)
     with warnings.catch_warnings():
@@ -226,7 +226,7 @@ def learn_walk(
     """
     import time
 
-    from lfdkit.robots.humanoid.model import HumanoidSim
+    from lfdkit.robots.humanoid import HumanoidSim
 
     t0 = time.perf_counter()
     spec = make_spec(retarget) if spec is None else spec
@@ -328,7 +328,7 @@ def play_walk(folder: str | Path, scale: float | None = None, duration_s: float 
     replayed; with ``scale`` the unoptimised human pattern is played at that
     scale instead (for comparison).
     """
-    from lfdkit.robots.humanoid.model import HumanoidSim
+    from lfdkit.robots.humanoid import HumanoidSim
 
     gait, _, meta, arrays = load_walk(folder)
     sim = HumanoidSim(_spec_from_json(meta.get("spec")), control_dt=float(meta.get("control_dt", 0.02)))

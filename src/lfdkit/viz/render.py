@@ -84,7 +84,7 @@ def _matplotlib_frames(setup: Any, result: Any, idx: np.ndarray, width: int, hei
 
 def render_frames(sim: Any, result: Any, fps: float = 20.0, width: int = 320, height: int = 240,
                   backend: str = "auto") -> tuple[list[np.ndarray], str]:
-    """RGB frames (height, width, 3) of a :class:`~lfdkit.robots.arm.sim.SimResult` at ``fps``.
+    """RGB frames (height, width, 3) of a :class:`~lfdkit.robots.arm.SimResult` at ``fps``.
 
     Parameters
     ----------

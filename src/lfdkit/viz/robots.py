@@ -17,7 +17,7 @@ def plot_reach(result: Any, ideal: np.ndarray | None = None, path: str | None = 
 
     Parameters
     ----------
-    result : lfdkit.robots.arm.sim.SimResult
+    result : lfdkit.robots.arm.SimResult
     ideal : ndarray (T, 3), optional
         Perfectly tracked path.
     path : str, optional
@@ -77,7 +77,7 @@ def plot_pose_reach(result: Any, path: str | Path | None = None, title: str = ""
 
     Parameters
     ----------
-    result : lfdkit.robots.arm.sim.SimResult
+    result : lfdkit.robots.arm.SimResult
         Of a pose run (``result.quat`` set).
     path : str or Path, optional
         PNG to write (the figure is returned either way).

@@ -1,19 +1,12 @@
-"""A small HOAP-2-like humanoid in MuJoCo: MJCF generator, black-box wrapper and mocap retargeting.
+"""Retargeting of DeepMimic motion-capture clips (Peng et al. 2018) onto the HOAP-2-like humanoid.
 
-The robot has HOAP-2's proportions (about 0.5 m tall, about 7 kg) and joint
-layout: 6-DOF legs (hip yaw, hip roll, hip pitch, knee, ankle pitch, ankle
-roll) and 4-DOF arms (shoulder pitch, shoulder roll, shoulder yaw, elbow).
-Every joint is driven by a position servo (proportional gain, joint damping,
-reflected rotor inertia and a torque limit).  The torso carries a 3-axis
-gyroscope; each sole carries a touch sensor.
-
-Frames: world z up, robot facing +x, +y to its left.  All joint frames are
-aligned with the world in the zero posture (standing straight, arms down), so
-a pitch joint turns about +y, a roll joint about +x and a yaw joint about +z.
-
-The learner of :mod:`lfdkit.subspace` treats :class:`HumanoidSim` as a black
-box (seed 001: "dynamic model is not required"): posture commands in, gyro
-readings out.  The torso height and tilt are exposed only for judging falls.
+:func:`retarget_deepmimic` maps a clip's ball joints onto the robot's hinges
+(intrinsic Euler angles in the robot's z-up frame), levels the soles, and
+retargets the frontal plane either from the human's lateral weight shift
+(``lateral="sway"``) or from the robot's own linear-inverted-pendulum dynamics
+(``lateral="lipm"``, :func:`lipm_sway`).  The result, a
+:class:`RetargetedMotion`, is the human gait the subspace learner imitates
+(Chalodhorn et al. 2007, 2010).
 """
 
 from __future__ import annotations
@@ -23,388 +16,21 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = [
-    "HumanoidSpec",
-    "JOINT_NAMES",
-    "LEG_JOINTS",
-    "ARM_JOINTS",
-    "humanoid_mjcf",
-    "HumanoidSim",
-    "RetargetedMotion",
-    "retarget_deepmimic",
-    "level_ankles",
-    "frontal_hip_roll",
-    "lipm_sway",
-    "leg_ik",
-]
-
-_SIDES = ("left", "right")
-_SOLE_FORWARD = 0.012  # the sole's centre is this far ahead of the ankle axis (m)
-LEG_JOINTS = ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ankle_pitch", "ankle_roll")
-ARM_JOINTS = ("shoulder_pitch", "shoulder_roll", "shoulder_yaw", "elbow")
-JOINT_NAMES: tuple[str, ...] = tuple(f"{s}_{j}" for s in _SIDES for j in LEG_JOINTS) + tuple(
-    f"{s}_{j}" for s in _SIDES for j in ARM_JOINTS
+from lfdkit.robots.humanoid import (
+    JOINT_NAMES,
+    SIDES,
+    SOLE_FORWARD,
+    HumanoidSpec,
+    frontal_hip_roll,
+    humanoid_mjcf,
+    joint_range,
+    leg_ik,
+    level_ankles,
 )
-"""The 20 actuated joints, in actuator order."""
 
-_AXES = {
-    "hip_yaw": "0 0 1",
-    "hip_roll": "1 0 0",
-    "hip_pitch": "0 1 0",
-    "knee": "0 1 0",
-    "ankle_pitch": "0 1 0",
-    "ankle_roll": "1 0 0",
-    "shoulder_pitch": "0 1 0",
-    "shoulder_roll": "1 0 0",
-    "shoulder_yaw": "0 0 1",
-    "elbow": "0 1 0",
-}
-
-# joint ranges (radians) for the left side; the right side mirrors roll / yaw
-_RANGES_LEFT = {
-    "hip_yaw": (-0.8, 0.8),
-    "hip_roll": (-0.4, 0.8),
-    "hip_pitch": (-1.8, 0.6),
-    "knee": (0.0, 2.3),
-    "ankle_pitch": (-1.0, 1.0),
-    "ankle_roll": (-0.5, 0.5),
-    "shoulder_pitch": (-3.0, 1.5),
-    "shoulder_roll": (-0.2, 1.6),
-    "shoulder_yaw": (-1.6, 1.6),
-    "elbow": (-2.3, 0.0),
-}
+__all__ = ["RetargetedMotion", "retarget_deepmimic", "lipm_sway"]
 
 
-def _joint_range(name: str) -> tuple[float, float]:
-    side, joint = name.split("_", 1)
-    lo, hi = _RANGES_LEFT[joint]
-    if side == "right" and joint in ("hip_yaw", "hip_roll", "ankle_roll", "shoulder_roll", "shoulder_yaw"):
-        lo, hi = -hi, -lo
-    return lo, hi
-
-
-@dataclass(frozen=True)
-class HumanoidSpec:
-    """Geometry, masses and servo parameters of the HOAP-2-like robot (SI units).
-
-    Defaults give a 0.53 m tall, 7.0 kg robot whose legs are 0.24 m from hip
-    to ankle.  Servo torque limits follow the size of HOAP-2's geared DC
-    servos (a few newton-metres).  ``leg_kv`` / ``arm_kv`` add a velocity term
-    to the (torque-limited) servo; ``foot_condim = 4`` adds torsional sole
-    friction (``torsional_friction``, m).  Both default off: with them on the
-    measured nominal walk was no more stable (see the bench notes).
-    """
-
-    torso_size: tuple[float, float, float] = (0.09, 0.14, 0.15)
-    torso_mass: float = 2.8
-    head_radius: float = 0.045
-    head_mass: float = 0.45
-    hip_offset: tuple[float, float] = (0.039, -0.035)  # lateral, vertical from the pelvis origin
-    thigh_length: float = 0.12
-    shin_length: float = 0.12
-    thigh_mass: float = 0.65
-    shin_mass: float = 0.45
-    hip_link_mass: float = 0.15
-    foot_size: tuple[float, float, float] = (0.12, 0.075, 0.015)
-    foot_mass: float = 0.25
-    ankle_height: float = 0.035  # ankle axis above the sole
-    shoulder_offset: tuple[float, float] = (0.085, 0.13)  # lateral, vertical from the pelvis origin
-    upper_arm_length: float = 0.09
-    forearm_length: float = 0.09
-    upper_arm_mass: float = 0.2
-    forearm_mass: float = 0.15
-    leg_kp: float = 100.0
-    arm_kp: float = 20.0
-    leg_torque: float = 6.0
-    arm_torque: float = 2.0
-    leg_damping: float = 3.0
-    arm_damping: float = 0.5
-    leg_kv: float = 0.0
-    arm_kv: float = 0.0
-    armature: float = 0.004
-    friction: float = 1.0
-    foot_condim: int = 3
-    torsional_friction: float = 0.02
-    timestep: float = 0.002
-
-
-
-def humanoid_mjcf(spec: HumanoidSpec | None = None) -> str:
-    """MJCF text of the robot on a flat floor.
-
-    Parameters
-    ----------
-    spec : HumanoidSpec, optional
-
-    Returns
-    -------
-    xml : str
-        Load with ``mujoco.MjModel.from_xml_string``.
-    """
-    s = spec or HumanoidSpec()
-    tx, ty, tz = s.torso_size
-    fx, fy, fz = s.foot_size
-    hy, hz = s.hip_offset
-    sy, sz = s.shoulder_offset
-    leg_len = s.thigh_length + s.shin_length
-    pelvis_z = -hz + leg_len + s.ankle_height
-
-    def joint(name: str) -> str:
-        lo, hi = _joint_range(name)
-        kind = name.split("_", 1)[1]
-        damping = s.leg_damping if kind in LEG_JOINTS else s.arm_damping
-        return f'<joint name="{name}" axis="{_AXES[kind]}" range="{lo:.4f} {hi:.4f}" damping="{damping}"/>'
-
-    def leg(side: str) -> str:
-        y = hy if side == "left" else -hy
-        p = side
-        return f"""
-      <body name="{p}_hip" pos="0 {y:.4f} {hz:.4f}">
-        <inertial pos="0 0 0" mass="0.05" diaginertia="1e-5 1e-5 1e-5"/>
-        {joint(p + "_hip_yaw")}
-        <body name="{p}_hip_roll_link" pos="0 0 0">
-          <inertial pos="0 0 0" mass="{s.hip_link_mass}" diaginertia="1e-4 1e-4 1e-4"/>
-          {joint(p + "_hip_roll")}
-          <body name="{p}_thigh" pos="0 0 0">
-            {joint(p + "_hip_pitch")}
-            <geom name="{p}_thigh" type="capsule" fromto="0 0 -0.01 0 0 {-s.thigh_length + 0.01:.4f}" size="0.025" mass="{s.thigh_mass}"/>
-            <body name="{p}_shin" pos="0 0 {-s.thigh_length:.4f}">
-              {joint(p + "_knee")}
-              <geom name="{p}_shin" type="capsule" fromto="0 0 -0.01 0 0 {-s.shin_length + 0.01:.4f}" size="0.022" mass="{s.shin_mass}"/>
-              <body name="{p}_ankle" pos="0 0 {-s.shin_length:.4f}">
-                <inertial pos="0 0 0" mass="0.05" diaginertia="1e-5 1e-5 1e-5"/>
-                {joint(p + "_ankle_pitch")}
-                <body name="{p}_foot" pos="0 0 0">
-                  {joint(p + "_ankle_roll")}
-                  <geom name="{p}_foot" type="box" pos="{_SOLE_FORWARD} 0 {-s.ankle_height + fz / 2:.4f}" size="{fx / 2:.4f} {fy / 2:.4f} {fz / 2:.4f}" mass="{s.foot_mass}" condim="{s.foot_condim}" friction="{s.friction} {s.torsional_friction} 0.001"/>
-                  <site name="{p}_sole" type="box" pos="{_SOLE_FORWARD} 0 {-s.ankle_height:.4f}" size="{fx / 2 + 0.005:.4f} {fy / 2 + 0.005:.4f} 0.006" rgba="1 0 0 0.3"/>
-                </body>
-              </body>
-            </body>
-          </body>
-        </body>
-      </body>"""
-
-    def arm(side: str) -> str:
-        y = sy if side == "left" else -sy
-        p = side
-        return f"""
-      <body name="{p}_shoulder" pos="0 {y:.4f} {sz:.4f}">
-        <inertial pos="0 0 0" mass="0.05" diaginertia="1e-5 1e-5 1e-5"/>
-        {joint(p + "_shoulder_pitch")}
-        <body name="{p}_shoulder_roll_link" pos="0 0 0">
-          <inertial pos="0 0 0" mass="0.05" diaginertia="1e-5 1e-5 1e-5"/>
-          {joint(p + "_shoulder_roll")}
-          <body name="{p}_upper_arm" pos="0 0 0">
-            {joint(p + "_shoulder_yaw")}
-            <geom name="{p}_upper_arm" type="capsule" fromto="0 0 -0.01 0 0 {-s.upper_arm_length:.4f}" size="0.018" mass="{s.upper_arm_mass}"/>
-            <body name="{p}_forearm" pos="0 0 {-s.upper_arm_length:.4f}">
-              {joint(p + "_elbow")}
-              <geom name="{p}_forearm" type="capsule" fromto="0 0 -0.01 0 0 {-s.forearm_length:.4f}" size="0.016" mass="{s.forearm_mass}"/>
-            </body>
-          </body>
-        </body>
-      </body>"""
-
-    actuators = []
-    for name in JOINT_NAMES:
-        is_leg = name.split("_", 1)[1] in LEG_JOINTS
-        kp = s.leg_kp if is_leg else s.arm_kp
-        tau = s.leg_torque if is_leg else s.arm_torque
-        kv = s.leg_kv if is_leg else s.arm_kv
-        lo, hi = _joint_range(name)
-        actuators.append(
-            f'<position name="{name}" joint="{name}" kp="{kp}" kv="{kv}" forcerange="{-tau} {tau}" ctrlrange="{lo:.4f} {hi:.4f}"/>'
-        )
-    act = "\n    ".join(actuators)
-    return f"""<mujoco model="hoap2_like">
-  <compiler angle="radian" autolimits="true"/>
-  <option timestep="{s.timestep}" integrator="implicitfast"/>
-  <default>
-    <joint armature="{s.armature}" frictionloss="0.01"/>
-    <geom contype="1" conaffinity="1" condim="3" friction="{s.friction} 0.02 0.001" rgba="0.75 0.75 0.8 1"/>
-  </default>
-  <visual><global offwidth="640" offheight="480"/></visual>
-  <asset>
-    <texture name="grid" type="2d" builtin="checker" width="256" height="256" rgb1="0.85 0.85 0.85" rgb2="0.7 0.7 0.7"/>
-    <material name="grid" texture="grid" texrepeat="20 20"/>
-  </asset>
-  <worldbody>
-    <light pos="0 0 3" dir="0 0 -1" directional="true"/>
-    <geom name="floor" type="plane" size="20 20 0.1" material="grid"/>
-    <body name="torso" pos="0 0 {pelvis_z:.4f}">
-      <freejoint name="root"/>
-      <geom name="pelvis" type="box" pos="0 0 0" size="{tx / 2:.4f} {ty / 2 - 0.01:.4f} 0.02" mass="0.01" contype="0" conaffinity="0"/>
-      <geom name="torso" type="box" pos="0 0 {tz / 2:.4f}" size="{tx / 2:.4f} {ty / 2:.4f} {tz / 2:.4f}" mass="{s.torso_mass}" rgba="0.3 0.4 0.7 1"/>
-      <geom name="head" type="sphere" pos="0 0 {tz + s.head_radius + 0.01:.4f}" size="{s.head_radius}" mass="{s.head_mass}" rgba="0.3 0.4 0.7 1"/>
-      <site name="imu" pos="0 0 {tz / 2:.4f}" size="0.01"/>
-      {leg("left")}{leg("right")}{arm("left")}{arm("right")}
-    </body>
-  </worldbody>
-  <contact>
-    <exclude body1="torso" body2="left_thigh"/>
-    <exclude body1="torso" body2="right_thigh"/>
-    <exclude body1="torso" body2="left_upper_arm"/>
-    <exclude body1="torso" body2="right_upper_arm"/>
-    <exclude body1="left_thigh" body2="right_thigh"/>
-  </contact>
-  <actuator>
-    {act}
-  </actuator>
-  <sensor>
-    <gyro name="gyro" site="imu"/>
-    <accelerometer name="accel" site="imu"/>
-    <framequat name="torso_quat" objtype="site" objname="imu"/>
-    <touch name="left_touch" site="left_sole"/>
-    <touch name="right_touch" site="right_sole"/>
-  </sensor>
-</mujoco>
-"""
-
-
-# --- the black-box simulator ---------------------------------------------------------
-@dataclass
-class HumanoidSim:
-    """MuJoCo simulation of the robot seen as a black box: posture in, gyroscope out.
-
-    Parameters
-    ----------
-    spec : HumanoidSpec, optional
-    control_dt : float, default 0.02
-        Period of one posture command (the learner's time step); the physics
-        runs ``round(control_dt / spec.timestep)`` steps per command.
-
-    Notes
-    -----
-    :meth:`step` returns the gyro reading (rad/s, torso frame) averaged over
-    the control period, as a servo-rate sensor filter would.
-    """
-
-    spec: HumanoidSpec = field(default_factory=HumanoidSpec)
-    control_dt: float = 0.02
-
-    def __post_init__(self) -> None:
-        import mujoco
-
-        from lfdkit.core.validation import check_positive
-
-        check_positive(self.control_dt, "control_dt")
-        self._mj = mujoco
-        self.model = mujoco.MjModel.from_xml_string(humanoid_mjcf(self.spec))
-        self.data = mujoco.MjData(self.model)
-        self.n_substeps = max(1, int(round(self.control_dt / self.model.opt.timestep)))
-        self.joint_names = JOINT_NAMES
-        self.n_joints = len(JOINT_NAMES)
-        self._qadr = np.array([self.model.jnt_qposadr[self.model.joint(n).id] for n in JOINT_NAMES])
-        self._vadr = np.array([self.model.jnt_dofadr[self.model.joint(n).id] for n in JOINT_NAMES])
-        self.joint_lower = self.model.jnt_range[[self.model.joint(n).id for n in JOINT_NAMES], 0].copy()
-        self.joint_upper = self.model.jnt_range[[self.model.joint(n).id for n in JOINT_NAMES], 1].copy()
-        sens = {n: self.model.sensor(n) for n in ("gyro", "accel", "torso_quat", "left_touch", "right_touch")}
-        self._sadr = {n: (int(s.adr[0]), int(s.dim[0])) for n, s in sens.items()}
-        self._torso = self.model.body("torso").id
-        self._feet = (self.model.body("left_foot").id, self.model.body("right_foot").id)
-        self.time = 0.0
-        self.reset()
-        self.standing_height = self.torso_height()
-
-    # -- commands ----------------------------------------------------------------------
-    def clip_posture(self, posture: np.ndarray) -> np.ndarray:
-        """Clip a posture (J,) to the joint ranges."""
-        return np.clip(posture, self.joint_lower, self.joint_upper)
-
-    def reset(self, posture: np.ndarray | None = None, settle_s: float = 0.3) -> np.ndarray:
-        """Put the robot in ``posture`` with both soles on the floor, hold it ``settle_s`` s, return the gyro."""
-        m, d = self.model, self.data
-        self._mj.mj_resetData(m, d)
-        q = np.zeros(self.n_joints) if posture is None else self._check_posture(posture)
-        q = self.clip_posture(q)
-        d.qpos[self._qadr] = q
-        d.ctrl[:] = q
-        self._mj.mj_kinematics(m, d)
-        # tilt the whole robot so that the soles are level on average, then lower it onto the floor
-        from scipy.spatial.transform import Rotation
-
-        feet = Rotation.from_matrix(np.stack([d.xmat[f].reshape(3, 3) for f in self._feet])).mean()
-        yaw = feet.as_euler("ZYX")[0]
-        level = Rotation.from_euler("Z", yaw) * feet.inv()  # root rotation that levels the feet, yaw kept
-        d.qpos[3:7] = level.as_quat(scalar_first=True)
-        self._mj.mj_kinematics(m, d)
-        lowest = min(self._sole_min_z(fid) for fid in self._feet)
-        d.qpos[2] -= lowest - 1e-4
-        self._mj.mj_forward(m, d)
-        self.time = 0.0
-        gyro = np.zeros(3)
-        for _ in range(max(0, int(round(settle_s / self.control_dt)))):
-            gyro = self.step(q)
-        self.time = 0.0
-        return gyro
-
-    def _sole_min_z(self, foot_body: int) -> float:
-        m, d = self.model, self.data
-        gid = [g for g in range(m.ngeom) if m.geom_bodyid[g] == foot_body][0]
-        R = d.geom_xmat[gid].reshape(3, 3)
-        half = m.geom_size[gid]
-        corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
-        return float(np.min(d.geom_xpos[gid, 2] + corners @ R[2]))
-
-    def _check_posture(self, posture) -> np.ndarray:
-        from lfdkit.core.validation import check_array
-
-        return check_array(posture, "posture", shape=(self.n_joints,))
-
-    def step(self, posture: np.ndarray) -> np.ndarray:
-        """Command a posture (J,) for one control period; return the mean gyro reading (3,) in rad/s."""
-        q = np.asarray(posture, dtype=np.float64)
-        if q.shape != (self.n_joints,) or not np.all(np.isfinite(q)):
-            q = self._check_posture(posture)
-        self.data.ctrl[:] = self.clip_posture(q)
-        a, n = self._sadr["gyro"]
-        acc = np.zeros(3)
-        for _ in range(self.n_substeps):
-            self._mj.mj_step(self.model, self.data)
-            acc += self.data.sensordata[a : a + n]
-        self.time += self.n_substeps * self.model.opt.timestep
-        return acc / self.n_substeps
-
-    # -- observations (for judging, not for the learner) --------------------------------
-    def gyro(self) -> np.ndarray:
-        a, n = self._sadr["gyro"]
-        return self.data.sensordata[a : a + n].copy()
-
-    def foot_contacts(self) -> np.ndarray:
-        """Touch-sensor normal forces (left, right) in newtons."""
-        return np.array([self.data.sensordata[self._sadr[k][0]] for k in ("left_touch", "right_touch")])
-
-    def torso_height(self) -> float:
-        """Height of the pelvis origin above the floor (m)."""
-        return float(self.data.xpos[self._torso, 2])
-
-    def torso_tilt(self) -> float:
-        """Angle between the torso's up axis and the world's up axis (radians)."""
-        zz = float(self.data.xmat[self._torso].reshape(3, 3)[2, 2])
-        return float(np.arccos(np.clip(zz, -1.0, 1.0)))
-
-    def torso_xy(self) -> np.ndarray:
-        return self.data.xpos[self._torso, :2].copy()
-
-    def torso_heading(self) -> float:
-        """Yaw of the torso's forward axis (radians)."""
-        R = self.data.xmat[self._torso].reshape(3, 3)
-        return float(np.arctan2(R[1, 0], R[0, 0]))
-
-    def joint_positions(self) -> np.ndarray:
-        return self.data.qpos[self._qadr].copy()
-
-    def body_positions(self) -> dict[str, np.ndarray]:
-        """World positions of every body (for stick-figure drawings)."""
-        return {self.model.body(i).name: self.data.xpos[i].copy() for i in range(1, self.model.nbody)}
-
-    def is_fallen(self, height_fraction: float = 0.7, max_tilt_rad: float = np.deg2rad(30.0)) -> bool:
-        """The benchmark's fall rule: torso below 70 % of standing height or tilted more than 30 degrees."""
-        return self.torso_height() < height_fraction * self.standing_height or self.torso_tilt() > max_tilt_rad
-
-
-# --- retargeting human motion capture ------------------------------------------------------
 @dataclass(frozen=True)
 class RetargetedMotion:
     """Joint-angle trajectories of the robot obtained from a mocap clip.
@@ -589,7 +215,7 @@ def retarget_deepmimic(
     tilt = (heading.inv() * root).as_matrix()
     for cname, values in clip.joints.items():
         parts = cname.split("_", 1)
-        if len(parts) != 2 or parts[0] not in _SIDES:
+        if len(parts) != 2 or parts[0] not in SIDES:
             continue
         side, kind = parts
         if kind in _BALL_MAP:
@@ -618,7 +244,7 @@ def retarget_deepmimic(
     if smooth_harmonics is not None and int(smooth_harmonics) < 1:
         raise ValueError(f"smooth_harmonics must be a positive integer or None, got {smooth_harmonics!r}")
     if hip_yaw == "constant":
-        for side in _SIDES:
+        for side in SIDES:
             col = index[f"{side}_hip_yaw"]
             angles[:, col] = angles[:, col].mean()
     if lateral == "lipm":
@@ -641,7 +267,7 @@ def retarget_deepmimic(
         offsets = {n: float(v) for n, v in zip(JOINT_NAMES, off) if v != 0.0}
     if flat_feet:
         leveled = level_ankles(angles)
-        for side in _SIDES:
+        for side in SIDES:
             cols = [index[f"{side}_ankle_pitch"], index[f"{side}_ankle_roll"]]
             dev = np.rad2deg(np.sqrt(np.mean((leveled[:, cols] - angles[:, cols]) ** 2)))
             residual[f"{side}_ankle_vs_level"] = float(dev)
@@ -653,8 +279,8 @@ def retarget_deepmimic(
     unmapped = tuple(n for n in clip.joints if n not in used)
     if unmapped and warn:
         warnings.warn(f"clip {clip.name!r}: the robot has no joints for {list(unmapped)}; they are ignored", stacklevel=2)
-    lo = np.array([_joint_range(n)[0] for n in JOINT_NAMES])
-    hi = np.array([_joint_range(n)[1] for n in JOINT_NAMES])
+    lo = np.array([joint_range(n)[0] for n in JOINT_NAMES])
+    hi = np.array([joint_range(n)[1] for n in JOINT_NAMES])
     clipped = np.clip(angles, lo, hi)
     frac = float(np.mean(np.abs(clipped - angles) > 1e-9))
     scale = (spec.thigh_length + spec.shin_length + spec.ankle_height) / _HUMAN_LEG_LENGTH
@@ -689,47 +315,12 @@ def lipm_sway(zmp: np.ndarray, period_s: float, com_height: float, gravity: floa
     return np.fft.irfft(np.fft.rfft(zmp) * w2 / (w2 + (2.0 * np.pi * k / float(period_s)) ** 2), n=zmp.size)
 
 
-def leg_ik(hip_yaw: np.ndarray, ankle: np.ndarray, spec: HumanoidSpec | None = None) -> np.ndarray:
-    """Hip roll, hip pitch and knee that put an ankle at a position relative to its hip joint.
-
-    The ankle relative to the hip is ``R_z(yaw) R_x(roll) (v_x, 0, v_z)`` with
-    ``v = R_y(pitch) [(0, 0, -l_1) + R_y(knee) (0, 0, -l_2)]``.  With
-    ``r' = R_z(-yaw) r``: ``roll = atan2(r'_y, -r'_z)``, ``v_x = r'_x``,
-    ``v_z = -hypot(r'_y, r'_z)``; ``cos(knee) = (|v|^2 - l_1^2 - l_2^2) / (2 l_1 l_2)``
-    (clipped to the reachable range) and
-    ``pitch = atan2(-v_x, -v_z) - atan2(l_2 sin(knee), l_1 + l_2 cos(knee))``.
-
-    Parameters
-    ----------
-    hip_yaw : ndarray, shape (T,)
-    ankle : ndarray, shape (T, 3)
-        Ankle-joint positions relative to the hip joint, in the pelvis frame (m).
-    spec : HumanoidSpec, optional
-
-    Returns
-    -------
-    roll_pitch_knee : ndarray, shape (T, 3)
-    """
-    spec = spec or HumanoidSpec()
-    l1, l2 = spec.thigh_length, spec.shin_length
-    yaw = np.asarray(hip_yaw, dtype=np.float64)
-    r = np.asarray(ankle, dtype=np.float64)
-    c, sn = np.cos(yaw), np.sin(yaw)
-    rx, ry, rz = c * r[:, 0] + sn * r[:, 1], -sn * r[:, 0] + c * r[:, 1], r[:, 2]
-    roll = np.arctan2(ry, -rz)
-    vx, vz = rx, -np.hypot(ry, rz)
-    ck = np.clip((vx**2 + vz**2 - l1**2 - l2**2) / (2.0 * l1 * l2), np.cos(2.3), 1.0)
-    knee = np.arccos(ck)
-    pitch = np.arctan2(-vx, -vz) - np.arctan2(l2 * np.sin(knee), l1 + l2 * np.cos(knee))
-    return np.column_stack([roll, pitch, knee])
-
-
 def _leg_fk(angles: np.ndarray, spec: HumanoidSpec) -> np.ndarray:
     """Ankle positions relative to the pelvis, shape (T, 2 sides, 3), from hip yaw/roll/pitch and knee."""
     index = {n: i for i, n in enumerate(JOINT_NAMES)}
     l1, l2 = spec.thigh_length, spec.shin_length
     out = np.empty((angles.shape[0], 2, 3))
-    for k, side in enumerate(_SIDES):
+    for k, side in enumerate(SIDES):
         yaw, roll, p, kn = (angles[:, index[f"{side}_{j}"]] for j in ("hip_yaw", "hip_roll", "hip_pitch", "knee"))
         vx = -l1 * np.sin(p) - l2 * np.sin(p + kn)
         vz = -l1 * np.cos(p) - l2 * np.cos(p + kn)
@@ -743,7 +334,7 @@ def _with_legs(angles: np.ndarray, ankles: np.ndarray, spec: HumanoidSpec) -> np
     """Angles (T, J) whose legs reach ``ankles`` (T, 2, 3) (relative to the pelvis), soles levelled."""
     index = {n: i for i, n in enumerate(JOINT_NAMES)}
     out = np.array(angles, dtype=np.float64, copy=True)
-    for k, side in enumerate(_SIDES):
+    for k, side in enumerate(SIDES):
         hip = np.array([0.0, spec.hip_offset[0] if side == "left" else -spec.hip_offset[0], spec.hip_offset[1]])
         sol = leg_ik(out[:, index[f"{side}_hip_yaw"]], ankles[:, k] - hip, spec)
         for j, name in enumerate(("hip_roll", "hip_pitch", "knee")):
@@ -844,7 +435,7 @@ def _lipm_retarget(
         T0 = len(angles)
         trend = turn * np.arange(T0) / T0
         angles = np.array(angles, copy=True)
-        for k, side in enumerate(_SIDES):
+        for k, side in enumerate(SIDES):
             col = JOINT_NAMES.index(f"{side}_hip_yaw")
             foot_yaw = _clean_footholds(trend + angles[:, col], clean[k][0], turn)
             angles[:, col] = foot_yaw - trend
@@ -866,7 +457,7 @@ def _lipm_retarget(
     zc = _com_height(spec)
     y_com = lipm_sway(p_ref, period_s, zc)
     # sagittal: the pelvis's world motion implied by the stance feet, the footholds, and the LIPM CoM for them
-    sole_x = ank[:, :, 0] + _SOLE_FORWARD
+    sole_x = ank[:, :, 0] + SOLE_FORWARD
     support = np.where(clearance[:, 0] <= clearance[:, 1], 0, 1)
     X = np.zeros(T + 1)
     for t in range(T):
@@ -896,7 +487,7 @@ def _lipm_retarget(
     for _ in range(n_iter + 1):
         ank[:, 0, 1] = w_r - y_p
         ank[:, 1, 1] = -w_r - y_p
-        ank[:, :, 0] = foot_w - _SOLE_FORWARD - x_p[:, None]
+        ank[:, :, 0] = foot_w - SOLE_FORWARD - x_p[:, None]
         out = _with_legs(angles, ank, spec)
         rel = np.empty((T, 2))
         for t, q in enumerate(out):
@@ -910,7 +501,7 @@ def _lipm_retarget(
         data.qpos[qadr] = out.mean(axis=0)
         mujoco.mj_kinematics(model, data)
         mujoco.mj_comPos(model, data)
-        x_com = x_com - (data.subtree_com[torso][0] - np.mean([data.geom_xpos[model.geom(f"{s}_foot").id][0] for s in _SIDES]))
+        x_com = x_com - (data.subtree_com[torso][0] - np.mean([data.geom_xpos[model.geom(f"{s}_foot").id][0] for s in SIDES]))
         y_p = y_com - rel[:, 1]
         x_p = x_com - rel[:, 0]
     return out
@@ -930,78 +521,8 @@ def _com_height(spec: HumanoidSpec) -> float:
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
     mujoco.mj_comPos(model, data)
-    lowest = min(data.geom_xpos[model.geom(f"{s}_foot").id][2] - spec.foot_size[2] / 2 for s in _SIDES)
+    lowest = min(data.geom_xpos[model.geom(f"{s}_foot").id][2] - spec.foot_size[2] / 2 for s in SIDES)
     return float(data.subtree_com[model.body("torso").id][2] - lowest)
-
-
-def frontal_hip_roll(angles: np.ndarray, foot_y: np.ndarray, spec: HumanoidSpec | None = None) -> np.ndarray:
-    """Hip rolls that put each ankle at a given lateral offset from the pelvis (upright trunk).
-
-    The ankle relative to the hip is ``R_z(yaw) R_x(roll) v`` with the sagittal leg
-    vector ``v = R_y(pitch) [(0, 0, -l_1) + R_y(knee) (0, 0, -l_2)] = (v_x, 0, v_z)``, so
-    its lateral component is ``sin(yaw) v_x - cos(yaw) sin(roll) v_z``; solving for
-    the roll gives ``sin(roll) = (d - sin(yaw) v_x) / (-cos(yaw) v_z)`` with ``d`` the
-    wanted ankle offset from the hip.
-
-    Parameters
-    ----------
-    angles : ndarray, shape (T, J)
-        Joint angles in :data:`JOINT_NAMES` order; yaw, pitch and knee are kept.
-    foot_y : ndarray, shape (T, 2)
-        Wanted lateral ankle positions relative to the pelvis origin (m, +y = left),
-        columns (left, right).
-    spec : HumanoidSpec, optional
-
-    Returns
-    -------
-    angles : ndarray, shape (T, J)
-        A copy with the two hip rolls replaced (ankles not yet levelled: see :func:`level_ankles`).
-    """
-    spec = spec or HumanoidSpec()
-    out = np.array(angles, dtype=np.float64, copy=True)
-    foot_y = np.asarray(foot_y, dtype=np.float64)
-    if foot_y.shape != (out.shape[0], 2):
-        raise ValueError(f"foot_y must have shape ({out.shape[0]}, 2), got {foot_y.shape}")
-    index = {n: i for i, n in enumerate(JOINT_NAMES)}
-    l1, l2 = spec.thigh_length, spec.shin_length
-    for k, side in enumerate(_SIDES):
-        yaw, p, kn = (out[:, index[f"{side}_{j}"]] for j in ("hip_yaw", "hip_pitch", "knee"))
-        # R_y(a) (0, 0, -l) = (-l sin a, 0, -l cos a)
-        vx = -l1 * np.sin(p) - l2 * np.sin(p + kn)
-        vz = -l1 * np.cos(p) - l2 * np.cos(p + kn)
-        d = foot_y[:, k] - (spec.hip_offset[0] if side == "left" else -spec.hip_offset[0])
-        s_roll = (d - np.sin(yaw) * vx) / (-np.cos(yaw) * vz)
-        out[:, index[f"{side}_hip_roll"]] = np.arcsin(np.clip(s_roll, -1.0, 1.0))
-    return out
-
-
-def level_ankles(angles: np.ndarray) -> np.ndarray:
-    """Ankle pitch/roll that keep each sole parallel to the (upright) torso's horizontal plane.
-
-    The shin's orientation is ``R_a = Rz(hip_yaw) Rx(hip_roll) Ry(hip_pitch + knee)``;
-    the sole is level when ``Ry(ankle_pitch) Rx(ankle_roll) e_z = R_a^T e_z = v``,
-    i.e. ``ankle_roll = -asin(v_y)`` and ``ankle_pitch = atan2(v_x, v_z)``.
-
-    Parameters
-    ----------
-    angles : ndarray, shape (T, J)
-
-    Returns
-    -------
-    angles : ndarray, shape (T, J)
-        A copy with the four ankle angles replaced.
-    """
-    from scipy.spatial.transform import Rotation
-
-    out = np.array(angles, dtype=np.float64, copy=True)
-    index = {n: i for i, n in enumerate(JOINT_NAMES)}
-    for side in _SIDES:
-        y, r, p, k = (out[:, index[f"{side}_{j}"]] for j in ("hip_yaw", "hip_roll", "hip_pitch", "knee"))
-        Ra = Rotation.from_euler("ZXY", np.stack([y, r, p + k], axis=1)).as_matrix()
-        v = Ra[:, 2, :]  # R_a^T e_z = third row of R_a
-        out[:, index[f"{side}_ankle_roll"]] = -np.arcsin(np.clip(v[:, 1], -1.0, 1.0))
-        out[:, index[f"{side}_ankle_pitch"]] = np.arctan2(v[:, 0], v[:, 2])
-    return out
 
 
 def _calibrate_posture(angles: np.ndarray, spec: HumanoidSpec, flat_feet: bool = True, widen: bool = True) -> np.ndarray:
@@ -1023,7 +544,7 @@ def _calibrate_posture(angles: np.ndarray, spec: HumanoidSpec, flat_feet: bool =
     data = mujoco.MjData(model)
     index = {n: i for i, n in enumerate(JOINT_NAMES)}
     qadr = np.array([model.jnt_qposadr[model.joint(n).id] for n in JOINT_NAMES])
-    feet = {s: model.geom(f"{s}_foot").id for s in _SIDES}
+    feet = {s: model.geom(f"{s}_foot").id for s in SIDES}
     J = len(JOINT_NAMES)
     fix = level_ankles if flat_feet else (lambda a: a)
 
@@ -1034,13 +555,13 @@ def _calibrate_posture(angles: np.ndarray, spec: HumanoidSpec, flat_feet: bool =
             data.qpos[:] = model.qpos0
             data.qpos[qadr] = q
             mujoco.mj_kinematics(model, data)
-            out[t] = [data.geom_xpos[feet[s]] for s in _SIDES]
+            out[t] = [data.geom_xpos[feet[s]] for s in SIDES]
         return out
 
     base = fix(angles)
     pos = soles(base)
     off = np.zeros(J)
-    for k, side in enumerate(_SIDES if widen else ()):
+    for k, side in enumerate(SIDES if widen else ()):
         frames = np.flatnonzero(pos[:, k, 2] <= pos[:, 1 - k, 2])
         frames = frames if frames.size else np.arange(angles.shape[0])
         target = spec.hip_offset[0] * (1.0 if k == 0 else -1.0)
@@ -1058,7 +579,7 @@ def _calibrate_posture(angles: np.ndarray, spec: HumanoidSpec, flat_feet: bool =
 
     def com_minus_feet(delta: float) -> float:
         o = off.copy()
-        for side in _SIDES:
+        for side in SIDES:
             o[index[f"{side}_hip_pitch"]] -= delta
         q = fix((angles + o).mean(axis=0, keepdims=True))
         p = soles(q)[0]
@@ -1069,6 +590,6 @@ def _calibrate_posture(angles: np.ndarray, spec: HumanoidSpec, flat_feet: bool =
         delta = float(brentq(com_minus_feet, -0.6, 0.6, xtol=1e-6))
     except ValueError:  # no sign change: keep the legs as they are
         delta = 0.0
-    for side in _SIDES:
+    for side in SIDES:
         off[index[f"{side}_hip_pitch"]] -= delta
     return off

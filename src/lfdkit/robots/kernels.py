@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["kinematics_single"]
+__all__ = ["kinematics_single", "task_kinematics", "quat_from_rotation"]
 
 
 @njit(cache=True, inline="always")
