@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 import scipy.linalg
+from fd_reference import SAFETY, derivative_reference
 
 from lfdkit.control import (
     damped_pinv,
@@ -136,8 +137,12 @@ def test_kinematic_helpers():
     u = np.array([0.2, -0.3, 0.9])
     u /= np.linalg.norm(u)
     G = pan_tilt_jacobian(u)
-    eps = 1e-6
-    fd = np.column_stack([(pan_tilt_from_direction(u + eps * ei) - pan_tilt_from_direction(u - eps * ei)) / (2 * eps) for ei in np.eye(3)])
+    # Richardson-extrapolated central differences with their error bound (fd_reference)
+    cols = [derivative_reference(lambda s, ei=ei: pan_tilt_from_direction(u + s * ei), 0.0) for ei in np.eye(3)]
+    fd = np.column_stack([c[0] for c in cols])
+    err = max(c[1] for c in cols)
+    assert SAFETY * err < 1e-7
+    assert np.allclose(G, fd, rtol=0, atol=SAFETY * err)
     assert np.allclose(G, fd, atol=1e-7)
 
 
@@ -262,7 +267,7 @@ def test_tracking_law_bad_input():
 
 
 def test_infinite_horizon_preview_reduces_to_eq6_and_is_stationary_for_constant_problems():
-    from lfdkit.control.lqr import infinite_horizon_gains, infinite_horizon_preview
+    from lfdkit.control import infinite_horizon_gains, infinite_horizon_preview
 
     rng = np.random.default_rng(3)
     T, d, dt = 12, 2, 0.02

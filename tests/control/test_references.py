@@ -1,9 +1,10 @@
-"""Cartesian-to-joint references (seed 000 eq. 5.1-5.10): pseudo-inverse derivatives, null space, ramp-up."""
+"""Cartesian-to-joint references (neoDavid thesis, eqs. 5.1-5.10): pseudo-inverse derivatives, null space, ramp-up."""
 
 import warnings
 
 import numpy as np
 import pytest
+from fd_reference import SAFETY, derivative_reference
 
 from lfdkit.control._kernels import references_single
 from lfdkit.control.references import (
@@ -49,16 +50,24 @@ def test_singular_jacobian_warns_and_damps():
 
 @pytest.mark.parametrize("damping", [0.0, 1e-4])
 def test_pseudo_inverse_derivatives_match_finite_differences(damping):
+    # references and error bounds from fd_reference (Richardson, h = 1e-3); the bound is asserted to lie well
+    # inside the fixed tolerances, which are kept
     rng = np.random.default_rng(1)
-    h = 1e-5
     for _ in range(3):
         q, qd, qdd = _traj(rng)
         t = rng.uniform(0, 2)
         k = TASK.kinematics(q(t), qd(t), qdd(t))
         Jp, Jpd, Jpdd = pseudo_inverse_derivatives(k.J, k.J_dot, k.J_ddot, damping)
         P = lambda s: pseudo_inverse(TASK.jacobian(q(s)), damping)  # noqa: E731
-        np.testing.assert_allclose(Jpd, (P(t + h) - P(t - h)) / (2 * h), rtol=1e-5, atol=1e-6)
-        fd2 = (pseudo_inverse_derivatives(TASK.jacobian(q(t + h)), TASK.kinematics(q(t + h), qd(t + h)).J_dot, None, damping)[1] - pseudo_inverse_derivatives(TASK.jacobian(q(t - h)), TASK.kinematics(q(t - h), qd(t - h)).J_dot, None, damping)[1]) / (2 * h)
+        fd1, err1 = derivative_reference(P, t)
+        assert SAFETY * err1 < 1e-6 + 1e-5 * np.abs(fd1).max()
+        np.testing.assert_allclose(Jpd, fd1, rtol=0, atol=SAFETY * err1)
+        np.testing.assert_allclose(Jpd, fd1, rtol=1e-5, atol=1e-6)
+        Pd = lambda s: pseudo_inverse_derivatives(  # noqa: E731
+            TASK.jacobian(q(s)), TASK.kinematics(q(s), qd(s)).J_dot, None, damping)[1]
+        fd2, err2 = derivative_reference(Pd, t)
+        assert SAFETY * err2 < 1e-5 + 1e-4 * np.abs(fd2).max()
+        np.testing.assert_allclose(Jpdd, fd2, rtol=0, atol=SAFETY * err2)
         np.testing.assert_allclose(Jpdd, fd2, rtol=1e-4, atol=1e-5)
 
 
@@ -93,9 +102,13 @@ def test_null_space_term_leaves_end_effector_velocity_unchanged():
 
 
 def test_null_space_projection_derivatives():
+    # N' and N'' against Richardson-extrapolated central differences (fd_reference): with the plain central
+    # difference at h = 1e-5 the rounding error of N' (delta ~ 1e-10 here, J nearly singular) gives ~1e-5 / 1e-5
+    # = 1e-5, the old tolerance, and its exact value depended on the BLAS kernel; the reference below is good to
+    # ~5e-7 and its own error bound decides the tolerance
     rng = np.random.default_rng(4)
     q, qd, qdd = _traj(rng)
-    t, h = 0.2, 1e-5
+    t = 0.2
 
     def N_at(s):
         k = TASK.kinematics(q(s), qd(s), qdd(s))
@@ -103,11 +116,16 @@ def test_null_space_projection_derivatives():
         return null_space_projection(k.J, k.J_dot, k.J_ddot, Jp, Jpd, Jpdd)
 
     N, Nd, Ndd = N_at(t)
-    np.testing.assert_allclose(Nd, (N_at(t + h)[0] - N_at(t - h)[0]) / (2 * h), atol=1e-6)
-    np.testing.assert_allclose(Ndd, (N_at(t + h)[1] - N_at(t - h)[1]) / (2 * h), atol=1e-5)
+    fd1, err1 = derivative_reference(lambda s: N_at(s)[0], t)
+    fd2, err2 = derivative_reference(lambda s: N_at(s)[1], t)
+    assert SAFETY * err1 < 1e-6 and SAFETY * err2 < 1e-5
+    np.testing.assert_allclose(Nd, fd1, rtol=0, atol=SAFETY * err1)
+    np.testing.assert_allclose(Ndd, fd2, rtol=0, atol=SAFETY * err2)
+    np.testing.assert_allclose(Nd, fd1, atol=1e-6)
+    np.testing.assert_allclose(Ndd, fd2, atol=1e-5)
 
 
-def test_seed_gains_and_ramp():
+def test_thesis_gains_and_ramp():
     g = NullSpaceGains()
     np.testing.assert_allclose(g.K, [5, 5, 5, 5, 2])
     np.testing.assert_allclose(g.D, [1, 1, 1, 1, 0.1])
@@ -133,9 +151,10 @@ def test_numba_kernel_equals_numpy_references():
 
 
 def test_torque_command_kernel_matches_references_and_tracking_torque():
-    """The fused per-period kernel = references_single (eq. 5.1-5.6, 5.10) + tracking_torque + clipping."""
-    from lfdkit.control._kernels import references_single, torque_command
-    from lfdkit.robots.arm.sim import tracking_torque
+    """The fused per-period kernel = references_single (eqs. 5.1-5.6, 5.10) + tracking_torque + clipping."""
+    from lfdkit.control import torque_command
+    from lfdkit.control._kernels import references_single
+    from lfdkit.robots.arm import tracking_torque
 
     rng = np.random.default_rng(3)
     m, n = 6, 7

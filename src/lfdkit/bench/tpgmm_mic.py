@@ -12,7 +12,7 @@ central differences of ``q_hat``) with
 
 * finite-horizon LQR (eq. 5, zero final feedback) and its exact feed-forward, R = r I,
 * infinite-horizon LQR per step (eq. 6, error coordinates) with a 10-step preview of Q_n and the
-  reference closed by the ARE value (:func:`lfdkit.control.lqr.infinite_horizon_preview`), R = r I,
+  reference closed by the ARE value (:func:`lfdkit.control.infinite_horizon.infinite_horizon_preview`), R = r I,
 * the constant-gain baseline K^P = 100 I, damping ratio 1/sqrt(2),
 
 all as :func:`lfdkit.control.tracking_law`; ``--reference position`` gives
@@ -34,7 +34,7 @@ generator seeds 8-10 only, by a fixed rule: the largest value of the grid
 the test and the training situations, stays below 0.8 times the recordings'
 spread (seeds 8-10: r = 0.3 reached 0.92 of the spread at cone 2's entry,
 r = 0.1 reached 0.69).  The stiffness-matched rule
-(:func:`lfdkit.control.lqr.stiffness_matched_R`, stiffness 100 at the
+(:func:`lfdkit.control.problem.stiffness_matched_R`, stiffness 100 at the
 tightest precision) gives ``r`` = 150-350 here: far softer than ``r = 1``,
 so no use against corner cutting; it is not used.
 
@@ -189,7 +189,7 @@ def run_seed(
             if c == "lqr-infinite" and infinite_ff == "acceleration" and reference == "velocity":
                 law = replace(law, u_ff=reference_velocity(law.xdot_ref, dt))  # xddot_hat, cf. the module doc
             elif c == "lqr-infinite" and infinite_ff == "preview" and reference == "velocity":
-                from lfdkit.control.lqr import infinite_horizon_preview
+                from lfdkit.control import infinite_horizon_preview
 
                 KP, KV, uff = infinite_horizon_preview(Qq, R, dt, law.x_ref, law.xdot_ref, preview)
                 law = replace(law, KP=KP, KV=KV, u_ff=uff)

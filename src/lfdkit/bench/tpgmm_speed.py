@@ -1,11 +1,15 @@
-"""``lfdkit bench tpgmm-speed``: learning and reproduction times of TP-GMM and the LQR gains (seed 002 §II-A, §III-A).
+"""``lfdkit bench tpgmm-speed``: learning and reproduction times of TP-GMM and the LQR gains.
+
+The timings Calinon et al. 2014 report (Sec. II-A: learning 1-4 s, reproduction
+below 1 ms), measured here on:
 
 * ``learn_s``: EM with K = 3 on 6 demonstrations of 200 samples observed from 2 frames
-  (the synthetic peg task, D = 6), median of repeats (seed: 1-4 s; target < 0.2 s);
+  (the synthetic peg task, D = 6), median of repeats (published: 1-4 s; target < 0.2 s);
 * ``reproduce_step_ms``: one online step with moving frames, product of Gaussians + GMR
-  (:class:`lfdkit.tpgmm.OnlineReproducer`; seed: < 1 ms; target < 0.1 ms);
+  (:class:`lfdkit.tpgmm.OnlineReproducer`; published: < 1 ms; target < 0.1 ms);
 * ``lqr_infinite_step_ms``: infinite-horizon gains of one step (discrete ARE of the 5-D
-  double integrator, decoupled and solved in closed form; target < 0.2 ms);
+  double integrator, decoupled and solved in closed form by the compiled kernel
+  :func:`lfdkit.control.lqr_kernels.di_dare_gains_batch`; target < 0.2 ms);
 * ``lqr_finite_200_ms``: the backward Riccati recursion with the affine (feed-forward)
   term over a 200-step remaining horizon (compiled, d x d blocks; target < 5 ms).
 
@@ -51,9 +55,8 @@ def _step_time(fn, n_steps: int) -> float:
 
 
 def run(args: argparse.Namespace) -> dict:
-    from lfdkit.control import double_integrator_tracking_lqr, precision_from_covariance
-    from lfdkit.control._lqr_kernels import di_dare_gains_batch
-    from lfdkit.control.lqr import _sqrt_factors
+    from lfdkit.control import double_integrator_tracking_lqr, matrix_sqrt_factors, precision_from_covariance
+    from lfdkit.control.lqr_kernels import di_dare_gains_batch
     from lfdkit.tpgmm import TPGMM, OnlineReproducer, peg_transport_task
 
     task = peg_transport_task(n_samples=200, rng=0)
@@ -83,7 +86,7 @@ def run(args: argparse.Namespace) -> dict:
     dt = float(task.demos.dt)
     d = Q.shape[-1]
     R = np.eye(d)
-    r_half, r_mhalf = _sqrt_factors(R)
+    r_half, r_mhalf = matrix_sqrt_factors(R)
     di_dare_gains_batch(Q[:1], r_half, r_mhalf, dt)
     rec["lqr_infinite_step_ms"] = _step_time(lambda n: di_dare_gains_batch(Q[n % T : n % T + 1], r_half, r_mhalf, dt), n_steps)
     x_ref = np.cumsum(np.full((T, d), 1e-3), axis=0)

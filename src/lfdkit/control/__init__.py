@@ -1,4 +1,13 @@
-"""Control laws on models handed in: LQR / Riccati, PD baselines, kinematic helpers (pure maths, no robot)."""
+"""Control laws on models handed in (pure maths, no robot).
+
+* :mod:`.problem`: the double-integrator system, LQR weights and cost;
+* :mod:`.finite_horizon`: backward Riccati recursion and the exact tracking optimum (Calinon et al. 2014, eq. 5);
+* :mod:`.infinite_horizon`: stationary gains of the algebraic Riccati equation (eq. 6);
+* :mod:`.tracking`: tracking laws along a flow tube (eq. 4), the constant-gain baseline, simulation;
+* :mod:`.references`: Cartesian-to-joint reference signals (SEDS-on-neoDavid thesis, eqs. 5.1-5.10);
+* :mod:`.kinematics`: pseudo-inverses, precision pull-back, pan-tilt Jacobians;
+* :func:`torque_command`: the compiled per-period joint references and tracking torque (for simulators).
+"""
 
 from lfdkit.control.kinematics import (
     damped_pinv,
@@ -23,26 +32,34 @@ from lfdkit.control.references import (
     pseudo_inverse_derivatives,
     ramp_up,
 )
-from lfdkit.control.lqr import (
-    LQRSolution,
-    TrackingLaw,
-    TrackingLQRSolution,
-    TrackingResult,
+from lfdkit.control.problem import (
     check_weight_matrix,
-    cumulated_acceleration_jerk,
     double_integrator,
-    double_integrator_care_gain,
-    double_integrator_dare_gain,
-    double_integrator_tracking_lqr,
-    finite_horizon_lqr,
-    finite_horizon_tracking_lqr,
-    stiffness_matched_R,
-    infinite_horizon_gain,
-    infinite_horizon_gains,
-    pd_gains,
+    matrix_sqrt_factors,
     position_cost,
     precision_from_covariance,
     quadratic_cost,
+    stiffness_matched_R,
+)
+from lfdkit.control.finite_horizon import (
+    LQRSolution,
+    TrackingLQRSolution,
+    double_integrator_tracking_lqr,
+    finite_horizon_lqr,
+    finite_horizon_tracking_lqr,
+)
+from lfdkit.control.infinite_horizon import (
+    double_integrator_care_gain,
+    double_integrator_dare_gain,
+    infinite_horizon_gain,
+    infinite_horizon_gains,
+    infinite_horizon_preview,
+)
+from lfdkit.control.tracking import (
+    TrackingLaw,
+    TrackingResult,
+    cumulated_acceleration_jerk,
+    pd_gains,
     reference_velocity,
     simulate_law,
     simulate_tracking,
@@ -50,6 +67,7 @@ from lfdkit.control.lqr import (
     tracking_gains,
     tracking_law,
 )
+from lfdkit.control._kernels import torque_command
 
 __all__ = [
     "stiffness_matched_R",
@@ -67,6 +85,8 @@ __all__ = [
     "finite_horizon_tracking_lqr",
     "infinite_horizon_gain",
     "infinite_horizon_gains",
+    "infinite_horizon_preview",
+    "matrix_sqrt_factors",
     "pd_gains",
     "position_cost",
     "precision_from_covariance",
@@ -96,4 +116,5 @@ __all__ = [
     "pseudo_inverse",
     "pseudo_inverse_derivatives",
     "ramp_up",
+    "torque_command",
 ]

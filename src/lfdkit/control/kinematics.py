@@ -1,7 +1,7 @@
 """Kinematic helpers on Jacobians handed in: pure maths, no robot model imported.
 
-Used to run the minimal intervention controller in joint space (seed 002
-§II-C, last paragraph, and §III): a task-space reference is mapped to joint
+Used to run the minimal intervention controller in joint space (Calinon et al. 2014,
+Sec. II-C, last paragraph, and Sec. III): a task-space reference is mapped to joint
 space by damped least-squares inverse kinematics, and the task precision
 ``Q_x = Sigma_hat^-1`` is pulled back through the Jacobian,
 ``Q_q = J^T Q_x J`` (the quadratic tracking cost of eq. 5 to first order).

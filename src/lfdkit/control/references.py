@@ -1,11 +1,14 @@
-"""Cartesian-to-joint reference signals (seed 000 §5.2.1, eq. 5.1-5.10): pure maths on Jacobians handed in.
+"""Cartesian-to-joint reference signals: pure maths on Jacobians handed in.
+
+The reference chain of the master's thesis on SEDS reaching with the
+neoDavid humanoid arm (Sec. 5.2.1, eqs. 5.1-5.10; "the neoDavid thesis" below).
 
 A motion generator (SEDS and its analytic derivatives) gives a desired Cartesian
 velocity ``xdot_d``, acceleration ``xddot_d`` and jerk ``x3_d``; with the
 task Jacobian ``J (m, n)`` and its time derivatives ``J_dot``, ``J_ddot``:
 
 * right pseudo-inverse ``J# = J^T Z^-1`` with ``Z = J J^T`` (eq. 5.2), in practice
-  the damped form ``Z = J J^T + lambda I``, ``lambda = 1e-4`` (footnote 1 of §5.2.1;
+  the damped form ``Z = J J^T + lambda I``, ``lambda = 1e-4`` (footnote 1 of Sec. 5.2.1;
   note lambda, not lambda^2);
 * its derivatives (eq. 5.4-5.5) ``d(Z^-1) = -Z^-1 (J_dot J^T + J J_dot^T) Z^-1``,
   ``dd(Z^-1) = -d(Z^-1) Z' Z^-1 - Z^-1 (J_ddot J^T + 2 J_dot J_dot^T + J J_ddot^T) Z^-1 - Z^-1 Z' d(Z^-1)``,
@@ -47,10 +50,10 @@ __all__ = [
 ]
 
 DLS_DAMPING = 1e-4
-"""``lambda`` of the damped least-squares pseudo-inverse (seed 000 §5.2.1, footnote 1)."""
+"""``lambda`` of the damped least-squares pseudo-inverse (neoDavid thesis, Sec. 5.2.1, footnote 1)."""
 
 RAMP_FACTORS = (6.0, 20.0, 50.0)
-"""Ramp-up factors ``kappa`` for velocity, acceleration and jerk (seed 000 eq. 5.10)."""
+"""Ramp-up factors ``kappa`` for velocity, acceleration and jerk (neoDavid thesis, eq. 5.10)."""
 
 SINGULAR_COND = 1e12
 """Condition number of ``J J^T`` above which an undamped pseudo-inverse is refused."""
@@ -94,7 +97,7 @@ def _Zinv(J: np.ndarray, damping: float) -> tuple[np.ndarray, float]:
 
 
 def pseudo_inverse(J: Any, damping: float = DLS_DAMPING) -> np.ndarray:
-    """Right pseudo-inverse ``J# = J^T (J J^T + lambda I)^-1`` (seed 000 eq. 5.2 and footnote 1).
+    """Right pseudo-inverse ``J# = J^T (J J^T + lambda I)^-1`` (neoDavid thesis, eq. 5.2 and footnote 1).
 
     Parameters
     ----------
@@ -116,7 +119,7 @@ def pseudo_inverse(J: Any, damping: float = DLS_DAMPING) -> np.ndarray:
 def pseudo_inverse_derivatives(
     J: Any, J_dot: Any, J_ddot: Any = None, damping: float = DLS_DAMPING
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    """``J#``, ``J#_dot`` and ``J#_ddot`` from ``J`` and its time derivatives (seed 000 eq. 5.4-5.5).
+    """``J#``, ``J#_dot`` and ``J#_ddot`` from ``J`` and its time derivatives (neoDavid thesis, eq. 5.4-5.5).
 
     Parameters
     ----------
@@ -152,7 +155,7 @@ def _mv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
 def joint_references(
     J_pinv: Any, J_dot: Any, J_ddot: Any, xdot: Any, xddot: Any = None, x3: Any = None
 ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
-    """Joint velocity, acceleration and jerk references from Cartesian ones (seed 000 eq. 5.1).
+    """Joint velocity, acceleration and jerk references from Cartesian ones (neoDavid thesis, eq. 5.1).
 
     Parameters
     ----------
@@ -186,15 +189,15 @@ def joint_references(
     return qd, qdd, q3
 
 
-def _seed_diag(n: int, first: float, rest: float) -> np.ndarray:
+def _pattern_diag(n: int, first: float, rest: float) -> np.ndarray:
     return np.array([first if i < 4 else rest for i in range(n)])
 
 
 @dataclass(frozen=True, eq=False)
 class NullSpaceGains:
-    """Gains of the null-space PD controller (seed 000 eq. 5.6-5.9).
+    """Gains of the null-space PD controller (neoDavid thesis, eq. 5.6-5.9).
 
-    The defaults are the seed's five joints: ``K = diag(5, 5, 5, 5, 2)`` (5.7),
+    The defaults are the neoDavid thesis' five joints: ``K = diag(5, 5, 5, 5, 2)`` (5.7),
     ``D = diag(1, 1, 1, 1, 0.1)`` (5.8), ``q_nominal = [0, 30, 0, 30, 0] deg`` (5.9).
     :meth:`for_joints` extends the pattern (first 4 joints strong, the rest weak)
     to ``n`` joints.
@@ -218,18 +221,18 @@ class NullSpaceGains:
 
     @classmethod
     def for_joints(cls, n: int, q_nominal: Any = None) -> "NullSpaceGains":
-        """The seed's gain pattern for ``n`` joints; ``q_nominal`` defaults to the seed's for n = 5, else zeros."""
+        """The neoDavid thesis' gain pattern for ``n`` joints; ``q_nominal`` defaults to its [0, 30, 0, 30, 0] deg for n = 5, else zeros."""
         if int(n) != n or n < 1:
             raise ValueError(f"n must be a positive integer, got {n!r}")
         if q_nominal is None:
             q_nominal = np.deg2rad([0.0, 30.0, 0.0, 30.0, 0.0]) if n == 5 else np.zeros(n)
-        return cls(_seed_diag(n, 5.0, 2.0), _seed_diag(n, 1.0, 0.1), q_nominal)
+        return cls(_pattern_diag(n, 5.0, 2.0), _pattern_diag(n, 1.0, 0.1), q_nominal)
 
 
 def null_space_references(
     gains: NullSpaceGains, q: Any, qdot: Any, qddot: Any = None, q3: Any = None
 ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
-    """Null-space PD command and its derivatives (seed 000 eq. 5.6).
+    """Null-space PD command and its derivatives (neoDavid thesis, eq. 5.6).
 
     ``qdot_null = K (q_nominal - q) - D qdot``, ``qddot_null = -K qdot - D qddot``,
     ``q3_null = -K qddot - D q3`` (diagonal gains).
@@ -270,14 +273,14 @@ def null_space_projection(
 
 
 def ramp_up(t: Any, kappa: float) -> np.ndarray:
-    """Ramp-up factor ``psi(t) = min(1, kappa t)`` for ``t >= 0`` (seed 000 eq. 5.10, ``psi(0) = 0``).
+    """Ramp-up factor ``psi(t) = min(1, kappa t)`` for ``t >= 0`` (neoDavid thesis, eq. 5.10, ``psi(0) = 0``).
 
     Parameters
     ----------
     t : float or array_like
         Time since the start of the motion, seconds.
     kappa : float
-        6, 20 and 50 for velocity, acceleration and jerk in the seed (:data:`RAMP_FACTORS`).
+        6, 20 and 50 for velocity, acceleration and jerk in the neoDavid thesis (:data:`RAMP_FACTORS`).
     """
     check_positive(kappa, "kappa")
     t = np.asarray(t, dtype=float)
@@ -310,7 +313,7 @@ def cartesian_to_joint_references(
     ramp: tuple[float, float, float] | None = RAMP_FACTORS,
     null_state: str = "reference",
 ) -> JointReferences:
-    """The whole reference chain of seed 000 §5.2.1: eq. 5.1 + null space 5.3/5.6 + ramp-up 5.10.
+    """The whole reference chain of the neoDavid thesis, Sec. 5.2.1: eq. 5.1 + null space 5.3/5.6 + ramp-up 5.10.
 
     Parameters
     ----------
@@ -318,7 +321,7 @@ def cartesian_to_joint_references(
         Task Jacobian and its time derivatives at the current state.
     xdot, xddot, x3 : array_like, shape (m,)
         Desired Cartesian velocity, acceleration, jerk (``xddot`` / ``x3`` None: not used,
-        the corresponding joint references are zero -- the velocity-only set-up of §5.3.2).
+        the corresponding joint references are zero -- the velocity-only set-up of its Sec. 5.3.2).
     q, qdot, qddot, q3 : array_like, shape (n,)
         Measured joint state for the null-space PD (``gains``); ``qddot`` / ``q3``
         default to zero.
@@ -331,7 +334,7 @@ def cartesian_to_joint_references(
     null_state : {"reference", "measured"}
         What ``qddot`` and ``q3`` are in the null-space derivatives (5.6b-c).
         ``"measured"``: the given measured values -- in closed loop this is an
-        algebraic loop of gain ``-N D`` (with the seed's ``D = 1`` on the edge of
+        algebraic loop of gain ``-N D`` (with the thesis' ``D = 1`` on the edge of
         stability once delayed).  ``"reference"`` (default): the joint references
         themselves (the arm is taken to follow them), which makes (5.3b-c) linear
         equations ``(I + N D) y = ...`` solved exactly.

@@ -3,8 +3,8 @@
 The reference ``N(x_hat_n, Sigma_hat_n)`` of a reproduction is tracked by the
 double-integrator law
 ``u = K^P_n (x_hat_n - x_n) + K^V_n (xdot_hat_n - xdot_n) + u_ff_n`` (eq. 4
-with the reference velocity, see :mod:`lfdkit.control.lqr` for the choice)
-with gains from :mod:`lfdkit.control.lqr`: finite-horizon LQR with
+with the reference velocity, see :mod:`lfdkit.control.tracking` for the choice)
+with gains from :mod:`lfdkit.control`: finite-horizon LQR with
 ``Q_n = Sigma_hat_n^-1`` and its exact feed-forward (eq. 5), infinite-horizon
 LQR per step (eq. 6), or the constant-gain baseline.  ``reference="position"``
 gives eq. (4) read literally (no reference velocity, no feed-forward).  With
@@ -18,7 +18,7 @@ command weight is chosen relative to the flow tube,
 reproduction and ``k`` the baseline stiffness (100 s^-2), so that the LQR is as
 stiff as the constant-gain baseline at the tightest covariance and softer
 elsewhere, whatever the length unit (mm for LASA, m for the peg task); see
-:func:`lfdkit.control.lqr.stiffness_matched_R`.  A fixed ``R`` (e.g. the
+:func:`lfdkit.control.problem.stiffness_matched_R`.  A fixed ``R`` (e.g. the
 seed's ``R = I``) is still accepted; it is only meaningful in the units it
 was tuned for.  The baseline's ``K^P = k I`` is length-free already.
 """
@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from lfdkit.control.lqr import (
+from lfdkit.control import (
     check_weight_matrix,
     double_integrator_tracking_lqr,
     precision_from_covariance,

@@ -1,10 +1,13 @@
-"""Numba kernels of the double-integrator LQRs in :mod:`lfdkit.control.lqr` (seed 002 eqs. 5-6).
+"""Compiled (numba) kernels of the double-integrator LQRs (Calinon et al. 2014, eqs. 5-6).
 
-Same equations as the numpy reference implementations there
-(:func:`~lfdkit.control.lqr.finite_horizon_tracking_lqr` on the full ``2d``
-state, :func:`~lfdkit.control.lqr.infinite_horizon_gain` through scipy),
-which are the oracles of the tests; these kernels exploit the structure of the
-zero-order-hold double integrator
+Public for callers that step a controller online and want the bare kernel
+(e.g. ``lfdkit bench tpgmm-speed``): inputs are not validated, arrays must be
+float64 and C-contiguous.  The numpy functions of
+:mod:`lfdkit.control.finite_horizon` (:func:`~lfdkit.control.finite_horizon.finite_horizon_tracking_lqr`
+on the full ``2d`` state) and :mod:`lfdkit.control.infinite_horizon`
+(:func:`~lfdkit.control.infinite_horizon.infinite_horizon_gain` through scipy)
+are the reference implementations and the oracles of the tests.  The kernels
+exploit the structure of the zero-order-hold double integrator
 
     A = [[I, h I], [0, I]],   B = [[a I], [h I]],   a = h^2 / 2,
 
@@ -198,6 +201,15 @@ def scalar_di_dare(q, h):
 @njit(cache=True)
 def di_dare_gains_batch(Qp, r_half, r_mhalf, h):
     """Infinite-horizon gains (eq. 6) of one DARE per ``Qp[n]``, decoupled through ``W = R^-1/2 Q R^-1/2``.
+
+    Parameters
+    ----------
+    Qp : (T, d, d)
+        Position weights, symmetric positive semi-definite.
+    r_half, r_mhalf : (d, d)
+        ``R^{1/2}`` and ``R^{-1/2}`` (:func:`lfdkit.control.problem.matrix_sqrt_factors`).
+    h : float
+        Control period.
 
     Returns
     -------
