@@ -167,7 +167,7 @@ def test_truncate_motionless_thresholds():
     # first speed > 0.1 at sample 15; last speed > 0.01 at sample 54
     assert out.n_samples == 40
     assert np.array_equal(out.t, demo.t[15:55])
-    # seed 003: 0.05 both ways (strictly above): keeps only the 1.0 part
+    # the METU 2010 thresholds, 0.05 both ways (strictly above): keeps only the 1.0 part
     out = pp.truncate_motionless(_set(demo), start_speed=0.04, end_speed=0.05)[0]
     assert np.array_equal(out.t, demo.t[10:45])
 

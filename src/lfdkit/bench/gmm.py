@@ -93,13 +93,14 @@ def _gmr_loglik(model, X: np.ndarray) -> float:
 def _fit_pair(X: np.ndarray, k: int, max_iter: int, seed: int, default_stopping: bool) -> dict:
     from gmr import GMM as GmrGMM
 
-    from lfdkit.stats.gmm import GMM, ConvergenceWarning, gmm_logpdf
+    from lfdkit.core.validation import ConvergenceWarning
+    from lfdkit.stats.gmm import GMM, gmm_logpdf
 
     tol, r_diff = (1e-4, 1e-4) if default_stopping else (0.0, 0.0)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
         t0 = time.perf_counter()
-        ours = GMM(k, max_iter=max_iter, tol=tol, n_init=1, rng=seed).fit(X)
+        ours = GMM(n_components=k, max_iter=max_iter, tol=tol, n_init=1, rng=seed).fit(X)
         t_ours = time.perf_counter() - t0
     t0 = time.perf_counter()
     theirs = GmrGMM(k, random_state=seed).from_samples(X, R_diff=r_diff, n_iter=max_iter, init_params="kmeans++")
@@ -122,7 +123,7 @@ def _same_start_pair(X: np.ndarray, k: int, max_iter: int, seed: int) -> dict:
 
     from lfdkit.stats.gmm import GMM, GMMParams, fit_em, gmm_logpdf
 
-    init = GMM(k, max_iter=0, rng=seed).fit(X).params_
+    init = GMM(n_components=k, max_iter=0, rng=seed).fit(X).params_
     t0 = time.perf_counter()
     (pri, mu, cov), _, _, _ = fit_em(
         X, init.priors, init.means, init.covs, max_iter=max_iter, tol=0.0, reg_covar=1e-6, eig_bounds=None

@@ -12,7 +12,7 @@ arguments are bound with :func:`functools.partial`::
 
     def fit_one(job):
         K, seed = job
-        return GMM(K, rng=seed).fit(X).bic(X)
+        return GMM(n_components=K, rng=seed).fit(X).bic(X)
 
     bics = sweep(fit_one, [(K, s) for K in range(1, 8) for s in range(5)])
 """

@@ -19,6 +19,7 @@ __all__ = [
     "check_quaternions",
     "check_positive",
     "check_rng",
+    "check_indices",
     "NotFittedError",
     "check_is_fitted",
     "ConvergenceWarning",
@@ -148,6 +149,34 @@ def check_positive(value: Any, name: str, strict: bool = True) -> float:
 def check_rng(rng: Any) -> np.random.Generator:
     """Turn ``None``, an int seed or a Generator into a Generator."""
     return np.random.default_rng(rng)
+
+
+def check_indices(idx: Any, n_dims: int, name: str) -> np.ndarray:
+    """Validate a sequence of distinct dimension indices in ``0..n_dims - 1``.
+
+    Parameters
+    ----------
+    idx : sequence of int or ndarray of integers
+    n_dims : int
+        Number of dimensions D indexed into.
+    name : str
+        Name used in the error message.
+
+    Returns
+    -------
+    indices : ndarray of intp, shape (m,)
+    """
+    try:
+        arr = np.asarray(list(idx) if not isinstance(idx, np.ndarray) else idx)
+    except TypeError:
+        raise ValueError(f"{name} must be a sequence of dimension indices, got {idx!r}") from None
+    if arr.ndim != 1 or arr.size == 0 or not np.issubdtype(arr.dtype, np.integer):
+        raise ValueError(f"{name} must be a non-empty 1-D sequence of integers, got {idx!r}")
+    if np.any(arr < 0) or np.any(arr >= n_dims):
+        raise ValueError(f"{name} must hold indices in 0..{n_dims - 1}, got {arr.tolist()}")
+    if np.unique(arr).size != arr.size:
+        raise ValueError(f"{name} must not repeat an index, got {arr.tolist()}")
+    return arr.astype(np.intp)
 
 
 def check_is_fitted(model: Any, attribute: str) -> None:

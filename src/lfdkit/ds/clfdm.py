@@ -376,7 +376,7 @@ class CLFDM(FirstOrderDS):
             raise ValueError(f"{k} components need at least {4 * k} samples, got {len(X)}")
         rng = check_rng(self.rng)
         attractor = demos.attractor()
-        gmm = GMM(k, reg_covar=float(self.reg_covar), n_init=max(1, int(self.n_init) - 1), rng=rng).fit(np.hstack([X, V]))
+        gmm = GMM(n_components=k, reg_covar=float(self.reg_covar), n_init=max(1, int(self.n_init) - 1), rng=rng).fit(np.hstack([X, V]))
         lyap, J = fit_wsaqf(X[::2], V[::2], attractor, n_terms=int(self.n_terms), rng=rng, n_init=int(self.n_init),
                              shape_penalty=float(self.shape_penalty), max_iter=int(self.max_iter))
         self.gmm_ = gmm.params_

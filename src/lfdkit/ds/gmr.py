@@ -60,7 +60,7 @@ class GMRDS(FirstOrderDS):
 
     def fit(self, demos: DemoSet) -> GMRDS:
         """Fit on a :class:`DemoSet` carrying velocities (``differentiate`` first if not)."""
-        from lfdkit.stats.gmm import GMM, select_n_components_bic
+        from lfdkit.stats.gmm import GMM
 
         if not isinstance(demos, DemoSet):
             raise ValueError(f"demos must be a DemoSet, got {type(demos).__name__}")
@@ -70,12 +70,12 @@ class GMRDS(FirstOrderDS):
         rng = np.random.default_rng(self.rng)
         if self.n_components == "bic":
             upper = min(int(self.max_components), max(1, Z.shape[0] // (2 * Z.shape[1])))
-            _, gmm, _ = select_n_components_bic(Z, range(1, upper + 1), rng=rng)
+            gmm = GMM(n_components="bic", max_components=upper, rng=rng, progress=True).fit(Z)
         else:
             k = self.n_components
             if not isinstance(k, (int, np.integer)) or k < 1:
                 raise ValueError(f"n_components must be a positive integer or 'bic', got {k!r}")
-            gmm = GMM(int(k), reg_covar=self.reg_covar, n_init=self.n_init, rng=rng).fit(Z)
+            gmm = GMM(n_components=int(k), reg_covar=self.reg_covar, n_init=self.n_init, rng=rng).fit(Z)
         self.gmm_ = gmm
         self.n_dims_ = demos.n_dims
         self.attractor_ = demos.attractor()
@@ -126,7 +126,7 @@ class GMRDS(FirstOrderDS):
             reg_covar=params["reg_covar"],
             n_init=params["n_init"],
         )
-        gmm = GMM(int(arrays["priors"].shape[0]), reg_covar=params["reg_covar"])
+        gmm = GMM(n_components=int(arrays["priors"].shape[0]), reg_covar=params["reg_covar"])
         gmm.params_ = GMMParams(arrays["priors"], arrays["means"], arrays["covs"])
         model.gmm_ = gmm
         model.n_dims_ = int(params["n_dims"])

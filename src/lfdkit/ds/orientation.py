@@ -186,7 +186,7 @@ def fit_sphere_gmm(
 
     X = quat.log_coords(q_att, Q)
     k = int(n_components)
-    gmm = GMM(k, reg_covar=reg, n_init=n_init, rng=check_rng(rng)).fit(X)
+    gmm = GMM(n_components=k, reg_covar=reg, n_init=n_init, rng=check_rng(rng)).fit(X)
     labels = gmm.predict(X)
     used = np.unique(labels)
     priors, means, covs = [], [], []

@@ -1,14 +1,15 @@
-"""Statistics core: Gaussians, Gaussian mixtures (EM, k-means++ init, BIC) and GMR.
+"""Statistics: Gaussians, Gaussian mixtures (EM, k-means++ initialisation, BIC), GMR, quaternions.
 
-Notation (seed 002 §II): D dimensions, n samples, K components; a mixture is a
+Notation: D dimensions, n samples, K components; a mixture is a
 :class:`GMMParams` ``(priors (K,), means (K, D), covs (K, D, D))``.
 
 * :mod:`lfdkit.stats.gaussian`: log-densities through Cholesky factors, affine
-  maps and products of Gaussians (eq. 2), covariance regularisation and
-  eigenvalue clipping;
-* :mod:`lfdkit.stats.gmm`: :class:`GMM` fitted by EM (eq. 1 with one frame),
-  :func:`select_n_components_bic`;
-* :mod:`lfdkit.stats.gmr`: Gaussian mixture regression (eq. 3).
+  maps and products of Gaussians, covariance regularisation and eigenvalue clipping;
+* :mod:`lfdkit.stats.gmm`: :class:`GMM` fitted by expectation-maximisation
+  (Dempster et al. 1977), with ``n_components="bic"`` model selection (Schwarz 1978);
+* :mod:`lfdkit.stats.gmr`: Gaussian mixture regression (Calinon et al. 2007);
+* :mod:`lfdkit.stats.kmeans`: k-means++ and Lloyd iterations (the GMM initialisation);
+* :mod:`lfdkit.stats.quaternion`: unit-quaternion (Riemannian) operations on S^3.
 """
 
 from lfdkit.stats.gaussian import (
@@ -19,7 +20,7 @@ from lfdkit.stats.gaussian import (
     regularize_covariance,
     transform_gaussian,
 )
-from lfdkit.stats.gmm import GMM, ConvergenceWarning, GMMParams, gmm_logpdf, select_n_components_bic
+from lfdkit.stats.gmm import GMM, GMMParams, gmm_bic, gmm_logpdf
 from lfdkit.stats.gmr import (
     GMRPrecomputed,
     gmr,
@@ -39,9 +40,8 @@ __all__ = [
     "clip_eigenvalues",
     "GMMParams",
     "GMM",
-    "ConvergenceWarning",
     "gmm_logpdf",
-    "select_n_components_bic",
+    "gmm_bic",
     "GMRPrecomputed",
     "precompute_gmr",
     "gmr",

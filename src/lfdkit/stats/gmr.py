@@ -1,4 +1,4 @@
-"""Gaussian mixture regression (seed 002 §II-B, eq. (3)).
+"""Gaussian mixture regression (GMR; Ghahramani & Jordan 1994, Calinon et al. 2007).
 
 For a mixture over ``xi = [xi_I, xi_O]`` (any split of the D dimensions into
 input indices ``I`` and output indices ``O``), the conditional ``p(xi_O | xi_I)``
@@ -8,12 +8,13 @@ is again a mixture, with
 * component means ``m_k(x) = mu_k^O + S_k^OI (S_k^I)^-1 (x - mu_k^I)``;
 * component covariances ``S_k^O - S_k^OI (S_k^I)^-1 S_k^IO`` (independent of x).
 
-GMR returns the mean ``m(x) = sum_k h_k m_k`` of eq. (3) and, by default, the
+GMR returns the mean ``m(x) = sum_k h_k m_k`` and, by default, the
 exact covariance of the conditional mixture (law of total covariance)
 
     S(x) = sum_k h_k [S_k^O|I + (m_k - m)(m_k - m)^T];
 
-``covariance="eq3"`` gives instead the literal ``sum_k h_k^2 S_k^O|I`` of eq. (3).
+``covariance="squared_weights"`` gives instead ``sum_k h_k^2 S_k^O|I``, the
+covariance of a weighted sum of independent Gaussians written in Calinon et al. (2007).
 
 Everything that does not depend on the query is computed once by
 :func:`precompute_gmr` into a frozen :class:`GMRPrecomputed`; every function
@@ -29,9 +30,9 @@ from typing import Any, Iterable
 
 import numpy as np
 
-from lfdkit.core.validation import check_array
+from lfdkit.core.validation import check_array, check_indices
 from lfdkit.stats.gaussian import LOG_2PI, _inverse_cholesky, cholesky_covariances
-from lfdkit.stats.gmm import GMMParams, _check_indices
+from lfdkit.stats.gmm import GMMParams
 
 __all__ = [
     "GMRPrecomputed",
@@ -100,7 +101,7 @@ class GMRPrecomputed:
 
 
 def precompute_gmr(params: GMMParams, in_idx: Iterable[int], out_idx: Iterable[int] | None = None) -> GMRPrecomputed:
-    """Precompute the per-component regression matrices of eq. (3), seed 002.
+    """Precompute the per-component regression matrices of GMR.
 
     Parameters
     ----------
@@ -118,13 +119,13 @@ def precompute_gmr(params: GMMParams, in_idx: Iterable[int], out_idx: Iterable[i
     if not isinstance(params, GMMParams):
         raise ValueError(f"params must be a GMMParams, got {type(params).__name__}")
     d = params.n_dims
-    i_in = _check_indices(in_idx, d, "in_idx")
+    i_in = check_indices(in_idx, d, "in_idx")
     if out_idx is None:
         i_out = np.setdiff1d(np.arange(d), i_in).astype(np.intp)
         if i_out.size == 0:
             raise ValueError(f"in_idx covers all {d} dimensions: there is nothing left to predict")
     else:
-        i_out = _check_indices(out_idx, d, "out_idx")
+        i_out = check_indices(out_idx, d, "out_idx")
     common = np.intersect1d(i_in, i_out)
     if common.size:
         raise ValueError(f"in_idx and out_idx must be disjoint, got both containing {common.tolist()}")
@@ -201,7 +202,7 @@ def _check_queries(X_in: Any, d_in: int) -> tuple[np.ndarray, bool]:
 
 
 def _activations(pre: GMRPrecomputed, X: np.ndarray) -> np.ndarray:
-    """``h`` (n, K) of eq. (3), one matrix product for all components."""
+    """Activations ``h`` (n, K), one matrix product for all components."""
     m2 = _mahalanobis2(X, pre.whiten, pre.whiten_shift, pre.n_components, pre.d_in)
     return _activations_from_m2(m2, pre.log_weights, overwrite=True)
 
@@ -237,7 +238,7 @@ def _component_means(pre: GMRPrecomputed, X: np.ndarray) -> np.ndarray:
 def responsibilities(
     params: GMMParams | GMRPrecomputed, X_in: Any, in_idx: Iterable[int] | None = None
 ) -> np.ndarray:
-    """Activations ``h_k(x)`` of eq. (3), seed 002, from the input marginals.
+    """Activations ``h_k(x)`` of GMR, from the input marginals.
 
     Parameters
     ----------
@@ -251,7 +252,7 @@ def responsibilities(
     h : ndarray, shape (n, K) (or (K,) for a single point); rows sum to 1.
     """
     if isinstance(params, GMMParams):
-        i_in = _check_indices(in_idx, params.n_dims, "in_idx")
+        i_in = check_indices(in_idx, params.n_dims, "in_idx")
         log_weights, whiten, shift, _ = _input_terms(params, i_in)
         X, single = _check_queries(X_in, i_in.size)
         m2 = _mahalanobis2(X, whiten, shift, params.n_components, i_in.size)
@@ -269,7 +270,7 @@ def gmr_mean(
     in_idx: Iterable[int] | None = None,
     out_idx: Iterable[int] | None = None,
 ) -> np.ndarray:
-    """Conditional mean ``sum_k h_k(x) m_k(x)`` of eq. (3), seed 002 (no covariance: faster).
+    """Conditional mean ``sum_k h_k(x) m_k(x)`` of GMR (no covariance: faster).
 
     Parameters
     ----------
@@ -310,7 +311,7 @@ def gmr_mean_precomputed(pre: GMRPrecomputed, X: np.ndarray) -> np.ndarray:
 
 
 def gmr_components(pre: GMRPrecomputed, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The parts of eq. (3), seed 002, for callers that reshape them (no input checks).
+    """The parts of GMR, for callers that reshape them (no input checks).
 
     Parameters
     ----------
@@ -333,7 +334,7 @@ def gmr(
     out_idx: Iterable[int] | None = None,
     covariance: str = "total",
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Gaussian mixture regression, eq. (3) of seed 002.
+    """Gaussian mixture regression: the conditional ``p(xi_O | xi_I = x)`` of a mixture.
 
     Parameters
     ----------
@@ -343,10 +344,10 @@ def gmr(
     in_idx, out_idx : sequence of int
         Input and output dimensions (``out_idx`` defaults to the complement;
         both optional with a GMRPrecomputed).
-    covariance : {"total", "eq3"}
+    covariance : {"total", "squared_weights"}
         ``"total"``: exact covariance of the conditional mixture,
-        ``sum_k h_k [S_k^O|I + (m_k - m)(m_k - m)^T]``; ``"eq3"``: the
-        ``sum_k h_k^2 S_k^O|I`` written in eq. (3).
+        ``sum_k h_k [S_k^O|I + (m_k - m)(m_k - m)^T]``; ``"squared_weights"``: the
+        ``sum_k h_k^2 S_k^O|I`` of Calinon et al. (2007).
 
     Returns
     -------
@@ -354,8 +355,8 @@ def gmr(
     covs : ndarray, shape (n, d_out, d_out)
         (shapes (d_out,) and (d_out, d_out) for a single point).
     """
-    if covariance not in ("total", "eq3"):
-        raise ValueError(f"covariance must be 'total' or 'eq3', got {covariance!r}")
+    if covariance not in ("total", "squared_weights"):
+        raise ValueError(f"covariance must be 'total' or 'squared_weights', got {covariance!r}")
     pre = _resolve(params, in_idx, out_idx)
     X, single = _check_queries(X_in, pre.d_in)
     n, k, do = X.shape[0], pre.n_components, pre.d_out

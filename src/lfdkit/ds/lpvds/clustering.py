@@ -110,7 +110,7 @@ def cluster_demonstrations(
     if method == "em":
         from lfdkit.stats.gmm import GMM
 
-        gmm = GMM(n_components, reg_covar=1e-6, n_init=n_init, rng=rng).fit(X)
+        gmm = GMM(n_components=n_components, reg_covar=1e-6, n_init=n_init, rng=rng).fit(X)
         labels = gmm.predict(X)
     else:
         phase = np.concatenate([arc_length_phase(x) for x in xs]) if method == "phase" else None

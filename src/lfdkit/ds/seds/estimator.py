@@ -136,7 +136,7 @@ def _fit_one_impl(job: tuple, X: np.ndarray, Y: np.ndarray, K: int, objective: s
     else:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ConvergenceWarning)
-            gmm = GMM(K, reg_covar=1e-6, max_iter=100, rng=seed).fit(np.hstack([X, Y]))
+            gmm = GMM(n_components=K, reg_covar=1e-6, max_iter=100, rng=seed).fit(np.hstack([X, Y]))
         p = gmm.params_
         priors = np.maximum(p.priors, 1e-8)
         priors /= priors.sum()
@@ -714,11 +714,11 @@ def bic_n_components(demos: DemoSet, max_components: int = 15, rng: Any = None, 
     max_components : int
         Candidates ``1..max_components`` (capped by the number of samples).
     """
-    from lfdkit.stats.gmm import select_n_components_bic
+    from lfdkit.stats.gmm import GMM
 
     kmax = _check_int(max_components, "max_components", 1)
     if not demos.has_velocities:
         raise ValueError("bic_n_components needs velocities (lfdkit.core.preprocessing.differentiate)")
     Z = np.hstack([demos.stacked("x"), demos.stacked("xdot")])
-    k, _, _ = select_n_components_bic(Z, range(1, min(kmax, Z.shape[0]) + 1), rng=rng, progress=progress)
-    return int(k)
+    gmm = GMM(n_components="bic", max_components=min(kmax, Z.shape[0]), rng=rng, progress=progress).fit(Z)
+    return gmm.n_components_
