@@ -35,7 +35,7 @@ def test_phase_is_monotone_on_the_clip_and_the_curve_reconstructs_it(clip_gait):
     assert gait.embedding.phase_monotonic_ and np.all(steps > 0)
     # the phase follows time closely: every frame step within 25 % of the mean one
     assert steps.min() > 0.75 * 2 * np.pi / len(A) and steps.max() < 1.25 * 2 * np.pi / len(A)
-    # the seed's leading-eigenpose plane steps backwards on the same eigenposes
+    # the leading-eigenpose plane of Chalodhorn et al. steps backwards on the same eigenposes
     lead = CylindricalEmbedding(n_harmonics=8).fit(Y)
     assert not lead.phase_monotonic_
     # the embedded curve [r, h_1..h_4] = g(phi) reproduces the joint angles to < 1 degree RMS

@@ -16,14 +16,14 @@ def angles():
 
 
 def test_pca_round_trip_on_the_walk_clip(angles):
-    eig = Eigenposes(3).fit(angles)
+    eig = Eigenposes(n_components=3).fit(angles)
     assert eig.explained_variance_ratio_.sum() > 0.9
     assert np.all(np.diff(eig.explained_variance_ratio_) <= 0)
     # stated error: 3 eigenposes reproduce the walk within 3 degrees RMS
     assert np.rad2deg(eig.reconstruction_rmse(angles)) < 3.0
     # more components -> smaller error; all 20 -> exact
-    assert Eigenposes(6).fit(angles).reconstruction_rmse(angles) < eig.reconstruction_rmse(angles)
-    assert Eigenposes(20).fit(angles).reconstruction_rmse(angles) < 1e-10
+    assert Eigenposes(n_components=6).fit(angles).reconstruction_rmse(angles) < eig.reconstruction_rmse(angles)
+    assert Eigenposes(n_components=20).fit(angles).reconstruction_rmse(angles) < 1e-10
 
 
 def test_pca_matches_scikit_learn(angles):
@@ -37,7 +37,7 @@ def test_pca_matches_scikit_learn(angles):
 
 
 def test_isomap_reducer_has_an_inverse(angles):
-    eig = Eigenposes(3, reducer="isomap", n_neighbors=6).fit(angles)
+    eig = Eigenposes(n_components=3, reducer="isomap", n_neighbors=6).fit(angles)
     Y = eig.transform(angles)
     assert Y.shape == (38, 3)
     # the fitted RBF inverse interpolates the training postures
@@ -46,9 +46,9 @@ def test_isomap_reducer_has_an_inverse(angles):
 
 def test_bad_input():
     with pytest.raises(ValueError, match="n_components"):
-        Eigenposes(0).fit(np.zeros((10, 4)))
+        Eigenposes(n_components=0).fit(np.zeros((10, 4)))
     with pytest.raises(ValueError, match="reducer"):
-        Eigenposes(2, reducer="tsne").fit(np.random.default_rng(0).normal(size=(10, 4)))
-    eig = Eigenposes(2).fit(np.random.default_rng(0).normal(size=(10, 4)))
+        Eigenposes(n_components=2, reducer="tsne").fit(np.random.default_rng(0).normal(size=(10, 4)))
+    eig = Eigenposes(n_components=2).fit(np.random.default_rng(0).normal(size=(10, 4)))
     with pytest.raises(ValueError, match=r"X must have shape \(n, 4\)"):
         eig.transform(np.zeros((3, 5)))

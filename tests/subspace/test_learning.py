@@ -63,7 +63,7 @@ def test_replay_reproduces_an_episode(gait, sim):
 
 def test_learn_walk_saves_and_plays(tmp_path):
     cfg = LearningConfig(max_episodes=2, episode_s=3.0)
-    res = learn_walk("walk", tmp_path / "w", cfg, seed=0, progress=False)
+    res = learn_walk("walk", tmp_path / "w", cfg, rng=0, progress=False)
     gait, opt, meta, arrays = load_walk(tmp_path / "w")
     assert meta["episodes"] == 2 and (tmp_path / "w" / "log.jsonl").read_text().count("\n") == 2
     np.testing.assert_allclose(gait.eigenposes.components_, res.gait.eigenposes.components_)

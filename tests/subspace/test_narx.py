@@ -23,7 +23,7 @@ def test_narx_beats_the_constant_gyro_baseline_on_held_out_episodes():
     rng = np.random.default_rng(0)
     train = [_episode(rng) for _ in range(3)]
     test = [_episode(rng) for _ in range(2)]
-    model = NARXPredictor(n_kernels=40, rng=0).fit_episodes(train)
+    model = NARXPredictor(n_kernels=40, rng=0).fit(train)
     err = model.rmse_on(test)
     base = persistence_rmse(test)
     assert err < 0.5 * base
@@ -32,7 +32,7 @@ def test_narx_beats_the_constant_gyro_baseline_on_held_out_episodes():
 
 def test_extrapolation_warns():
     rng = np.random.default_rng(1)
-    model = NARXPredictor(n_kernels=20, rng=0).fit_episodes([_episode(rng, T=150)])
+    model = NARXPredictor(n_kernels=20, rng=0).fit([_episode(rng, T=150)])
     far = np.array([[0.0, 50.0, 50.0]])
     with pytest.warns(ExtrapolationWarning, match="outside its training data"):
         model.predict_step(np.full(3, 30.0), np.full(3, 30.0), far, far)
@@ -44,6 +44,18 @@ def test_extrapolation_warns():
 
 def test_bad_episodes_raise():
     with pytest.raises(ValueError, match="same length"):
-        NARXPredictor().fit_episodes([(np.zeros((10, 3)), np.zeros((9, 3)))])
+        NARXPredictor().fit([(np.zeros((10, 3)), np.zeros((9, 3)))])
     with pytest.raises(ValueError, match=r"gyro must have shape \(n, 3\)"):
-        NARXPredictor().fit_episodes([(np.zeros((10, 2)), np.zeros((10, 3)))])
+        NARXPredictor().fit([(np.zeros((10, 2)), np.zeros((10, 3)))])
+
+
+def test_subspace_models_follow_the_estimator_contract():
+    from lfdkit.core.estimator import clone
+    from lfdkit.subspace import CylindricalEmbedding, Eigenposes
+
+    for model in (NARXPredictor(n_kernels=7, rng=3), Eigenposes(n_components=4, ridge=1e-4), CylindricalEmbedding(n_harmonics=5)):
+        copy = clone(model)
+        assert copy.get_params() == model.get_params()
+        assert type(model).__name__ in repr(model)
+    with pytest.raises(TypeError):
+        NARXPredictor(60)

@@ -1,11 +1,11 @@
-"""``lfdkit bench walk``: humanoid walking by imitation in low-dimensional subspaces (seed 001).
+"""``lfdkit bench walk``: humanoid walking by imitation in low-dimensional subspaces (Chalodhorn et al. 2007, 2010).
 
 For each clip (default: the DeepMimic ``walk`` and ``turn_left0``) the full
 pipeline runs: retarget -> 3-D eigenposes -> cylindrical embedding -> learning
 loop with motion scaling in MuJoCo.  Stable = a whole episode (20 s) with the
 torso above 70 % of its standing height and within 30 degrees of upright.
 
-Measured, not claimed: ``max_stable_scale`` is the largest scale at which an
+Reported: ``max_stable_scale`` is the largest scale at which an
 episode actually completed; ``gyro_rms_unoptimised`` is a *fresh* episode of
 the unoptimised human pattern at that same scale (it may fall: see
 ``unoptimised_fell``); ``gyro_rms_optimised`` is the stable episode's RMS.
@@ -15,14 +15,9 @@ The default preset is ``balanced`` (:data:`lfdkit.subspace.walk.PRESETS`): a
 dynamically balanced retargeting (LIPM CoM, clean footholds, 0.8 rad knee bend,
 6 harmonics), 6 eigenposes with the phase in the fundamental-harmonic plane,
 and servos with low damping; the optimiser's phase steps stay within 0.9-1.1 x
-the nominal step (the balance needs the pattern's timing).  Its unoptimised
-pattern is stable at every scale 0.3-1.0 on both clips (walk 1.0: 3.3 m in
-20 s; turn_left0 1.0: 4.2 m of path, 433 degrees of left turn), so motion
-scaling climbs to 1.0; seed 0: walk 1.0 / 3.16 m, turn_left0 1.0 / 4.07 m path
-and 411 degrees, with about a third of the optimised episodes falling on the
-way (the optimiser mostly does not lower the gyro RMS of this pattern).  ``--retarget sway`` / ``lipm-steps`` run the older
-presets (3 eigenposes, the default robot; seeds 0-2: largest stable scale
-0.40-0.45 / 0.55-0.575 on the walk clip, 0.9-1.1 m / 0.4-0.8 m).
+the nominal step (the balance needs the pattern's timing).  ``--retarget sway``
+/ ``lipm-steps`` run the other presets (3 eigenposes, the default robot).
+Chalodhorn et al. report a stable walk at about 0.8 of the full-scale pattern.
 
 A turning clip walks on a circle, so its start-to-end ``distance_m`` says little;
 ``path_m`` (the torso's path sampled once a gait cycle) and
@@ -36,7 +31,7 @@ import time
 
 import numpy as np
 
-HELP = "humanoid walk by imitation: largest stable scale, distance, gyro RMS before/after (seed 001)"
+HELP = "humanoid walk by imitation: largest stable scale, distance, gyro RMS before/after (Chalodhorn et al. 2007/2010)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -77,7 +72,7 @@ def bench_clip(clip: str, episodes: int, episode_s: float, seed: int, retarget: 
 
     retarget = retarget or DEFAULT_PRESET
     t0 = time.perf_counter()
-    res = learn_walk(clip, None, LearningConfig(max_episodes=episodes, episode_s=episode_s), seed=seed, progress=True, retarget=retarget)
+    res = learn_walk(clip, None, LearningConfig(max_episodes=episodes, episode_s=episode_s), rng=seed, progress=True, retarget=retarget)
     wall = time.perf_counter() - t0
     lr, gait = res.learning, res.gait
     best = lr.best
@@ -148,6 +143,6 @@ def run(args: argparse.Namespace) -> dict:
             f"{c:14s} {r['max_stable_scale']:9.3f} {f(r['distance_m']):>9s} {f(r['path_m']):>9s} {f(r['heading_change_deg']):>10s} {unopt:>10s} {f(r['gyro_rms_optimised']):>9s} "
             f"{r['episodes']:8d} {r['episodes_fell']:5d} {r['wall_s']:8.1f} {r['realtime_factor']:7.1f}"
         )
-    print("(* = the unoptimised pattern fell at that scale; seed 001 reached about 0.8 of full scale)")
+    print("(* = the unoptimised pattern fell at that scale; Chalodhorn et al. reached about 0.8 of full scale)")
     print("targets:", ", ".join(f"{k}={'yes' if v else 'NO'}" for k, v in record["targets"].items()))
     return record

@@ -1,4 +1,4 @@
-"""``lfdkit walk learn`` / ``lfdkit walk play``: humanoid walking by imitation in subspaces (seed 001).
+"""``lfdkit walk learn`` / ``lfdkit walk play``: humanoid walking by imitation in low-dimensional subspaces (Chalodhorn et al. 2007, 2010).
 
 Wire into :mod:`lfdkit.cli.main` with ``walk.add_parser(sub)``; each sub-command
 sets ``func`` to a function ``(args) -> int``.
@@ -10,7 +10,7 @@ import argparse
 import os
 from pathlib import Path
 
-HELP = "learn a humanoid walk from human motion capture (eigenposes + NARX predictor, seed 001)"
+HELP = "learn a humanoid walk from human motion capture (eigenposes + NARX gyro predictor, Chalodhorn et al. 2007/2010)"
 
 
 def _preset_names() -> list[str]:
@@ -87,7 +87,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
             flush=True,
         )
 
-    result = learn_walk(args.clip, args.out, cfg, seed=args.seed, period_s=args.period, n_components=args.components, log=log, retarget=args.retarget)
+    result = learn_walk(args.clip, args.out, cfg, rng=args.seed, period_s=args.period, n_components=args.components, log=log, retarget=args.retarget)
     s = result.summary()
     print(
         f"clip {s['clip']}: max stable scale {s['max_stable_scale']:.3f}, distance {s['distance_m'] or 0:.3f} m, "
@@ -100,7 +100,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
 
 
 def write_figures(result, out: Path) -> list[Path]:
-    """Seed Fig. 6/7-style eigenpose plots, joint trajectories, gyro before/after, learning curve, GIF."""
+    """Eigenpose plots in the style of Chalodhorn et al. (2007, 2010, Figs. 6-7), joint trajectories, gyro before/after, learning curve, GIF."""
     import numpy as np
 
     from lfdkit.robots.humanoid import JOINT_NAMES, HumanoidSim
@@ -155,7 +155,7 @@ def cmd_play(args: argparse.Namespace) -> int:
     os.environ.setdefault("MUJOCO_GL", "egl")
     from lfdkit.robots.humanoid import HumanoidSim
     from lfdkit.subspace.learning import NominalController
-    from lfdkit.subspace.walk import ReplayController, _spec_from_json, load_walk, play_walk
+    from lfdkit.subspace.walk import ReplayController, load_walk, play_walk, spec_from_json
 
     ep = play_walk(args.dir, scale=args.scale, duration_s=args.duration)
     status = f"fell at {ep.fall_time:.2f} s" if ep.fell else "stable"
@@ -164,7 +164,7 @@ def cmd_play(args: argparse.Namespace) -> int:
         from lfdkit.viz.subspace import render_walk_frames, save_gif
 
         gait, _, meta, arrays = load_walk(args.dir)
-        sim = HumanoidSim(_spec_from_json(meta.get("spec")), control_dt=float(meta.get("control_dt", 0.02)))
+        sim = HumanoidSim(spec_from_json(meta.get("spec")), control_dt=float(meta.get("control_dt", 0.02)))
         if args.scale is None:
             ctrl = ReplayController(arrays["best_actions"])
         else:

@@ -1,18 +1,19 @@
 """Ready kinematic chains (iCub arms, Barrett WAM), user D-H tables, and joint / row selection.
 
-D-H tables in the convention of seed 003 Appendix B
-----------------------------------------------------
-Seed 003 writes a row as ``(d, r, theta, alpha)``: ``d`` the offset along the
-previous z axis, ``r`` the distance from the previous z axis (``a`` in most
-texts), ``theta`` the rotation about the previous z axis and ``alpha`` the
-rotation about the previous x axis -- the *standard* (distal) convention, link
+D-H tables in the convention of the iCub tables
+-----------------------------------------------
+The iCub arm tables of the closed-loop DMP thesis (METU 2010, Tables B.1 / B.2)
+write a row as ``(d, r, theta, alpha)``: ``d`` the offset along the previous z
+axis, ``r`` the distance from the previous z axis (``a`` in most texts),
+``theta`` the rotation about the previous z axis and ``alpha`` the rotation
+about the previous x axis -- the *standard* (distal) convention, link
 transform ``Rz(theta) Tz(d) Tx(r) Rx(alpha)``, with ``theta = q + theta_offset``.
 :func:`chain_from_table` converts such a table (lengths in mm or m, angles in
 degrees or radians) to a :class:`~lfdkit.robots.DHChain` (rows ``(a, alpha, d,
-offset)``).  A last row with only ``d`` (the seed's "Origin of the Wrist", whose
+offset)``).  A last row with only ``d`` (the tables' "Origin of the Wrist", whose
 ``theta`` and ``alpha`` are "X") becomes the tool transform ``Tz(d)``.
 
-Note on Tables B.1/B.2: the ``theta`` column of the seed holds 84, 39, 59, -95,
+Note on Tables B.1/B.2: their ``theta`` column holds 84, 39, 59, -95,
 160.8, 100, 106 degrees.  These coincide with bounds of the iCub joint ranges
 (torso yaw up to 84 deg, torso roll 39, torso pitch 59, shoulder pitch down to
 -95.5, shoulder roll 160.8, shoulder yaw 100, elbow 106), so they are probably
@@ -24,8 +25,8 @@ shift of ``q`` -- does not depend on this choice.
 Locked joints and selected rows
 -------------------------------
 :class:`ReducedChain` keeps a subset of the joints active and holds the others at
-fixed values (seed 000 §5.2: the torso and joints 6-7 of neoDavid were fixed,
-leaving a 3 x 5 position Jacobian); its methods take the active joints only and
+fixed values (in the SEDS-on-neoDavid thesis the torso and joints 6-7 of neoDavid
+were fixed, leaving a 3 x 5 position Jacobian); its methods take the active joints only and
 return the selected rows of the Jacobian and of its derivatives.
 """
 
@@ -55,7 +56,7 @@ __all__ = [
 ]
 
 DH_COLUMNS = ("d", "r", "theta", "alpha")
-"""Column order of the seed 003 tables (Appendix B)."""
+"""Column order of the iCub D-H tables (closed-loop DMP thesis, METU 2010, Appendix B)."""
 
 ICUB_JOINT_NAMES = (
     "torso_yaw", "torso_roll", "torso_pitch", "shoulder_pitch", "shoulder_roll", "shoulder_yaw", "elbow",
@@ -63,7 +64,7 @@ ICUB_JOINT_NAMES = (
 
 ICUB_RIGHT_ARM_TABLE = np.array(
     [
-        # d (mm),  r (mm),  theta (deg), alpha (deg)      -- seed 003 Table B.1
+        # d (mm),  r (mm),  theta (deg), alpha (deg)      -- Table B.1 of the METU 2010 thesis
         [0.0, 32.0, 84.0, 90.0],  # 0 torso yaw
         [0.0, 0.0, 39.0, 90.0],  # 1 torso roll
         [-143.3, -23.264, 59.0, 90.0],  # 2 torso pitch
@@ -74,21 +75,21 @@ ICUB_RIGHT_ARM_TABLE = np.array(
         [-137.3, 0.0, np.nan, np.nan],  # 7 origin of the wrist (theta, alpha "X")
     ]
 )
-"""iCub right arm with torso, seed 003 Table B.1: rows ``(d mm, r mm, theta deg, alpha deg)``."""
+"""iCub right arm with torso (Table B.1 of the METU 2010 thesis): rows ``(d mm, r mm, theta deg, alpha deg)``."""
 
 ICUB_LEFT_ARM_TABLE = np.array(
     [
-        [0.0, 32.0, 84.0, 90.0],  # seed 003 Table B.2
+        [0.0, 32.0, 84.0, 90.0],  # Table B.2 of the METU 2010 thesis
         [0.0, 0.0, 39.0, 90.0],
         [-143.3, 23.264, 59.0, -90.0],
         [107.74, 0.0, -95.0, -90.0],
         [0.0, 0.0, 160.8, 90.0],
         [152.2, 0.0, 100.0, -90.0],
         [0.0, -15.0, 106.0, 90.0],
-        [137.3, 0.0, np.nan, np.nan],  # the table in the seed stops at the elbow; mirrored wrist row
+        [137.3, 0.0, np.nan, np.nan],  # Table B.2 stops at the elbow; mirrored wrist row
     ]
 )
-"""iCub left arm with torso, seed 003 Table B.2 (the wrist row, missing in the seed, mirrors B.1's)."""
+"""iCub left arm with torso (Table B.2 of the METU 2010 thesis; the wrist row, missing there, mirrors B.1's)."""
 
 # rough iCub link masses (kg) for the simulation: torso links, upper arm, forearm
 ICUB_LINK_MASSES = np.array([1.8, 0.6, 3.0, 0.3, 0.3, 0.9, 0.55])
@@ -122,7 +123,7 @@ def chain_from_table(
     base: Any = None,
     joint_limits: Any = None,
 ) -> DHChain:
-    """A :class:`DHChain` from a D-H table in the convention of seed 003 Appendix B.
+    """A :class:`DHChain` from a D-H table in the convention of the iCub tables (METU 2010 thesis, Appendix B).
 
     Parameters
     ----------
@@ -186,7 +187,7 @@ def chain_from_table(
 
 
 def icub_arm(side: str = "right", torso: bool = True) -> DHChain | "ReducedChain":
-    """The iCub arm of seed 003 Appendix B (Tables B.1 / B.2), 7 joints: torso yaw/roll/pitch + 4 arm joints.
+    """The iCub arm of the closed-loop DMP thesis (METU 2010, Tables B.1 / B.2), 7 joints: torso yaw/roll/pitch + 4 arm joints.
 
     Parameters
     ----------

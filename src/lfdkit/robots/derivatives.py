@@ -7,8 +7,9 @@ The geometric Jacobian of a revolute chain has the columns
 with ``z_i`` the axis and ``o_i`` a point on the axis of joint ``i`` and ``p`` the
 tool point, all in the base frame (:meth:`lfdkit.robots.DHChain.jacobian`).
 Differentiating along a joint trajectory only needs the velocities and
-accelerations of these vectors, which are propagated along the chain (seed 000
-§5.2.1 needs ``J_dot`` and ``J_ddot`` in eq. 5.1, 5.4 and 5.5):
+accelerations of these vectors, which are propagated along the chain (the
+Cartesian-to-joint layer of the SEDS-on-neoDavid thesis needs ``J_dot`` and
+``J_ddot`` for ``qddot = J^+ (xddot - J_dot qdot)`` and the joint jerk):
 
 * the frame that carries ``z_i`` turns with ``w_i = sum_{k<i} z_k qdot_k``, so
   ``z_i' = w_i x z_i`` and ``z_i'' = w_i' x z_i + w_i x z_i'`` with
@@ -163,7 +164,7 @@ def chain_kinematics(
     qddot : array_like, shape like q, optional
         Needed (with ``qdot``) for ``J_ddot``.
     rows : {"full", "position", "orientation"} or sequence of int
-        Rows of the 6 x n Jacobian to return (seed 000 §5.2.1 uses "position", 3 x n).
+        Rows of the 6 x n Jacobian to return ("position", 3 x n, for a position task).
 
     Returns
     -------
@@ -196,10 +197,10 @@ def jacobian_derivatives(
 
 
 def jacobian_dot(chain: DHChain, q: Any, qdot: Any, rows: Any = "full") -> np.ndarray:
-    """``J_dot(q, qdot) = dJ/dt``, shape (..., m, n) (seed 000 eq. 5.1b)."""
+    """``J_dot(q, qdot) = dJ/dt``, shape (..., m, n) (``xddot = J qddot + J_dot qdot``)."""
     return chain_kinematics(chain, q, qdot, None, rows).J_dot
 
 
 def jacobian_ddot(chain: DHChain, q: Any, qdot: Any, qddot: Any, rows: Any = "full") -> np.ndarray:
-    """``J_ddot(q, qdot, qddot) = d^2 J/dt^2``, shape (..., m, n) (seed 000 eq. 5.1c)."""
+    """``J_ddot(q, qdot, qddot) = d^2 J/dt^2``, shape (..., m, n) (``x_dddot = J q_dddot + 2 J_dot qddot + J_ddot qdot``)."""
     return chain_kinematics(chain, q, qdot, qddot, rows).J_ddot

@@ -1,7 +1,7 @@
-"""Humanoid motion imitation in low-dimensional subspaces (seed 001: Chalodhorn, Grimes, Rao).
+"""Humanoid motion imitation in low-dimensional subspaces (Chalodhorn et al. 2007, 2010).
 
 Notation, shared by the modules: a posture ``q`` (J,) maps to eigenposes
-``y = W^T (q - mu)`` (3-D in the seed; the default ``balanced`` pipeline of
+``y = W^T (q - mu)`` (3-D in Chalodhorn et al.; the default ``balanced`` pipeline of
 :mod:`.walk` uses 6, the hyperdimensional embedding); the cylindrical action
 ``a = (phi, r, h_1..)`` with ``[r, h] = g(phi)`` parameterises a gait by its phase
 (``phi`` is the angle in the first two eigenposes, or in the plane of the gait's
@@ -11,7 +11,8 @@ action selection minimises ``Gamma = sum_i lambda_i w_i^2`` of the forecast.
 
 Modules: :mod:`.eigenposes`, :mod:`.cylindrical`, :mod:`.narx`,
 :mod:`.action_selection`, :mod:`.learning` (steps 1-7, motion scaling),
-:mod:`.walk` (learn / save / play a walk from a DeepMimic clip).
+:mod:`.retargeting` (DeepMimic clips, Peng et al. 2018, onto the robot), :mod:`.clock`
+(the clip's phase timing), :mod:`.walk` (learn / save / play a walk from a DeepMimic clip).
 """
 
 from lfdkit.subspace.action_selection import SearchSpace, gyro_cost, sample_search_space, select_action

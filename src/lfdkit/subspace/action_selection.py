@@ -1,4 +1,4 @@
-"""Predictive action selection in the action subspace (seed 001, eqs. 4.7-4.14).
+"""Predictive action selection in the action subspace (Chalodhorn et al. 2007, 2010).
 
 The next action minimises the predicted gyroscope cost
 
@@ -13,12 +13,12 @@ over the constrained search space
                                h_a - eps_h <= h_s <= h_a + eps_h},
 
 sampled uniformly.  With ``eps_r = eps_h = 0`` only the phase is optimised
-(motion-phase optimisation, eq. 4.14: ``r`` and ``h`` follow ``g``).
+(motion-phase optimisation: ``r`` and ``h`` follow ``g``).
 
-One addition to the seed: ``min_phase_step`` (>= 0) bounds the phase step
-from below, ``phi_{t-1} + min_phase_step < phi_s``.  With the seed's open
-lower bound a gyro-minimising choice can crawl through the gait; the bench
-uses half the nominal step so the robot keeps walking.
+``min_phase_step`` (>= 0) bounds the phase step from below,
+``phi_{t-1} + min_phase_step < phi_s`` (0 gives the open lower bound of
+Chalodhorn et al.).  With the open bound a gyro-minimising choice can crawl
+through the gait; half the nominal step keeps the robot walking.
 """
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ class SearchSpace:
     eps_r, eps_h : float
         Half-widths around ``g(phi_s)``; both 0 gives motion-phase optimisation.
     min_phase_step : float
-        Smallest phase step (0 = the seed's open bound).
+        Smallest phase step (0 = the open lower bound of Chalodhorn et al.).
     n_samples : int
         Uniform samples drawn per step.
     lambdas : tuple of 3 floats

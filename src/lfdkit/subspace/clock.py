@@ -16,7 +16,7 @@ It is kept strictly increasing: ``c'(theta) = 1 + d'(theta) >= min_rate``
 (the deviation is shrunk uniformly when the fit dips below that).  Uniform
 steps of ``theta`` reproduce the clip's timing; the inverse ``theta = c^{-1}(phi)``
 is found by Newton's method.  The identity clock (no coefficients) is the
-uniform phase of the seed.
+uniform phase of Chalodhorn et al. (2007, 2010).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Action-subspace embedding: cylindrical coordinates of an eigenpose trajectory (seed 001).
+"""Action-subspace embedding: cylindrical coordinates of an eigenpose trajectory (Chalodhorn et al. 2007, 2010).
 
 A periodic eigenpose trajectory ``y = (x, y, z)`` circles the subspace's
 origin in its first two coordinates, so in cylindrical coordinates
@@ -11,7 +11,7 @@ embedding uses several cylindrical frames sharing ``phi`` and ``r``:
 ``(x, y, z_1, ..., z_{n-2}) -> (phi, r, h_1, ..., h_{n-2})`` and
 ``[r, h_1, ..., h_{n-2}] = g(phi)``.
 
-The phase plane.  By default (``phase_plane="leading"``, the seed's) ``(x, y)``
+The phase plane.  By default (``phase_plane="leading"``, as in Chalodhorn et al.) ``(x, y)``
 are the first two eigenposes.  Their angle need not advance monotonically: a
 walk's higher harmonics (the knee's double bend, the vertical bob) put loops
 into that plane, and the balanced walk pattern's phase steps backwards in 9 of
@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
+from lfdkit.core.estimator import Estimator
 from lfdkit.core.validation import check_array, check_is_fitted
 
 __all__ = [
@@ -165,7 +166,7 @@ def phase_steps(phi: np.ndarray) -> np.ndarray:
     return np.diff(np.append(phi, phi[0] + turn))
 
 
-class CylindricalEmbedding:
+class CylindricalEmbedding(Estimator):
     """Cylindrical action-subspace embedding with a periodic embedding function ``g``.
 
     Parameters
@@ -173,8 +174,9 @@ class CylindricalEmbedding:
     n_harmonics : int, default 4
         Number of Fourier harmonics of ``g``.
     ridge : float, default 1e-8
+        Ridge penalty of the Fourier least squares (:func:`fit_fourier`).
     phase_plane : {"leading", "fundamental"}, default "leading"
-        ``"leading"``: ``(x, y)`` are the first two input coordinates (the seed's);
+        ``"leading"``: ``(x, y)`` are the first two input coordinates (as in Chalodhorn et al.);
         ``"fundamental"``: the plane of the cycle's first harmonic
         (:func:`fundamental_plane_basis`; ``Y`` must be one period sampled
         uniformly in time).
@@ -192,13 +194,13 @@ class CylindricalEmbedding:
     n_dims_ : int
     """
 
-    def __init__(self, n_harmonics: int = 4, ridge: float = 1e-8, phase_plane: str = "leading"):
+    def __init__(self, *, n_harmonics: int = 4, ridge: float = 1e-8, phase_plane: str = "leading"):
         self.n_harmonics = n_harmonics
         self.ridge = ridge
         self.phase_plane = phase_plane
 
     def fit(self, Y: Any) -> "CylindricalEmbedding":
-        """Fit ``g`` to a time-ordered eigenpose trajectory ``Y`` (n, d), d >= 3."""
+        """Fit ``g`` to a time-ordered eigenpose trajectory ``Y`` (n, d), d >= 3; returns ``self``."""
         Y = check_array(Y, "Y", ndim=2, min_rows=2 * self.n_harmonics + 2)
         if Y.shape[1] < 3:
             raise ValueError(f"Y must have at least 3 columns (x, y, z), got shape {Y.shape}")
@@ -265,7 +267,7 @@ class CylindricalEmbedding:
     def with_coefficients(self, coef: np.ndarray) -> "CylindricalEmbedding":
         """A copy of this embedding with another ``g`` (e.g. refitted to optimised actions)."""
         check_is_fitted(self, "coef_")
-        new = CylindricalEmbedding(self.n_harmonics, self.ridge, self.phase_plane)
+        new = CylindricalEmbedding(**self.get_params())
         new._set_basis(getattr(self, "basis_", None))
         new.n_dims_ = self.n_dims_
         new.direction_ = self.direction_
@@ -289,7 +291,7 @@ class CylindricalEmbedding:
     @classmethod
     def from_dict(cls, params: dict, arrays: dict) -> "CylindricalEmbedding":
         """Inverse of :meth:`to_dict` (``arrays["basis"]`` optional: absent = the leading plane)."""
-        obj = cls(int(params["n_harmonics"]), float(params["ridge"]), str(params.get("phase_plane", "leading")))
+        obj = cls(n_harmonics=int(params["n_harmonics"]), ridge=float(params["ridge"]), phase_plane=str(params.get("phase_plane", "leading")))
         basis = arrays.get("basis")
         obj._set_basis(None if basis is None or np.size(basis) == 0 else basis)
         obj.direction_ = float(params["direction"])

@@ -1,12 +1,14 @@
-"""Eigenposes: a low-dimensional posture space learned from joint-angle data (seed 001).
+"""Eigenposes: a low-dimensional posture space learned from joint-angle data (Chalodhorn et al. 2007, 2010).
 
 Linear PCA ("eigenposes", 3-D by default) maps a posture ``q`` (J,) to
 ``y = W^T (q - mu)`` and back with ``q = mu + W y``.  The reducer is
-pluggable: ``"pca"``, scikit-learn's ``"isomap"`` and ``"lle"`` (seed 001 also
-lists non-linear PCA and GPLVM), or any object with ``fit_transform(X)`` and
-``transform(X)``.  A reducer without an inverse gets one fitted: a radial-basis
-interpolator (:class:`scipy.interpolate.RBFInterpolator`, thin-plate spline
-with a small smoothing term) from the embedding back to the joint angles.
+pluggable: ``"pca"``, scikit-learn's ``"isomap"`` and ``"lle"`` (Chalodhorn
+et al. also name non-linear PCA and GPLVM), or any object with
+``fit_transform(X)`` and ``transform(X)``.  A reducer without an inverse gets
+one fitted: a radial-basis interpolator (:class:`scipy.interpolate.RBFInterpolator`,
+thin-plate spline) from the embedding back to the joint angles, with the ridge
+penalty ``ridge`` (its ``smoothing``: the interpolant minimises
+``sum_i |s(y_i) - q_i|^2 + ridge * (bending energy of s)``).
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from lfdkit.core.estimator import Estimator
 from lfdkit.core.validation import check_array, check_is_fitted
 
 __all__ = ["pca_fit", "Eigenposes"]
@@ -45,7 +48,7 @@ def pca_fit(X: np.ndarray, n_components: int) -> tuple[np.ndarray, np.ndarray, n
     return mean, comps, ratio
 
 
-class Eigenposes:
+class Eigenposes(Estimator):
     """Posture subspace with forward and inverse maps.
 
     Parameters
@@ -56,8 +59,8 @@ class Eigenposes:
         ``inverse_transform`` is used when present, otherwise one is fitted.
     n_neighbors : int, default 10
         For Isomap / LLE.
-    inverse_smoothing : float, default 1e-6
-        Smoothing of the fitted RBF inverse map.
+    ridge : float, default 1e-6
+        Ridge penalty (smoothing) of the fitted RBF inverse map (non-linear reducers only).
 
     Attributes
     ----------
@@ -67,14 +70,14 @@ class Eigenposes:
     n_joints_ : int
     """
 
-    def __init__(self, n_components: int = 3, reducer: str | Any = "pca", n_neighbors: int = 10, inverse_smoothing: float = 1e-6):
+    def __init__(self, *, n_components: int = 3, reducer: str | Any = "pca", n_neighbors: int = 10, ridge: float = 1e-6):
         self.n_components = n_components
         self.reducer = reducer
         self.n_neighbors = n_neighbors
-        self.inverse_smoothing = inverse_smoothing
+        self.ridge = ridge
 
     def fit(self, X: Any) -> "Eigenposes":
-        """Learn the subspace from postures ``X`` (n, J)."""
+        """Learn the subspace from postures ``X`` (n, J); returns ``self``."""
         if not isinstance(self.n_components, (int, np.integer)) or self.n_components < 1:
             raise ValueError(f"n_components must be a positive integer, got {self.n_components!r}")
         X = check_array(X, "X", ndim=2, min_rows=self.n_components + 1)
@@ -94,7 +97,7 @@ class Eigenposes:
             if not hasattr(self._model, "inverse_transform"):
                 from scipy.interpolate import RBFInterpolator
 
-                self._inverse = RBFInterpolator(Y, X, kernel="thin_plate_spline", smoothing=self.inverse_smoothing)
+                self._inverse = RBFInterpolator(Y, X, kernel="thin_plate_spline", smoothing=self.ridge)
         return self
 
     def _make_reducer(self):

@@ -1,4 +1,4 @@
-"""The learning loop of seed 001 (steps 1-7) with motion scaling.
+"""The learning loop of Chalodhorn et al. (2007, 2010): steps 1-7 with motion scaling.
 
 1. PCA of the human gait (:class:`~lfdkit.subspace.eigenposes.Eigenposes`);
 2. the cylindrical action-subspace embedding ``[r, h] = g(phi)``;
@@ -62,7 +62,7 @@ class GaitModel:
         Maps the uniformly advancing clock phase to the gait phase,
         ``phi = c(theta)`` (:mod:`.clock`), so that uniform clock steps
         reproduce the training clip's timing; None = phi itself advances
-        uniformly (the seed's nominal pattern).
+        uniformly (the nominal pattern of Chalodhorn et al.).
     """
 
     eigenposes: Eigenposes
@@ -179,10 +179,12 @@ class NominalController:
 
 
 class PredictiveController:
-    """Model-predictive action selection with a NARX predictor (seed eq. 4.7).
+    """Model-predictive action selection with a NARX predictor (Chalodhorn et al. 2007, 2010).
 
-    ``mode="online"`` uses the measured gyro at every step (the predictive
-    controller of the seed's Fig. 5); ``mode="plan"`` uses the predictor's own
+    Each step takes ``a*_t = argmin_{a in S} Gamma(F(s_t, s_{t-1}, a, a_{t-1}))``
+    (:func:`~lfdkit.subspace.action_selection.select_action`).
+    ``mode="online"`` uses the measured gyro at every step (their predictive
+    controller); ``mode="plan"`` uses the predictor's own
     predictions in place of the measurements (an open-loop action plan).
     """
 
@@ -301,7 +303,7 @@ class LearningConfig:
     Attributes
     ----------
     start_scale : float
-        First scale tried (seed: 0.3).
+        First scale tried (0.3 as in Chalodhorn et al.).
     scale_step : float
         Increment when an optimised episode is stable.
     max_scale : float
@@ -447,7 +449,7 @@ def learn_gait(
         train = [(e.gyro, e.actions) for e in result.episodes[-cfg.history :] if len(e.gyro) > 3]
         if not train:
             break
-        predictor = NARXPredictor(n_kernels=cfg.n_kernels, rng=rng).fit_episodes(train)
+        predictor = NARXPredictor(n_kernels=cfg.n_kernels, rng=rng).fit(train)
         result.predictor = predictor
         ctrl = PredictiveController(predictor, _scaled_g(emb_ref, target / scale_ref), space, step, rng, cfg.mode, clock=gait.clock)
         ep = run_episode(sim, gait, ctrl, target, cfg.episode_s, cfg.ramp_s)
@@ -493,10 +495,8 @@ def build_gait(
 
     With ``phase_clock`` the gait also gets the clip's phase clock
     (:func:`~lfdkit.subspace.clock.fit_phase_clock` of the frames' phases), so
-    the nominal pattern keeps the clip's timing.  Off by default: with the
-    default ``lateral="sway"`` retargeting it measured no better (walk clip,
-    3 seeds: largest stable scale 0.35-0.475 with it, 0.40-0.45 without);
-    it helps the ``"lipm-steps"`` retargeting (see :mod:`lfdkit.bench.walk`).
+    the nominal pattern keeps the clip's timing (off by default; the
+    ``"lipm-steps"`` preset of :mod:`lfdkit.subspace.walk` turns it on).
 
     ``n_components > 3`` gives the hyperdimensional embedding (several
     cylindrical frames sharing ``phi``: ``[r, h_1..h_{n-2}] = g(phi)``);

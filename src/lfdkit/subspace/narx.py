@@ -1,4 +1,4 @@
-"""NARX sensory-motor predictor: a time-delay RBF network (seed 001, section 4).
+"""NARX sensory-motor predictor: a time-delay RBF network (Chalodhorn et al. 2007, 2010).
 
     s_{t+1} = F(s_t, s_{t-1}, a_t, a_{t-1})
 
@@ -26,6 +26,7 @@ from typing import Any, Sequence
 import numpy as np
 import scipy.linalg
 
+from lfdkit.core.estimator import Estimator
 from lfdkit.core.validation import check_array, check_is_fitted, check_rng
 
 __all__ = ["ExtrapolationWarning", "narx_features", "episode_regressors", "NARXPredictor", "persistence_rmse"]
@@ -86,8 +87,12 @@ def persistence_rmse(episodes: Sequence[tuple[np.ndarray, np.ndarray]]) -> float
     return float(np.sqrt(np.mean(np.concatenate(errs) ** 2)))
 
 
-class NARXPredictor:
+class NARXPredictor(Estimator):
     """Time-delay RBF network predicting the next gyro reading.
+
+    Fitted on recorded episodes with :meth:`fit`, or on ready NARX regressors
+    with :meth:`fit_regressors`.  The weights minimise
+    ``|Phi w - (s_{t+1} - s_t)|^2 + ridge * n |w|^2`` over the ``n`` training rows.
 
     Parameters
     ----------
@@ -95,6 +100,7 @@ class NARXPredictor:
     width_factor : float, default 1.5
         Kernel width sigma = width_factor * median distance between a centre and its nearest other centre.
     ridge : float, default 1e-3
+        Ridge penalty of the least-squares weights (scaled by the number of rows).
     extrapolation_factor : float, default 4.0
     rng : int or Generator, optional
         Seeds the k-means initialisation.
@@ -108,7 +114,7 @@ class NARXPredictor:
     train_rmse_ : float
     """
 
-    def __init__(self, n_kernels: int = 60, width_factor: float = 1.5, ridge: float = 1e-3, extrapolation_factor: float = 4.0, rng: Any = None):
+    def __init__(self, *, n_kernels: int = 60, width_factor: float = 1.5, ridge: float = 1e-3, extrapolation_factor: float = 4.0, rng: Any = None):
         self.n_kernels = n_kernels
         self.width_factor = width_factor
         self.ridge = ridge
@@ -116,8 +122,8 @@ class NARXPredictor:
         self.rng = rng
 
     # -- fitting -----------------------------------------------------------------------------
-    def fit_episodes(self, episodes: Sequence[tuple[np.ndarray, np.ndarray]]) -> "NARXPredictor":
-        """Fit on recorded episodes, each a pair (gyro (T, 3), actions (T, d))."""
+    def fit(self, episodes: Sequence[tuple[np.ndarray, np.ndarray]]) -> "NARXPredictor":
+        """Fit on recorded episodes, each a pair (gyro (T, 3), actions (T, d)); returns ``self``."""
         parts = []
         for i, (g, a) in enumerate(episodes):
             g = check_array(g, f"episode {i} gyro", shape=(None, 3))
@@ -127,12 +133,12 @@ class NARXPredictor:
             if g.shape[0] > 2:
                 parts.append(episode_regressors(g, a))
         if not parts:
-            raise ValueError("fit_episodes needs at least one episode with 3 or more steps")
+            raise ValueError("fit needs at least one episode with 3 or more steps")
         z, s_t, s_next = (np.concatenate(p) for p in zip(*parts))
-        return self.fit(z, s_t, s_next)
+        return self.fit_regressors(z, s_t, s_next)
 
-    def fit(self, z: Any, s_t: Any, s_next: Any) -> "NARXPredictor":
-        """Fit on NARX inputs ``z`` (n, F), current gyro ``s_t`` (n, 3) and targets ``s_next`` (n, 3)."""
+    def fit_regressors(self, z: Any, s_t: Any, s_next: Any) -> "NARXPredictor":
+        """Fit on NARX inputs ``z`` (n, F), current gyro ``s_t`` (n, 3) and targets ``s_next`` (n, 3); returns ``self``."""
         z = check_array(z, "z", ndim=2, min_rows=2)
         s_t = check_array(s_t, "s_t", shape=(z.shape[0], 3))
         s_next = check_array(s_next, "s_next", shape=(z.shape[0], 3))

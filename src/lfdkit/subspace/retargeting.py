@@ -169,12 +169,11 @@ def retarget_deepmimic(
 
     Notes
     -----
-    ``lateral="lipm"`` (experimental, not the default: measured no more stable
-    than ``"sway"`` through the eigenpose/phase pipeline, whose uniform phase
-    clock squeezes the double-support frames, and the knee stop of a straight
-    stance leg keeps the double support from being exact) derives the sway from
-    the robot's own tipping dynamics
-    instead of the human's: the stance foot of each frame is the human's lower
+    ``lateral="lipm"`` (used by the ``"lipm-steps"`` and ``"balanced"`` presets of
+    :mod:`lfdkit.subspace.walk`; a uniform phase clock squeezes its
+    double-support frames, and the knee stop of a straight stance leg keeps the
+    double support from being exact unless ``knee_bend`` is given) derives the
+    sway from the robot's own tipping dynamics instead of the human's: the stance foot of each frame is the human's lower
     ankle; the lateral ZMP reference ``p(t)`` is a square wave at the stance
     sole's centre (``+/- zmp_gain * w_r``), and the centre of mass follows the
     periodic solution of the linear inverted pendulum ``y'' = w^2 (y - p)``

@@ -28,10 +28,11 @@ __all__ = [
     "GaitPreset",
     "PRESETS",
     "DEFAULT_PRESET",
-    "RETARGET_PRESETS",
     "WalkResult",
     "prepare_gait",
     "make_spec",
+    "spec_to_json",
+    "spec_from_json",
     "preset_space",
     "learn_walk",
     "load_walk",
@@ -99,10 +100,6 @@ PRESETS: dict[str, GaitPreset] = {
 
 DEFAULT_PRESET = "balanced"
 
-RETARGET_PRESETS: dict[str, tuple[dict, bool]] = {k: (p.retarget, p.phase_clock) for k, p in PRESETS.items()}
-"""Name -> (retarget_deepmimic kwargs, phase clock) of each preset (kept for older callers)."""
-
-
 def _preset(retarget: str) -> GaitPreset:
     if retarget not in PRESETS:
         raise ValueError(f"retarget must be one of {sorted(PRESETS)}, got {retarget!r}")
@@ -123,11 +120,16 @@ def preset_space(gait: GaitModel, retarget: str = DEFAULT_PRESET, control_dt: fl
     return default_space(gait, control_dt, phase_step_range=_preset(retarget).phase_step_range, **kwargs)
 
 
-def _spec_to_json(spec) -> dict:
+def spec_to_json(spec: Any) -> dict:
+    """A :class:`~lfdkit.robots.humanoid.HumanoidSpec` as a JSON-ready dict (tuples become lists)."""
     return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(spec).items()}
 
 
-def _spec_from_json(d: dict | None):
+def spec_from_json(d: dict | None) -> Any:
+    """The :class:`~lfdkit.robots.humanoid.HumanoidSpec` of a dict written by :func:`spec_to_json`.
+
+    ``None`` or an empty dict gives the default spec; unknown keys are ignored.
+    """
     from lfdkit.robots.humanoid import HumanoidSpec
 
     if not d:
@@ -211,7 +213,7 @@ def learn_walk(
     clip: str = "walk",
     out: str | Path | None = None,
     config: LearningConfig | None = None,
-    seed: int = 0,
+    rng: Any = 0,
     period_s: float | None = None,
     n_components: int | None = None,
     progress: bool = True,
@@ -222,7 +224,8 @@ def learn_walk(
 ) -> WalkResult:
     """Learn a walk by imitation: retarget ``clip``, build the subspace and run :func:`learn_gait`.
 
-    ``spec`` defaults to the preset's robot (:func:`make_spec`).
+    ``spec`` defaults to the preset's robot (:func:`make_spec`); ``rng`` (an int
+    seed or a Generator) drives the action sampling of :func:`learn_gait`.
     """
     import time
 
@@ -237,7 +240,7 @@ def learn_walk(
         from dataclasses import replace
 
         config = replace(config, space=preset_space(gait, retarget, sim.control_dt))
-    learning = learn_gait(sim, gait, config, rng=seed, progress=progress, log=log)
+    learning = learn_gait(sim, gait, config, rng=rng, progress=progress, log=log)
     result = WalkResult(clip, gait, learning, motion, time.perf_counter() - t0, spec=spec, preset=retarget)
     if out is not None:
         result.out = save_walk(result, out)
@@ -280,7 +283,7 @@ def save_walk(result: WalkResult, out: str | Path) -> Path:
         "eigenposes": eig_p,
         "embedding": emb_p,
         "control_dt": eps[0].control_dt if eps else 0.02,
-        "spec": None if result.spec is None else _spec_to_json(result.spec),
+        "spec": None if result.spec is None else spec_to_json(result.spec),
         "best_scale": None if best is None else best.scale,
         "episode_meta": [{"scale": e.scale, "mode": e.mode, "fell": e.fell} for e in eps],
     }
@@ -331,7 +334,7 @@ def play_walk(folder: str | Path, scale: float | None = None, duration_s: float 
     from lfdkit.robots.humanoid import HumanoidSim
 
     gait, _, meta, arrays = load_walk(folder)
-    sim = HumanoidSim(_spec_from_json(meta.get("spec")), control_dt=float(meta.get("control_dt", 0.02)))
+    sim = HumanoidSim(spec_from_json(meta.get("spec")), control_dt=float(meta.get("control_dt", 0.02)))
     if scale is None:
         if arrays["best_actions"].shape[0] < 2:
             raise ValueError(f"{folder} holds no stable episode to replay; pass scale= to play the unoptimised pattern")

@@ -1,4 +1,4 @@
-"""Figures of the subspace walking learner (seed 001 Figs. 6-7) and walk animations.
+"""Figures of the subspace walking learner (in the style of Chalodhorn et al. 2007, 2010, Figs. 6-7) and walk animations.
 
 Pyplot-free matplotlib figures (Agg canvas), as in :mod:`lfdkit.viz.figures`.
 The animation uses MuJoCo's offscreen renderer where an OpenGL backend is
@@ -41,7 +41,7 @@ def plot_eigenpose_trajectories(
     search_space: np.ndarray | None = None,
     title: str = "eigenpose space",
 ) -> Figure:
-    """Seed Fig. 6: original data, embedding function, optimised data and search space in 3-D eigenposes.
+    """Eigenpose-space figure (Chalodhorn et al., Fig. 6): original data, embedding function, optimised data and search space in 3-D eigenposes.
 
     Each argument is an array (n, >= 3) of eigenpose coordinates (first 3 used).
     """
@@ -63,7 +63,7 @@ def plot_eigenpose_trajectories(
 
 
 def plot_scaling(curves: dict, final: np.ndarray | None = None) -> Figure:
-    """Seed Fig. 7: the target pattern and its scaled versions (dict label -> (n, 3)), plus the final result."""
+    """Motion-scaling figure (Chalodhorn et al., Fig. 7): the target pattern and its scaled versions (dict label -> (n, 3)), plus the final result."""
     fig = _fig()
     ax = fig.add_subplot(projection="3d")
     for label, Y in curves.items():

@@ -73,7 +73,12 @@ class DSPolicy:
         with the public method ``derivatives(X, order)`` (as
         :meth:`lfdkit.ds.seds.SEDS.derivatives`: exact acceleration and jerk
         along the flow, ``a = (df/dx) f`` and ``j = (da/dx) f``) gives them
-        exactly; any other model gets :func:`flow_derivatives_fd`.
+        exactly; any other model gets :func:`flow_derivatives_fd`.  A fitted
+        :class:`lfdkit.ds.seds.SEDS` is evaluated through the public functions
+        of :mod:`lfdkit.ds.seds.model` on its ``params_``
+        (:func:`~lfdkit.ds.seds.model.precompute` once,
+        :func:`~lfdkit.ds.seds.model.flow_derivatives_fast` every period): the
+        same values as ``derivatives`` without its per-call input checks.
     scale : float, default 1
         Speed factor ``c`` (5 in the scaled-reach experiments of the
         SEDS-on-neoDavid thesis); acceleration scales with ``c^2``, jerk with ``c^3``.
@@ -92,12 +97,25 @@ class DSPolicy:
         self.attractor = check_array(att, "attractor", ndim=1)
         self.n_dims = self.attractor.shape[0]
         self._exact = callable(getattr(model, "derivatives", None))
+        self._seds_terms = None
+        from lfdkit.ds.seds import SEDS
+
+        if isinstance(model, SEDS) and getattr(model, "params_", None) is not None:
+            from lfdkit.ds.seds.model import flow_derivatives_fast, precompute
+
+            self._flow = flow_derivatives_fast
+            self._seds_terms = precompute(model.params_)
+            self._shift = self.attractor - np.asarray(model.attractor_, dtype=float)  # policy frame -> model frame
+            self._powers = self.scale ** np.arange(1.0, 5.0)
 
     def reset(self, x0: np.ndarray, xdot0: np.ndarray) -> None:
         pass
 
     def step(self, x: np.ndarray, xdot: np.ndarray, t: float, dt: float, target: np.ndarray, order: int = 3):
         """``[v, a, j][:order]`` at measured position ``x`` for the current ``target``."""
+        if self._seds_terms is not None:
+            out = self._flow((x - target + self._shift)[None, :], self._seds_terms, order)
+            return [out[k][0] * self._powers[k] for k in range(order)]
         y = x - target + self.attractor
         if self._exact:
             out = self.model.derivatives(y, order)
