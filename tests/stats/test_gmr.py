@@ -1,4 +1,4 @@
-"""GMR (seed 002 eq. 3): analytic Gaussian conditionals and the conditional mixture as oracles."""
+"""GMR (Calinon et al. 2007): analytic Gaussian conditionals and the conditional mixture as oracles."""
 
 import numpy as np
 import pytest

@@ -29,7 +29,7 @@ __all__ = ["TaskFrame", "Demonstration", "DemoSet"]
 
 @dataclass(frozen=True, eq=False)
 class TaskFrame:
-    """A task frame {A, b} (seed 002 §II-A): maps local coordinates to global, ``x = A u + b``.
+    """A task frame {A, b} of a task-parameterized model (Calinon 2016): maps local coordinates to global, ``x = A u + b``.
 
     Parameters
     ----------
@@ -80,7 +80,7 @@ class Demonstration:
     q : ndarray, shape (N, 4), optional
         Unit quaternions (w, x, y, z), e.g. end-effector orientation.
     frames : tuple of TaskFrame, optional
-        Task frames observed during this demonstration (seed 002).
+        Task frames observed during this demonstration.
     """
 
     t: np.ndarray

@@ -2,7 +2,7 @@
 
 DTW finds the monotone alignment (warping path) of two sampled signals
 ``a`` (n, D) and ``b`` (m, D) that minimises the accumulated point cost,
-with the classic recursion (Sakoe & Chiba; seed 000 eq. 4.46; seed 002 §II)
+with the classic recursion of Sakoe & Chiba (1978)
 
 .. math::
 
@@ -13,10 +13,10 @@ over paths from (0, 0) to (n-1, m-1).  Two point costs are offered:
 
 * ``squared=False`` (default): ``c = ||a_i - b_j||`` (Euclidean) and the
   distance is ``C(n-1, m-1)``, the *sum of Euclidean point distances along the
-  optimal path, with no normalisation* -- the DTWD of the LASA "dsopt" protocol
-  (``shared/anchors/lasa_dsopt.md of the project``);
+  optimal path, with no normalisation* -- the DTWD of the LASA benchmark in the
+  ds-opt evaluation scripts used by Figueroa & Billard (2018);
 * ``squared=True``: ``c = ||a_i - b_j||^2`` and the distance is
-  ``sqrt(C(n-1, m-1))``, seed 000 eq. (4.46), ``DTW(A, B) = min sqrt(sum d(a_i, b_j)^2)``.
+  ``sqrt(C(n-1, m-1))``, ``DTW(A, B) = min_path sqrt(sum_(i, j) in path ||a_i - b_j||^2)``.
 
 An optional Sakoe-Chiba band ``|i - j| <= window`` limits the path; it is
 widened to ``|n - m|`` when shorter so that a path always exists.
@@ -237,7 +237,7 @@ def dtw_distance(a: Any, b: Any, window: int | None = None, squared: bool = Fals
     squared : bool, default False
         ``False``: sum of Euclidean point distances along the optimal path, no
         normalisation (LASA dsopt DTWD).  ``True``: square root of the minimal
-        sum of squared point distances, seed 000 eq. (4.46).
+        sum of squared point distances along the optimal path.
 
     Returns
     -------

@@ -1,4 +1,4 @@
-"""Human motion-capture clips: the DeepMimic ``humanoid3d`` clips shipped by ``pybullet``.
+"""Human motion-capture clips: the DeepMimic ``humanoid3d`` clips (Peng et al. 2018) shipped by ``pybullet``.
 
 The clips live in ``pybullet_data/data/motions`` (``humanoid3d_*.txt``) and
 ``pybullet_data/data/motions/walker`` (walking and turning clips in the same

@@ -1,16 +1,16 @@
-"""SYNTHETIC reaching demonstrations standing in for the motion capture of seed 003 §5.1.
+"""SYNTHETIC reaching demonstrations following the recording protocol of the closed-loop DMP thesis (METU 2010).
 
-This is **not** recorded human data.  The seed recorded a wrist marker at
+This is **not** recorded human data.  The thesis recorded a wrist marker at
 100 Hz while a person reached an object hanging in the air in three styles;
 those recordings are not available, so this module generates human-like
-stand-ins with the same protocol:
+demonstrations with the same protocol:
 
 * a start region relative to the object: +-30 cm left/right (axis 0, + = right),
   +-20 cm up/down (axis 1, + = up), 20-45 cm away from the object (axis 2, towards
   the demonstrator);
 * three actions: ``"R"`` reach the object from its right, ``"D"`` reach it
   directly, ``"L"`` from its left.  Each ends at an action-specific offset from
-  the object (the seed's per-action goal offsets) and passes a via point on the
+  the object (the per-action goal offsets of the protocol) and passes a via point on the
   side it approaches from;
 * each movement is the **minimum-jerk trajectory through a via point**
   (Flash & Hogan 1985: two quintic pieces, C4-continuous at the via point,
@@ -44,7 +44,7 @@ __all__ = [
 
 ACTIONS = ("R", "D", "L")
 START_REGION = np.array([[-0.30, 0.30], [-0.20, 0.20], [0.20, 0.45]])
-"""(3, 2) bounds of the start region relative to the object, metres (§5.1)."""
+"""(3, 2) bounds of the start region relative to the object, metres."""
 
 GOAL_OFFSETS = {
     "R": np.array([0.05, 0.0, 0.015]),
@@ -64,7 +64,8 @@ class Demonstrator:
     standard deviations (m); lift : upward via-point bump of the direct reach (m);
     time_warp : exponent gamma of the time warp ``t -> T (t/T)^gamma`` applied to the
     minimum-jerk profile: gamma < 1 moves the velocity peak before mid-movement
-    (at 25 % of the movement for 0.5; chosen so that Algorithm 1 finds K close to the seed's 10, 26, 10) with a long deceleration, as in human reaching
+    (at 25 % of the movement for 0.5; chosen so that the stiffness selection of
+    :func:`lfdkit.dmp.select_stiffness` finds K close to the thesis's 10, 26, 10) with a long deceleration, as in human reaching
     (MacKenzie et al. 1987), instead of the symmetric bell of pure minimum jerk.
     """
 

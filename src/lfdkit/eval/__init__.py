@@ -1,14 +1,14 @@
-"""Evaluation: DTW and error metrics (seed 000 §4.6.1; LASA dsopt protocol).
+"""Evaluation: error metrics between reproduced and demonstrated motion, and the LASA benchmark protocol.
 
-* :mod:`lfdkit.core.dtw` -- numba-compiled dynamic time warping,
-  :func:`dtw_distance` and :func:`dtw_path`;
-* :mod:`lfdkit.eval.metrics` -- :func:`mse` (eq. 4.44), :func:`direction_error`
-  (eq. 4.45), :func:`dtw_error` (eq. 4.46), :func:`swept_area`,
+* :mod:`lfdkit.eval.metrics` -- :func:`mse` ``(1/T) sum_t ||v_t - v_hat_t||^2``,
+  :func:`direction_error`, :func:`dtw_error` (dynamic time warping, Sakoe & Chiba
+  1978, computed by :mod:`lfdkit.core.dtw`), :func:`swept_area`,
   :func:`final_point_distance`, and the dsopt :func:`dsopt_rmse` / :func:`dsopt_edot`;
-* :mod:`lfdkit.eval.lasa_protocol` -- the full LASA dsopt evaluation.
+* :mod:`lfdkit.eval.lasa_protocol` -- the LASA evaluation of the ds-opt scripts
+  (Figueroa & Billard 2018) on the LASA handwriting dataset (Khansari-Zadeh &
+  Billard 2011; Lemme et al. 2015).
 """
 
-from lfdkit.core.dtw import dtw_distance, dtw_path
 from lfdkit.eval.metrics import (
     direction_error,
     dsopt_edot,
@@ -21,8 +21,6 @@ from lfdkit.eval.metrics import (
 )
 
 __all__ = [
-    "dtw_distance",
-    "dtw_path",
     "mse",
     "direction_error",
     "dsopt_rmse",

@@ -1,6 +1,7 @@
-"""The LASA benchmark protocol "dsopt" (the evaluation scripts of ds-opt).
+"""The LASA benchmark protocol "dsopt": the evaluation scripts of ds-opt (Figueroa & Billard 2018).
 
-Per shape (``shared/anchors/lasa_dsopt.md of the project``):
+The LASA handwriting dataset (Khansari-Zadeh & Billard 2011; Lemme et al. 2015) holds
+30 shapes of 7 demonstrations each.  Per shape:
 
 * :func:`dsopt_split`: training set = demonstrations 1-4, test set =
   demonstrations 5-7, both keeping every 2nd sample (positions and the
@@ -17,7 +18,7 @@ Per shape (``shared/anchors/lasa_dsopt.md of the project``):
   path, no window, no normalisation) between each rollout, trimmed where it
   stopped, and its demonstration, averaged over the set.
 
-Reference trajectory of the DTWD.  The anchor says "the DTW distance between
+Reference trajectory of the DTWD.  The protocol says "the DTW distance between
 each rollout and that demo", and ds-opt's ``evaluate_SEDS.m`` compares the
 simulated trajectory with *all* samples of the sub-sampled demonstration
 (``Xi_ref_test(:, 1+(n-1)L : nL)``), including the 19 samples before the

@@ -4,14 +4,15 @@ Velocity metrics compare a model's velocities ``V_pred`` with the
 demonstrated ones ``V_true`` at the same states, both of shape (n, D) (stack
 the demonstrations first, e.g. ``demos.stacked("xdot")``):
 
-* :func:`mse` -- seed 000 eq. (4.44);
-* :func:`direction_error` -- seed 000 eq. (4.45);
+* :func:`mse` -- ``(1/T) sum_t ||v_t - v_hat_t||^2``;
+* :func:`direction_error` -- ``(1/T) sum_t (1 - v_t^T v_hat_t / (||v_t|| ||v_hat_t|| + eps))^2``;
 * :func:`dsopt_rmse`, :func:`dsopt_edot` -- the RMSE and e_dot of the LASA
-  "dsopt" protocol (``shared/anchors/lasa_dsopt.md of the project``).
+  benchmark in the ds-opt evaluation scripts (Figueroa & Billard 2018).
 
 Trajectory metrics compare a reproduced path with a demonstrated one:
 
-* :func:`dtw_error` -- mean DTW distance (seed 000 eq. 4.46, or the dsopt DTWD);
+* :func:`dtw_error` -- mean DTW distance (Sakoe & Chiba 1978; root of summed squared
+  point distances, or the dsopt DTWD, the sum of Euclidean point distances);
 * :func:`swept_area` -- the swept error area of the LASA literature;
 * :func:`final_point_distance` -- distance of the end point from the target.
 """
@@ -45,7 +46,7 @@ def _check_velocity_pair(V_pred: Any, V_true: Any) -> tuple[np.ndarray, np.ndarr
 
 
 def mse(V_pred: Any, V_true: Any) -> float:
-    """Mean squared velocity error, seed 000 eq. (4.44).
+    """Mean squared velocity error.
 
     ``e_mse = (1 / T) sum_n sum_t (xi_dot - xi_dot_hat)^T (xi_dot - xi_dot_hat)``,
     the mean over all T samples (of all demonstrations) of the squared norm of
@@ -67,12 +68,11 @@ def mse(V_pred: Any, V_true: Any) -> float:
 
 
 def direction_error(V_pred: Any, V_true: Any, eps: float = 1e-8) -> float:
-    """Direction error, seed 000 eq. (4.45), averaged over samples.
+    """Direction error between velocities, averaged over samples.
 
     ``e_dir = (1 / T) sum_{n,t} (1 - v^T v_hat / (||v|| ||v_hat|| + eps))^2``
-    with ``v`` the demonstrated and ``v_hat`` the model velocity.  The equation
-    is printed without its sum; it is averaged over all samples like eq. (4.44).
-    As printed, ``eps`` is added to the product of the norms, so a zero
+    with ``v`` the demonstrated and ``v_hat`` the model velocity, averaged over
+    all samples like :func:`mse`.  ``eps`` is added to the product of the norms, so a zero
     velocity contributes ``1`` (not 0 as in :func:`dsopt_edot`), and the
     value lies in [0, 4].
 
@@ -152,8 +152,8 @@ def dtw_error(
         The demonstrations, paired by position with ``reproductions``.
     window, squared
         As in :func:`lfdkit.core.dtw.dtw_distance`: ``squared=False`` is the
-        dsopt DTWD (sum of Euclidean distances), ``squared=True`` seed 000
-        eq. (4.46).
+        dsopt DTWD (sum of Euclidean distances), ``squared=True`` the root of
+        the summed squared point distances.
 
     Returns
     -------

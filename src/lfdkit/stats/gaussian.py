@@ -174,8 +174,8 @@ def gaussian_logpdf_components(X: Any, means: Any, covs: Any) -> np.ndarray:
 def transform_gaussian(mean: Any, cov: Any, A: Any, b: Any | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Image of a Gaussian under the affine map ``x -> A x + b``.
 
-    The factors of the product in eq. (2) of seed 002:
-    ``N(A mu + b, A S A^T)``.
+    ``N(A mu + b, A S A^T)``: the factors of the product of linearly transformed
+    Gaussians in the task-parameterized GMM (Calinon 2016).
 
     Parameters
     ----------
@@ -208,7 +208,7 @@ def transform_gaussian(mean: Any, cov: Any, A: Any, b: Any | None = None) -> tup
 
 
 def gaussian_product(means: Any, covs: Any) -> tuple[np.ndarray, np.ndarray]:
-    """Product of P Gaussians, renormalised: eq. (2) of seed 002.
+    """Product of P Gaussians, renormalised (the TP-GMM product of Calinon 2016).
 
     ``prod_j N(mu_j, S_j) ∝ N(mu, S)`` with precision sum
     ``S = (sum_j S_j^-1)^-1`` and ``mu = S sum_j S_j^-1 mu_j``.
@@ -278,8 +278,9 @@ def _regularize(cov: np.ndarray, reg: float) -> np.ndarray:
 def clip_eigenvalues(cov: Any, lower: float | None = None, upper: float | None = None) -> np.ndarray:
     """Clip the eigenvalues of covariance matrices to ``[lower, upper]``.
 
-    ``S = V diag(w) V^T  ->  V diag(clip(w, lower, upper)) V^T`` (the
-    eigenvalue bounds of seed 000 §4.4 imposed by projection).
+    ``S = V diag(w) V^T  ->  V diag(clip(w, lower, upper)) V^T``: eigenvalue
+    bounds on the covariances (as in the SEDS-on-neoDavid thesis) imposed by
+    projection onto the bounded set.
 
     Parameters
     ----------

@@ -1,7 +1,8 @@
-"""k-means++ seeding and Lloyd iterations: the initialisation of EM (seed 002 §II-A).
+"""k-means++ (Arthur & Vassilvitskii 2007) and Lloyd iterations (Lloyd 1982): the initialisation of EM.
 
-Private module; :class:`lfdkit.stats.gmm.GMM` calls :func:`kmeans` on clean
-arrays.  All randomness comes from the ``rng`` argument.
+:class:`lfdkit.stats.gmm.GMM` calls :func:`kmeans` on clean arrays; Lloyd's
+iteration alternates ``labels_n = argmin_k ||x_n - c_k||^2`` and
+``c_k = mean of the x_n labelled k``.  All randomness comes from the ``rng`` argument.
 """
 
 from __future__ import annotations

@@ -8,15 +8,16 @@ Conventions
 * Tangent vectors at a base point ``p`` are 4-vectors ``v`` with ``<p, v> = 0``
   (the embedded tangent space ``T_p S^3``).  :func:`tangent_coords` turns them
   into 3-vectors ``u = vec(p* (x) v)`` (an isometry), the coordinates the GMM
-  and the dynamical system of seed 000 §4.5 work in.
+  and the orientation dynamical system (:mod:`lfdkit.ds.orientation`) work in.
 * ``q`` and ``-q`` are the same rotation.  The maps below are the *sphere's*
   maps; pass ``antipodal=True`` (the default where it matters) to first flip
   ``q`` onto the hemisphere of the base point, so that the logarithm is the
   shortest rotation and never hits the cut locus.  The rotation angle between
   two orientations is ``2 * quat_distance``.
 
-Seed 000 §4.5.1: geodesic distance ``d(p, q) = arccos(p^T q)`` (under eq. 4.39),
-Frechet mean (4.39) by the iterative method, tangent-space covariance (4.40).
+Geodesic distance ``d(p, q) = arccos(p^T q)``; Frechet (Karcher) mean
+``mu = argmin_m sum_i w_i d(m, q_i)^2`` by the iterative method (Pennec 2006);
+covariances are taken of the tangent coordinates ``u_i = log_mu(q_i)``.
 """
 
 from __future__ import annotations
@@ -304,7 +305,7 @@ def frechet_mean(
     max_iter: int = 100,
     antipodal: bool = True,
 ) -> np.ndarray:
-    """Frechet (Karcher) mean on S^3, eq. (4.39) of seed 000, by the iterative method.
+    """Frechet (Karcher) mean on S^3 by the iterative method.
 
     ``mu <- exp_mu( sum_i w_i log_mu(q_i) / sum_i w_i )`` until the update's norm is below ``tol``.
 
