@@ -1,4 +1,4 @@
-"""Cartesian-to-joint references (neoDavid thesis, eqs. 5.1-5.10): pseudo-inverse derivatives, null space, ramp-up."""
+"""Cartesian-to-joint references (SEDS-on-neoDavid thesis, eqs. 5.1-5.10): pseudo-inverse derivatives, null space, ramp-up."""
 
 import warnings
 

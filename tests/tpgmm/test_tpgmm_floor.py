@@ -30,8 +30,8 @@ def test_floor_is_added_after_em_and_survives_save_load(tmp_path):
     import lfdkit
 
     task = peg_transport_task(n_samples=80, rng=0)
-    plain = TPGMM(4, rng=0).fit(task.train)
-    floored = TPGMM(4, rng=0, distance_floor=1.0, floor_dims=(1, 2, 3), floor_power=2.0).fit(task.train)
+    plain = TPGMM(n_components=4, rng=0).fit(task.train)
+    floored = TPGMM(n_components=4, rng=0, distance_floor=1.0, floor_dims=(1, 2, 3), floor_power=2.0).fit(task.train)
     p, f = plain.params_, floored.params_
     assert np.array_equal(p.means, f.means) and np.array_equal(p.priors, f.priors)
     assert np.allclose(f.covs, distance_covariance_floor(p.means, p.covs, 1.0, [1, 2, 3], 2.0), rtol=0, atol=1e-15)
@@ -53,8 +53,8 @@ def test_floor_lets_the_reference_enter_cone_2_when_both_cones_moved():
     def entry(model):
         return frame_passing_distances(model.reproduce(task.frames(8)).mean[:, :3], *cones)["entry"]
 
-    plain = entry(TPGMM(7, rng=1).fit(task.train))
-    floored = entry(TPGMM(7, rng=1, distance_floor=1.0, floor_dims=(1, 2, 3), floor_power=2.0).fit(task.train))
+    plain = entry(TPGMM(n_components=7, rng=1).fit(task.train))
+    floored = entry(TPGMM(n_components=7, rng=1, distance_floor=1.0, floor_dims=(1, 2, 3), floor_power=2.0).fit(task.train))
     assert plain > 5.0 * spread
     assert floored <= spread
 
@@ -62,8 +62,8 @@ def test_floor_lets_the_reference_enter_cone_2_when_both_cones_moved():
 def test_floor_bad_input():
     task = peg_transport_task(n_samples=40, rng=0)
     with pytest.raises(ValueError, match="distance_floor"):
-        TPGMM(2, distance_floor=-0.1).fit(task.train)
+        TPGMM(n_components=2, distance_floor=-0.1).fit(task.train)
     with pytest.raises(ValueError, match="floor_power"):
-        TPGMM(2, distance_floor=0.1, floor_power=0.0).fit(task.train)
+        TPGMM(n_components=2, distance_floor=0.1, floor_power=0.0).fit(task.train)
     with pytest.raises(ValueError, match="floor_dims"):
-        TPGMM(2, distance_floor=0.1, floor_dims=(1, 6)).fit(task.train)
+        TPGMM(n_components=2, distance_floor=0.1, floor_dims=(1, 6)).fit(task.train)

@@ -49,7 +49,7 @@ def test_em_recovers_known_tpgmm_through_known_frames():
             glob = local @ A[m, 0, i].T + b[m, 0, i]
             parts.append(observe_in_frames(glob, f))
     X = np.concatenate(parts)
-    model = TPGMM(2, time_input=False, init="kmeans", n_init=3, reg_covar=1e-6, shrinkage=0.0, rng=1).fit_tensor(X)
+    model = TPGMM(n_components=2, time_input=False, init="kmeans", n_init=3, reg_covar=1e-6, shrinkage=0.0, rng=1).fit_tensor(X)
     p = model.params_
     # match components: component k whose frame-0 covariance is smallest is the frame-0 component
     k0 = int(np.argmin(np.linalg.det(p.covs[0])))
@@ -115,7 +115,7 @@ def test_gmr_per_step_matches_gmr_package():
     covs = np.stack([_random_spd(rng, D) for _ in range(K)])
     priors = np.array([0.2, 0.5, 0.3])
     x_in = rng.normal(size=(6, 1))
-    mean, cov_s, h = gmr_per_step(priors, means[None], covs[None], x_in, [0], [1, 2, 3], "seed")
+    mean, cov_s, h = gmr_per_step(priors, means[None], covs[None], x_in, [0], [1, 2, 3], "squared-weights")
     _, cov_m, _ = gmr_per_step(priors, means[None], covs[None], x_in, [0], [1, 2, 3], "mixture")
     g = GMM(K, priors=priors, means=means, covariances=covs)
     for n in range(6):
@@ -132,7 +132,7 @@ def test_gmr_per_step_matches_gmr_package():
 @pytest.fixture(scope="module")
 def peg():
     task = peg_transport_task(rng=0)
-    model = TPGMM(5, rng=0).fit(task.train)
+    model = TPGMM(n_components=5, rng=0).fit(task.train)
     return task, model
 
 
@@ -147,7 +147,7 @@ def test_reproductions_in_training_situations_stay_close(peg):
         e = task.demos[i].x[:, :3] - rep.mean[:, :3]
         maha = np.einsum("ni,nij,nj->n", e, np.linalg.inv(rep.cov[:, :3, :3]), e)
         assert np.mean(maha < 3.0**2 * 3) > 0.85
-    # the flow tube is wider in the middle than at the cones (seed 002 Fig. 3)
+    # the flow tube is wider in the middle than at the cones (Calinon et al. 2014, Fig. 3)
     rep = model.reproduce(task.frames(0))
     vol = np.linalg.det(rep.cov[:, :3, :3])
     n = len(vol)
@@ -176,9 +176,9 @@ def test_bic_selects_true_number_of_components():
     rng = np.random.default_rng(7)
     centers = np.array([[0.0, 0.0], [4.0, 0.0], [0.0, 4.0]])
     X = np.concatenate([rng.normal(c, 0.4, (120, 2)) for c in centers])[:, None, :]
-    model = TPGMM("bic", candidates=(1, 2, 3, 4, 5), time_input=False, init="kmeans", n_init=2, rng=0).fit_tensor(X)
+    model = TPGMM(n_components="bic", max_components=5, time_input=False, init="kmeans", n_init=2, rng=0).fit_tensor(X)
     assert model.n_components_ == 3
-    assert min(model.bics_, key=model.bics_.get) == 3
+    assert min(model.bic_scores_, key=model.bic_scores_.get) == 3
 
 
 def test_save_load_round_trip(peg, tmp_path):
@@ -201,13 +201,13 @@ def test_bad_input():
     d1 = Demonstration(t=t, x=np.random.default_rng(0).normal(size=(20, 2)), frames=f)
     d2 = Demonstration(t=t, x=np.random.default_rng(1).normal(size=(20, 2)), frames=f[:1])
     with pytest.raises(ValueError, match="same number of frames"):
-        TPGMM(2).fit(DemoSet((d1, d2)))
+        TPGMM(n_components=2).fit(DemoSet((d1, d2)))
     d3 = Demonstration(t=np.linspace(0, 1, 25), x=np.zeros((25, 2)), frames=f)
     with pytest.raises(ValueError, match="same number of samples"):
-        TPGMM(2).fit(DemoSet((d1, d3)))
+        TPGMM(n_components=2).fit(DemoSet((d1, d3)))
     with pytest.raises(ValueError, match="n_components"):
-        TPGMM(0).fit(DemoSet((d1, d1)))
-    model = TPGMM(2, rng=0).fit(DemoSet((d1, d1.replace(x=d1.x + 0.1))))
+        TPGMM(n_components=0).fit(DemoSet((d1, d1)))
+    model = TPGMM(n_components=2, rng=0).fit(DemoSet((d1, d1.replace(x=d1.x + 0.1))))
     with pytest.raises(ValueError, match="2 frames"):
         model.reproduce(f[:1])
 
@@ -228,19 +228,58 @@ def test_lqr_reproduction_passes_the_frames_in_training_situations():
     from lfdkit.tpgmm import frame_passing_distances, minimal_intervention_rollout
 
     task = peg_transport_task(rng=0)
-    model = TPGMM(7, rng=0).fit(task.train)
+    model = TPGMM(n_components=7, rng=0).fit(task.train)
     cones = task.meta["cones"]
     spread = [frame_passing_distances(task.demos[i].x[:, :3], *cones[i]) for i in task.train_idx]
     tol = {k: max(s[k] for s in spread) for k in spread[0]}  # the recordings' own spread, ~4-7 mm
     assert max(tol.values()) < 0.01
     for i in task.train_idx:
         res = minimal_intervention_rollout(model, task.frames(i), "lqr-finite", R=1.0)
-        dist = frame_passing_distances(res.x[:-1, :3], *cones[i])
+        dist = frame_passing_distances(res.x[0, :-1, :3], *cones[i])
         for k, v in dist.items():
             assert v <= tol[k], (i, k, v, tol[k])
         # the executed path deviates from x_hat only inside the flow tube (minimal intervention)
-        e = res.x[:-1] - res.x_ref
+        e = res.x[0, :-1] - res.x_ref
         maha = np.einsum("ni,nij,nj->n", e, np.linalg.inv(res.cov), e)
         assert maha.max() < 4.0  # within 2 standard deviations of Sigma_hat at every step
     res_inf = minimal_intervention_rollout(model, task.frames(0), "lqr-infinite", R=1.0)
     assert np.all(np.isfinite(res_inf.u)) and np.all(res_inf.u_ff == 0)
+
+
+def test_estimator_contract_frames_keyword_and_rollout_result(peg, tmp_path):
+    from lfdkit.core.estimator import clone
+    from lfdkit.core.rollout import RolloutResult
+    from lfdkit.tpgmm import MICResult
+
+    task, model = peg
+    with pytest.raises(TypeError):
+        TPGMM(3)  # keyword-only
+    assert model.get_params()["n_components"] == 5 and repr(model) == "TPGMM(n_components=5, rng=0)"
+    assert not hasattr(clone(model), "params_")
+    # frames= keyword (TaskFrame sequences or FrameSets) gives the model of the frames carried by the demos
+    bare = task.train.replace(demos=tuple(d.replace(frames=()) for d in task.train))
+    frames = [d.frames for d in task.train]
+    by_kw = TPGMM(n_components=5, rng=0).fit(bare, frames=frames)
+    assert np.array_equal(by_kw.params_.means, model.params_.means)
+    by_sets = TPGMM(n_components=5, rng=0).fit(bare, frames=[task.frames(i) for i in task.train_idx])
+    assert np.array_equal(by_sets.params_.covs, model.params_.covs)
+    with pytest.raises(ValueError, match="one entry per demonstration"):
+        TPGMM(n_components=5).fit(bare, frames=frames[:2])
+    # the rollout is a RolloutResult of one start, with the controller's data
+    res = model.rollout(task.frames(7), "lqr-finite", R=1.0)
+    T, d = len(model.t_ref_), model.n_dims_ - 1
+    assert isinstance(res, MICResult) and isinstance(res, RolloutResult)
+    assert res.x.shape == (1, T + 1, d) and res.xddot.shape == (1, T + 1, d) and res.t.shape == (T + 1,)
+    assert np.array_equal(res.xddot[0, :T], res.u) and np.all(res.xddot[0, T] == 0)
+    assert np.allclose(np.diff(res.t), model.dt_) and res.n_steps_taken[0] == T and not res.diverged[0]
+    assert res.trajectories()[0].shape == (T + 1, d)
+    np.testing.assert_allclose(res.final()[0], res.x[0, -1])
+
+
+def test_bic_uses_max_components():
+    rng = np.random.default_rng(7)
+    X = np.concatenate([rng.normal(c, 0.4, (60, 2)) for c in ([0.0, 0.0], [4.0, 0.0])])[:, None, :]
+    model = TPGMM(n_components="bic", max_components=3, time_input=False, init="kmeans", rng=0).fit_tensor(X)
+    assert sorted(model.bic_scores_) == [1, 2, 3]
+    with pytest.raises(ValueError, match="max_components"):
+        TPGMM(n_components="bic", max_components=0).fit_tensor(X)

@@ -1,7 +1,7 @@
-"""``lfdkit bench tpgmm-mic``: minimal intervention control in the WAM's joint space (seed 002 §III-A).
+"""``lfdkit bench tpgmm-mic``: minimal intervention control in the WAM's joint space (Calinon et al. 2014, Sec. III-A).
 
 On the synthetic peg-transport task (recordings 1-6 for training, 7-10 as the
-test situations; metres and radians, as the seed), a TP-GMM gives the flow
+test situations; metres and radians, as in Calinon et al. 2014), a TP-GMM gives the flow
 tube ``N(x_hat_n, Sigma_hat_n)`` over ``[x, y, z, pan, tilt]`` of the peg.  The
 reference is mapped to joint space by damped least-squares IK on the Barrett
 WAM chain (damped pseudo-inverse, :func:`lfdkit.control.track_task_reference`),
@@ -18,7 +18,7 @@ central differences of ``q_hat``) with
 all as :func:`lfdkit.control.tracking_law`; ``--reference position`` gives
 eq. (4) read literally (no reference velocity, no feed-forward).
 
-**Command weight.**  The seed keeps the structure ``R = r I`` and sets
+**Command weight.**  Calinon et al. 2014 keep the structure ``R = r I`` and set
 ``r = 1`` (rad/s^2 units).  Here ``r = 0.1`` by default: the continuous-time
 limit ``K^P = (Q / r)^(1/2)`` makes the LQR as stiff as the baseline's 100
 where the joint-space precision is ``1e3`` (``1e4`` with ``r = 1``), so the
@@ -80,12 +80,12 @@ KEY_NAMES = ("start", "exit", "entry", "end")
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--components", type=int, default=7,
-                        help="TP-GMM components K (default 7; the seed's K = 3 cannot represent the rest phases "
+                        help="TP-GMM components K (default 7; the K = 3 of Calinon et al. 2014 cannot represent the rest phases "
                              "of the synthetic recordings, see the report)")
     parser.add_argument("--seeds", default="0,1,2", help="generator seeds of the synthetic peg task (default 0,1,2)")
     parser.add_argument("--R", type=float, default=0.1,
                         help="command weight R = r I in rad/s^2 units (default 0.1, chosen on generator seeds 8-10, "
-                             "see the module doc; the seed's 1 cuts the corner into cone 2 on seeds 3-7)")
+                             "see the module doc; the r = 1 of Calinon et al. 2014 cuts the corner into cone 2 on seeds 3-7)")
     parser.add_argument("--null-reg", type=float, default=0.1,
                         help="joint-space precision added on the diagonal (default 0.1; 0.01 lets the LQRs drift "
                              "in the WAM's null space, ending up to 15 mm off cone 2's origin; measured with R = 1)")
@@ -160,7 +160,7 @@ def run_seed(
 
     exit_length = 0.08
     task = peg_transport_task(rng=seed, exit_length=exit_length, cone1_turn=cone1_turn)
-    model = TPGMM(components, rng=seed, distance_floor=frame_floor, floor_dims=(1, 2, 3),
+    model = TPGMM(n_components=components, rng=seed, distance_floor=frame_floor, floor_dims=(1, 2, 3),
                   floor_power=floor_power).fit(task.train)
     chain = wam()
     fn = wam_peg_task_fn(chain)
@@ -250,7 +250,7 @@ def _print_table(title: str, rec: dict) -> None:
     print("recordings' own spread mm (max over training recordings): " + "/".join(f"{1e3 * sp[n]:.1f}" for n in KEY_NAMES))
     for kind in ("finite", "infinite"):
         print(f"LQR {kind:>8}: accelerations {100 * rec[f'acc_reduction_{kind}']:.0f} % lower, "
-              f"jerks {100 * rec[f'jerk_reduction_{kind}']:.0f} % lower (seed: 36/37 %, 55/49 %)")
+              f"jerks {100 * rec[f'jerk_reduction_{kind}']:.0f} % lower (Calinon et al. 2014: 36/37 %, 55/49 %)")
 
 
 def run(args: argparse.Namespace) -> dict:
@@ -269,7 +269,7 @@ def run(args: argparse.Namespace) -> dict:
     results = [run_seed(s, *common, keep=(k == 0 and bool(args.plot)), **opts) for k, s in enumerate(seeds)]
     train = [run_seed(s, *common, situations="train", **opts) for s in seeds]
     rec = {
-        "task": "synthetic peg transport (seed 002 §III set-up), test recordings 7-10; metres, radians",
+        "task": "synthetic peg transport (set-up of Calinon et al. 2014, Sec. III), test recordings 7-10; metres, radians",
         "seeds": seeds,
         "n_components": args.components,
         "R": args.R,

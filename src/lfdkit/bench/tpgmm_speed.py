@@ -61,13 +61,13 @@ def run(args: argparse.Namespace) -> dict:
 
     task = peg_transport_task(n_samples=200, rng=0)
     train = task.train
-    TPGMM(3, rng=0).fit(train)  # warm-up
-    learn_s = _median_time(lambda: TPGMM(3, rng=0).fit(train), max(1, args.repeats))
-    learn7_s = _median_time(lambda: TPGMM(7, rng=0).fit(train), max(1, args.repeats // 2))
+    TPGMM(n_components=3, rng=0).fit(train)  # warm-up
+    learn_s = _median_time(lambda: TPGMM(n_components=3, rng=0).fit(train), max(1, args.repeats))
+    learn7_s = _median_time(lambda: TPGMM(n_components=7, rng=0).fit(train), max(1, args.repeats // 2))
     rec = {"learn_s": learn_s, "learn_K7_s": learn7_s}
     n_steps = max(10, int(args.steps))
     for K in (3, 7):
-        model = TPGMM(K, rng=0).fit(train)
+        model = TPGMM(n_components=K, rng=0).fit(train)
         f = task.frames(6)
         T = len(model.t_ref_)
         A = np.ascontiguousarray(np.repeat(f.A, T, axis=0)[:, :, :, :])

@@ -1,7 +1,8 @@
 """Command helpers for the CLI: ``lfdkit rollout`` of a TP-GMM and the TP-GMM part of ``make demo``.
 
-These are the only functions of :mod:`lfdkit.tpgmm` that write files and make
-figures (importing :mod:`lfdkit.viz` lazily); the library code does neither.
+They parse, print and write files; frames come from
+:func:`lfdkit.tpgmm.frames_from_spec` and the tracking runs from
+:meth:`lfdkit.tpgmm.TPGMM.rollout`.
 """
 
 from __future__ import annotations
@@ -12,48 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from lfdkit.tpgmm.frames import FrameSet
-from lfdkit.tpgmm.mic import CONTROLLERS, minimal_intervention_rollout
-from lfdkit.tpgmm.tasks import moved_start_frames, peg_transport_task
+from lfdkit.tpgmm import CONTROLLERS, TPGMM, frames_from_spec, peg_transport_task
 
-__all__ = ["parse_frames_spec", "rollout_command_tpgmm", "demo_tpgmm"]
-
-
-def parse_frames_spec(model, spec: str | None) -> list[FrameSet]:
-    """Frame sets for a reproduction from a spec string.
-
-    ``None`` / ``"train"``: the training situations; ``"move:DEG,DX,DY"``: each
-    training situation with its first (start) frame rotated by DEG degrees and
-    shifted by (DX, DY) (2-D position models); ``"npz:PATH"``: arrays ``A
-    (M, P, d, d)`` and ``b (M, P, d)`` in the output coordinates (lifted with time).
-    """
-    m = 0 if model.train_frames_A_ is None else model.train_frames_A_.shape[0]
-    if spec in (None, "", "train"):
-        if m == 0:
-            raise ValueError("this model records no training frames; pass --frames npz:PATH")
-        return [model.training_frames(i) for i in range(m)]
-    if spec.startswith("move:"):
-        try:
-            deg, dx, dy = (float(v) for v in spec[5:].split(","))
-        except ValueError:
-            raise ValueError(f"--frames move:DEG,DX,DY needs three numbers, got {spec!r}") from None
-        if model.n_dims_ != 3:
-            raise ValueError("--frames move:... is for 2-D position models (datapoints [t, x, y])")
-        return [moved_start_frames(model.training_frames(i), np.radians(deg), (dx, dy)) for i in range(m)]
-    if spec.startswith("npz:"):
-        from lfdkit.tpgmm.frames import lift_time
-
-        with np.load(spec[4:], allow_pickle=False) as f:
-            A, b = np.asarray(f["A"], dtype=float), np.asarray(f["b"], dtype=float)
-        d = model.n_dims_ - 1
-        if A.ndim != 4 or A.shape[1] != model.n_frames_ or A.shape[2:] != (d, d) or b.shape != A.shape[:3]:
-            raise ValueError(
-                f"{spec}: A must have shape (M, {model.n_frames_}, {d}, {d}) and b (M, {model.n_frames_}, {d}), "
-                f"got {A.shape} and {b.shape}"
-            )
-        La, Lb = lift_time(A, b)
-        return [FrameSet(La[i][None], Lb[i][None], model.frame_names_) for i in range(A.shape[0])]
-    raise ValueError(f"--frames must be 'train', 'move:DEG,DX,DY' or 'npz:PATH', got {spec!r}")
+__all__ = ["rollout_command_tpgmm", "demo_tpgmm"]
 
 
 def _training_demos(model):
@@ -83,7 +45,7 @@ def rollout_command_tpgmm(model, frames_spec: str | None, controller: str | None
     controller = controller or "lqr-finite"
     if controller not in CONTROLLERS:
         raise ValueError(f"--controller must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
-    situations = parse_frames_spec(model, frames_spec)
+    situations = frames_from_spec(model, frames_spec)
     results = []
     dt = float(np.median(np.diff(model.t_ref_)))
     demos = _training_demos(model)
@@ -93,11 +55,12 @@ def rollout_command_tpgmm(model, frames_spec: str | None, controller: str | None
     print(f"{'situation':>9} {'end-frame dist':>15} {'end-ref dist':>13} {'max |x-x_ref|':>14} "
           f"{'in tube':>8} {'cum acc':>10} {'cum jerk':>10}   ({unit})")
     for k, frames in enumerate(situations):
-        res = minimal_intervention_rollout(model, frames, controller)
+        res = model.rollout(frames, controller)
+        x = res.x[0]
         end = frames.at(frames.n_steps - 1)[1][-1, 1:]
-        dist = float(np.linalg.norm(res.x[-1] - end))
-        dist_ref = float(np.linalg.norm(res.x[-1] - res.x_ref[-1]))
-        err = res.x[:-1] - res.x_ref
+        dist = float(np.linalg.norm(x[-1] - end))
+        dist_ref = float(np.linalg.norm(x[-1] - res.x_ref[-1]))
+        err = x[:-1] - res.x_ref
         dev = float(np.linalg.norm(err, axis=1).max())
         maha = np.einsum("ni,nij,nj->n", err, np.linalg.inv(res.cov), err)
         inside = float(np.mean(maha < 4.0))
@@ -124,25 +87,23 @@ def demo_tpgmm(out_dir: str | Path) -> dict:
     task space with finite-horizon LQR and the constant-gain baseline, writes
     ``tpgmm-reproductions.png`` and ``tpgmm-model.npz`` and returns a summary.
     """
-    from lfdkit.tpgmm.model import TPGMM
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     task = peg_transport_task(rng=0)
-    model = TPGMM(3, rng=0).fit(task.train)
+    model = TPGMM(n_components=3, rng=0).fit(task.train)
     fit_s = time.perf_counter() - t0
     rollouts, dists, acc = {}, [], {c: [] for c in ("lqr-finite", "pd")}
     dt = float(task.demos.dt)
     for i in task.test_idx:
         rollouts[i] = {}
         for c in acc:
-            # the seed's R = I (metres here): keeps the demo's recorded figures; R="auto" gives 77 % / 42 mm
-            res = minimal_intervention_rollout(model, task.frames(i), c, R=1.0)
-            rollouts[i][c] = res.x
+            # R = I as in Calinon et al. 2014 (metres here): keeps the demo's recorded figures; R="auto" gives 77 % / 42 mm
+            res = model.rollout(task.frames(i), c, R=1.0)
+            rollouts[i][c] = res.x[0]
             acc[c].append(float(np.linalg.norm(res.u, axis=1).sum() * dt))
             if c == "lqr-finite":
-                dists.append(float(np.linalg.norm(res.x[:-1, :3] - task.demos[i].x[:, :3], axis=1).mean()))
+                dists.append(float(np.linalg.norm(res.x[0, :-1, :3] - task.demos[i].x[:, :3], axis=1).mean()))
     from lfdkit.viz import save_figure
     from lfdkit.viz.tpgmm import plot_tpgmm_reproductions
 
@@ -152,7 +113,7 @@ def demo_tpgmm(out_dir: str | Path) -> dict:
     summary = {
         "fit_s": fit_s,
         "figure": str(path),
-        "task": "synthetic peg transport (seed 002 §III), test recordings 7-10",
+        "task": "synthetic peg transport (after Calinon et al. 2014, Sec. III), test recordings 7-10",
         "dist_to_heldout_demo_m": float(np.mean(dists)),
         "task_space_acc_reduction_lqr_finite": 1.0 - float(np.mean(acc["lqr-finite"]) / np.mean(acc["pd"])),
     }

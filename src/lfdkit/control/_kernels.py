@@ -1,6 +1,6 @@
 """Numba kernel of :func:`lfdkit.control.references.cartesian_to_joint_references` for one state.
 
-Same equations (neoDavid thesis, eq. 5.1-5.6, 5.10, null-space derivatives solved with
+Same equations (SEDS-on-neoDavid thesis, eq. 5.1-5.6, 5.10, null-space derivatives solved with
 the references, ``null_state="reference"``); the numpy function is the
 reference implementation and the oracle of the tests.
 """
@@ -53,7 +53,7 @@ def references_single(J, Jd, Jdd, v, a, j, order, q, qd, K, D, qn, use_null, dam
 
 @njit(cache=True)
 def torque_command(J, Jd, Jdd, sig, order, q, qd, null, use_null, scal, M, bias, Kv, dampj, lim, out):
-    """Joint references (neoDavid thesis, eq. 5.1-5.6, 5.10) and the tracking torque, for one control period.
+    """Joint references (SEDS-on-neoDavid thesis, eq. 5.1-5.6, 5.10) and the tracking torque, for one control period.
 
     Parameters
     ----------

@@ -1,7 +1,8 @@
 """Cartesian-to-joint reference signals: pure maths on Jacobians handed in.
 
-The reference chain of the master's thesis on SEDS reaching with the
-neoDavid humanoid arm (Sec. 5.2.1, eqs. 5.1-5.10; "the neoDavid thesis" below).
+The reference chain of the SEDS-on-neoDavid thesis (a master's thesis using
+SEDS as the reaching motion generator of the humanoid arm neoDavid),
+Sec. 5.2.1, eqs. 5.1-5.10.
 
 A motion generator (SEDS and its analytic derivatives) gives a desired Cartesian
 velocity ``xdot_d``, acceleration ``xddot_d`` and jerk ``x3_d``; with the
@@ -50,10 +51,10 @@ __all__ = [
 ]
 
 DLS_DAMPING = 1e-4
-"""``lambda`` of the damped least-squares pseudo-inverse (neoDavid thesis, Sec. 5.2.1, footnote 1)."""
+"""``lambda`` of the damped least-squares pseudo-inverse (SEDS-on-neoDavid thesis, Sec. 5.2.1, footnote 1)."""
 
 RAMP_FACTORS = (6.0, 20.0, 50.0)
-"""Ramp-up factors ``kappa`` for velocity, acceleration and jerk (neoDavid thesis, eq. 5.10)."""
+"""Ramp-up factors ``kappa`` for velocity, acceleration and jerk (SEDS-on-neoDavid thesis, eq. 5.10)."""
 
 SINGULAR_COND = 1e12
 """Condition number of ``J J^T`` above which an undamped pseudo-inverse is refused."""
@@ -97,7 +98,7 @@ def _Zinv(J: np.ndarray, damping: float) -> tuple[np.ndarray, float]:
 
 
 def pseudo_inverse(J: Any, damping: float = DLS_DAMPING) -> np.ndarray:
-    """Right pseudo-inverse ``J# = J^T (J J^T + lambda I)^-1`` (neoDavid thesis, eq. 5.2 and footnote 1).
+    """Right pseudo-inverse ``J# = J^T (J J^T + lambda I)^-1`` (SEDS-on-neoDavid thesis, eq. 5.2 and footnote 1).
 
     Parameters
     ----------
@@ -119,7 +120,7 @@ def pseudo_inverse(J: Any, damping: float = DLS_DAMPING) -> np.ndarray:
 def pseudo_inverse_derivatives(
     J: Any, J_dot: Any, J_ddot: Any = None, damping: float = DLS_DAMPING
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    """``J#``, ``J#_dot`` and ``J#_ddot`` from ``J`` and its time derivatives (neoDavid thesis, eq. 5.4-5.5).
+    """``J#``, ``J#_dot`` and ``J#_ddot`` from ``J`` and its time derivatives (SEDS-on-neoDavid thesis, eq. 5.4-5.5).
 
     Parameters
     ----------
@@ -155,7 +156,7 @@ def _mv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
 def joint_references(
     J_pinv: Any, J_dot: Any, J_ddot: Any, xdot: Any, xddot: Any = None, x3: Any = None
 ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
-    """Joint velocity, acceleration and jerk references from Cartesian ones (neoDavid thesis, eq. 5.1).
+    """Joint velocity, acceleration and jerk references from Cartesian ones (SEDS-on-neoDavid thesis, eq. 5.1).
 
     Parameters
     ----------
@@ -195,9 +196,9 @@ def _pattern_diag(n: int, first: float, rest: float) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class NullSpaceGains:
-    """Gains of the null-space PD controller (neoDavid thesis, eq. 5.6-5.9).
+    """Gains of the null-space PD controller (SEDS-on-neoDavid thesis, eq. 5.6-5.9).
 
-    The defaults are the neoDavid thesis' five joints: ``K = diag(5, 5, 5, 5, 2)`` (5.7),
+    The defaults are the SEDS-on-neoDavid thesis' five joints: ``K = diag(5, 5, 5, 5, 2)`` (5.7),
     ``D = diag(1, 1, 1, 1, 0.1)`` (5.8), ``q_nominal = [0, 30, 0, 30, 0] deg`` (5.9).
     :meth:`for_joints` extends the pattern (first 4 joints strong, the rest weak)
     to ``n`` joints.
@@ -221,7 +222,7 @@ class NullSpaceGains:
 
     @classmethod
     def for_joints(cls, n: int, q_nominal: Any = None) -> "NullSpaceGains":
-        """The neoDavid thesis' gain pattern for ``n`` joints; ``q_nominal`` defaults to its [0, 30, 0, 30, 0] deg for n = 5, else zeros."""
+        """The SEDS-on-neoDavid thesis' gain pattern for ``n`` joints; ``q_nominal`` defaults to its [0, 30, 0, 30, 0] deg for n = 5, else zeros."""
         if int(n) != n or n < 1:
             raise ValueError(f"n must be a positive integer, got {n!r}")
         if q_nominal is None:
@@ -232,7 +233,7 @@ class NullSpaceGains:
 def null_space_references(
     gains: NullSpaceGains, q: Any, qdot: Any, qddot: Any = None, q3: Any = None
 ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
-    """Null-space PD command and its derivatives (neoDavid thesis, eq. 5.6).
+    """Null-space PD command and its derivatives (SEDS-on-neoDavid thesis, eq. 5.6).
 
     ``qdot_null = K (q_nominal - q) - D qdot``, ``qddot_null = -K qdot - D qddot``,
     ``q3_null = -K qddot - D q3`` (diagonal gains).
@@ -273,14 +274,14 @@ def null_space_projection(
 
 
 def ramp_up(t: Any, kappa: float) -> np.ndarray:
-    """Ramp-up factor ``psi(t) = min(1, kappa t)`` for ``t >= 0`` (neoDavid thesis, eq. 5.10, ``psi(0) = 0``).
+    """Ramp-up factor ``psi(t) = min(1, kappa t)`` for ``t >= 0`` (SEDS-on-neoDavid thesis, eq. 5.10, ``psi(0) = 0``).
 
     Parameters
     ----------
     t : float or array_like
         Time since the start of the motion, seconds.
     kappa : float
-        6, 20 and 50 for velocity, acceleration and jerk in the neoDavid thesis (:data:`RAMP_FACTORS`).
+        6, 20 and 50 for velocity, acceleration and jerk in the SEDS-on-neoDavid thesis (:data:`RAMP_FACTORS`).
     """
     check_positive(kappa, "kappa")
     t = np.asarray(t, dtype=float)
@@ -313,7 +314,7 @@ def cartesian_to_joint_references(
     ramp: tuple[float, float, float] | None = RAMP_FACTORS,
     null_state: str = "reference",
 ) -> JointReferences:
-    """The whole reference chain of the neoDavid thesis, Sec. 5.2.1: eq. 5.1 + null space 5.3/5.6 + ramp-up 5.10.
+    """The whole reference chain of the SEDS-on-neoDavid thesis, Sec. 5.2.1: eq. 5.1 + null space 5.3/5.6 + ramp-up 5.10.
 
     Parameters
     ----------

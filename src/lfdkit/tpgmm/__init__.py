@@ -1,4 +1,4 @@
-"""Task-parameterized GMM with minimal intervention control (seed 002).
+"""Task-parameterized GMM with minimal intervention control (Calinon et al. 2014; Calinon 2016).
 
 Notation: datapoints ``xi = [t, x]`` (D = 1 + d, time first), P task frames
 ``{A_{n,j}, b_{n,j}}`` mapping local to global coordinates (``xi = A u + b``),
@@ -6,11 +6,13 @@ K components with per-frame centers ``mu_i^(j)`` and covariances
 ``Sigma_i^(j)``.
 
 * :mod:`.frames`: frames (fixed or moving, eq. 7 block frames) and the tensor dataset;
-* :mod:`.model`: :class:`TPGMM`, EM over frames (eq. 1), k-means init, BIC;
-* :mod:`.reproduction`: temporary GMM (eq. 2) and GMR with time input (eq. 3), the flow tube;
-* :mod:`.mic`: minimal intervention control along the flow tube (eqs. 4-6, via :mod:`lfdkit.control`);
-* :mod:`.tasks`: the synthetic peg-transport task of §III and LASA-based frame tasks;
-* :mod:`.commands`: ``lfdkit rollout`` / ``make demo`` helpers (the only code here that writes files).
+* :mod:`.frame_specs`: frames from text specifications (``"start-end"``, ``"move:DEG,DX,DY"``, ``"npz:PATH"``);
+* :mod:`.params`: :class:`TPGMMParams`;
+* :mod:`.em`: EM over frames (eq. 1), initialisation, covariance shrinkage and floor, BIC;
+* :mod:`.estimator`: :class:`TPGMM` (fit, reproduce, rollout, save / load);
+* :mod:`.reproduction`: temporary GMM (eq. 2) and GMR with time input (eq. 3; Calinon et al. 2007), the flow tube;
+* :mod:`.mic`: minimal intervention control along the flow tube (eqs. 4-6; Todorov & Jordan 2002), via :mod:`lfdkit.control`;
+* :mod:`.tasks`: the synthetic peg-transport task of Calinon et al. 2014 (Sec. III) and LASA-based frame tasks.
 """
 
 from lfdkit.tpgmm.frames import (
@@ -23,7 +25,18 @@ from lfdkit.tpgmm.frames import (
     rotation_from_pan_tilt,
     tensor_dataset,
 )
-from lfdkit.tpgmm.model import TPGMM, TPGMMParams, distance_covariance_floor, shrink_covariances, tpgmm_bic, tpgmm_e_step, tpgmm_em, tpgmm_m_step
+from lfdkit.tpgmm.params import TPGMMParams
+from lfdkit.tpgmm.em import (
+    distance_covariance_floor,
+    shrink_covariances,
+    tpgmm_bic,
+    tpgmm_e_step,
+    tpgmm_em,
+    tpgmm_initialize,
+    tpgmm_m_step,
+)
+from lfdkit.tpgmm.estimator import TPGMM
+from lfdkit.tpgmm.frame_specs import frames_from_spec, training_frames_from_spec
 from lfdkit.tpgmm.mic import CONTROLLERS, MICResult, minimal_intervention_rollout
 from lfdkit.tpgmm.reproduction import OnlineReproducer, Reproduction, gmr_per_step, product_of_transformed_gaussians, reproduce
 from lfdkit.tpgmm.tasks import ConePose, FrameTask, frame_passing_distances, lasa_frame_task, moved_start_frames, peg_transport_task
@@ -45,6 +58,9 @@ __all__ = [
     "tpgmm_e_step",
     "tpgmm_em",
     "tpgmm_m_step",
+    "tpgmm_initialize",
+    "frames_from_spec",
+    "training_frames_from_spec",
     "CONTROLLERS",
     "MICResult",
     "minimal_intervention_rollout",

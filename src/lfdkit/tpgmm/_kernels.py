@@ -1,4 +1,4 @@
-"""Numba kernel of one online reproduction step (seed 002 eq. 2 then eq. 3 with a scalar input).
+"""Numba kernel of one online reproduction step (Calinon et al. 2014, eq. 2 then eq. 3 with a scalar input).
 
 Same equations as :func:`lfdkit.tpgmm.reproduction.reproduce` (the numpy
 reference and oracle of the tests), for one time step: with ``W_j = A_j^-1``

@@ -1,4 +1,4 @@
-"""Task frames {A_{n,j}, b_{n,j}} and the D x N x P tensor dataset (seed 002 §II-A, §III eq. 7).
+"""Task frames {A_{n,j}, b_{n,j}} and the D x N x P tensor dataset (Calinon et al. 2014, Sec. II-A and eq. 7).
 
 Notation (shared by :mod:`lfdkit.tpgmm`): a datapoint ``xi = [t, x]`` has ``D``
 dimensions (time first, then the ``d = D - 1`` output dimensions), ``P`` frames
@@ -6,7 +6,7 @@ observe it and a frame maps its local coordinates ``u`` to global ones by
 ``xi = A u + b``.  A frame is *fixed* (one ``(A, b)``) or *moving* (one per time
 step).  Observing a demonstration from frame ``j`` gives
 ``X^(j)_n = A_{n,j}^-1 (xi_n - b_{n,j})``; stacking all frames gives the tensor
-dataset of shape ``(N, P, D)`` (the seed's D x N x P, samples first here).
+dataset of shape ``(N, P, D)`` (the D x N x P tensor of Calinon et al. 2014, samples first here).
 
 A :class:`FrameSet` holds ``P`` frames over ``T`` time steps as arrays
 ``A (T, P, D, D)`` and ``b (T, P, D)``; ``T = 1`` for fixed frames.
@@ -126,7 +126,7 @@ class FrameSet:
         """Build a frame set from :class:`~lfdkit.core.TaskFrame` objects.
 
         Frames given in the output space (``d x d``) are lifted to the datapoint
-        space ``[t, x]`` with time left untransformed (seed 002 eq. 7) when
+        space ``[t, x]`` with time left untransformed (Calinon et al. 2014, eq. 7) when
         ``time_input`` is true; frames already ``D x D`` are used as given.
 
         Parameters
@@ -206,7 +206,7 @@ def block_frame(
     shift: np.ndarray | None = None,
     name: str = "",
 ) -> TaskFrame:
-    """The block frame of seed 002 eq. (7), in the output space (time is added by :func:`lift_time`).
+    """The block frame of Calinon et al. 2014, eq. (7), in the output space (time is added by :func:`lift_time`).
 
     ``A = blockdiag(R, I)``, ``b = [p, r]``: positions are rotated and
     translated, extra coordinates (pan-tilt angles) are shifted by ``r``.
@@ -317,7 +317,7 @@ def tensor_dataset(
     time_input: bool = True,
     allow_unequal_lengths: bool = False,
 ) -> np.ndarray:
-    """The tensor dataset of seed 002 §II-A: every demonstration observed from every frame.
+    """The tensor dataset of Calinon et al. 2014, Sec. II-A: every demonstration observed from every frame.
 
     Parameters
     ----------

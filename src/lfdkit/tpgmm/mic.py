@@ -1,6 +1,8 @@
-"""Minimal intervention control along a TP-GMM flow tube (seed 002 §II-C, eqs. 4-6).
+"""Minimal intervention control along a TP-GMM flow tube (Calinon et al. 2014, Sec. II-C, eqs. 4-6).
 
-The reference ``N(x_hat_n, Sigma_hat_n)`` of a reproduction is tracked by the
+The minimal intervention principle (Todorov & Jordan 2002): deviations from
+the reference are corrected only where the demonstrations agree.  The
+reference ``N(x_hat_n, Sigma_hat_n)`` of a reproduction is tracked by the
 double-integrator law
 ``u = K^P_n (x_hat_n - x_n) + K^V_n (xdot_hat_n - xdot_n) + u_ff_n`` (eq. 4
 with the reference velocity, see :mod:`lfdkit.control.tracking` for the choice)
@@ -19,8 +21,14 @@ reproduction and ``k`` the baseline stiffness (100 s^-2), so that the LQR is as
 stiff as the constant-gain baseline at the tightest covariance and softer
 elsewhere, whatever the length unit (mm for LASA, m for the peg task); see
 :func:`lfdkit.control.problem.stiffness_matched_R`.  A fixed ``R`` (e.g. the
-seed's ``R = I``) is still accepted; it is only meaningful in the units it
-was tuned for.  The baseline's ``K^P = k I`` is length-free already.
+``R = I`` of Calinon et al. 2014) is still accepted; it is only meaningful in
+the units it was tuned for.  The baseline's ``K^P = k I`` is length-free already.
+
+**Result.**  :class:`MICResult` is a :class:`lfdkit.core.rollout.RolloutResult`
+(one start: ``x``, ``xdot``, ``xddot`` of shape ``(1, T + 1, d)`` at the
+times ``t`` of the ``T + 1`` states) that also carries what the controller
+used at each of the ``T`` control steps: the reference, its covariance, the
+gains, the feed-forward and the command weight.
 """
 
 from __future__ import annotations
@@ -40,6 +48,7 @@ from lfdkit.control import (
     stiffness_matched_R,
     tracking_law,
 )
+from lfdkit.core.rollout import RolloutResult
 from lfdkit.core.validation import check_array
 from lfdkit.tpgmm.frames import FrameSet
 
@@ -49,15 +58,24 @@ CONTROLLERS = ("lqr-finite", "lqr-infinite", "pd")
 
 
 @dataclass(frozen=True, eq=False)
-class MICResult:
-    """A tracking run along a flow tube.
+class MICResult(RolloutResult):
+    """A tracking run along a flow tube: a :class:`~lfdkit.core.rollout.RolloutResult` of one start.
 
     Attributes
     ----------
-    t : ndarray, shape (T,)
-    x, xdot : ndarray, shape (T + 1, d)
+    t : ndarray, shape (T + 1,)
+        Times of the states, ``t_ref[0] + k dt``.
+    x, xdot : ndarray, shape (1, T + 1, d)
+        Positions and velocities at steps 0..T.
+    xddot : ndarray, shape (1, T + 1, d)
+        Commanded accelerations ``u`` (eq. 4) at steps 0..T-1; the last state,
+        after the horizon, has no command (0).
+    n_steps_taken, converged, diverged : ndarray, shape (1,)
+        ``T``; False (no stop rule); whether the run produced non-finite values.
     u : ndarray, shape (T, d)
-        Accelerations commanded by eq. (4).
+        The commands, ``xddot[0, :T]``.
+    t_ref : ndarray, shape (T,)
+        The reference's time grid.
     x_ref : ndarray, shape (T, d)
     cov : ndarray, shape (T, d, d)
         Reference covariances (as known when each command was computed).
@@ -68,19 +86,17 @@ class MICResult:
         Reference velocity tracked (zero with ``reference="position"``).
     u_ff : ndarray, shape (T, d)
         Feed-forward accelerations (finite-horizon LQR only).
-    R : ndarray, shape (d, d)
+    R : ndarray, shape (d, d) or None
         Command weight used by the LQRs (the ``"auto"`` choice when asked).
     """
 
-    t: np.ndarray
-    x: np.ndarray
-    xdot: np.ndarray
-    u: np.ndarray
-    x_ref: np.ndarray
-    cov: np.ndarray
-    KP: np.ndarray
-    KV: np.ndarray
-    controller: str
+    u: np.ndarray | None = None
+    t_ref: np.ndarray | None = None
+    x_ref: np.ndarray | None = None
+    cov: np.ndarray | None = None
+    KP: np.ndarray | None = None
+    KV: np.ndarray | None = None
+    controller: str = ""
     xdot_ref: np.ndarray | None = None
     u_ff: np.ndarray | None = None
     R: np.ndarray | None = None
@@ -99,7 +115,7 @@ def minimal_intervention_rollout(
     max_condition: float = 1e8,
     reference: str = "velocity",
 ) -> MICResult:
-    """Reproduce with a fitted :class:`~lfdkit.tpgmm.TPGMM` and track the flow tube.
+    """Reproduce with a fitted :class:`~lfdkit.tpgmm.TPGMM` and track the flow tube (also :meth:`TPGMM.rollout`).
 
     Parameters
     ----------
@@ -192,4 +208,10 @@ def minimal_intervention_rollout(
                     v_ref[n] = (rep.mean[1] - rep.mean[0]) / dt
             x_ref[n], cov[n] = rep.mean[0], rep.cov[0]
     sim = simulate_tracking(x_ref, KP, KV, dt, x0, xdot0, v_ref, u_ff)
-    return MICResult(t, sim.x, sim.xdot, sim.u, x_ref, cov, KP, KV, controller, v_ref, u_ff, R)
+    acc = np.vstack([sim.u, np.zeros((1, d))])
+    finite = bool(np.isfinite(sim.x).all() and np.isfinite(sim.xdot).all())
+    return MICResult(
+        t=t[0] + dt * np.arange(T + 1), x=sim.x[None], xdot=sim.xdot[None], xddot=acc[None],
+        n_steps_taken=np.array([T]), converged=np.zeros(1, dtype=bool), diverged=np.array([not finite]),
+        u=sim.u, t_ref=t, x_ref=x_ref, cov=cov, KP=KP, KV=KV, controller=controller, xdot_ref=v_ref, u_ff=u_ff, R=R,
+    )

@@ -1,4 +1,4 @@
-"""Reproduction in new situations: the temporary GMM (eq. 2) and GMR with time input (eq. 3).
+"""Reproduction in new situations: the temporary GMM (Calinon et al. 2014, eq. 2) and GMR with time input (eq. 3; Calinon et al. 2007).
 
 For frames ``{A_{n,j}, b_{n,j}}`` the learned TP-GMM gives at each time step
 a temporary GMM whose components are products of linearly transformed
@@ -21,7 +21,7 @@ import numpy as np
 
 from lfdkit.stats.gaussian import LOG_2PI, gaussian_product, logsumexp_rows
 from lfdkit.tpgmm.frames import FrameSet
-from lfdkit.tpgmm.model import TPGMMParams
+from lfdkit.tpgmm.params import TPGMMParams
 
 __all__ = [
     "Reproduction",
@@ -94,7 +94,7 @@ def gmr_per_step(
     x_in: np.ndarray,
     in_idx: Sequence[int],
     out_idx: Sequence[int],
-    cov_rule: str = "seed",
+    cov_rule: str = "squared-weights",
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """GMR (eq. 3) where every query may have its own GMM.
 
@@ -107,8 +107,8 @@ def gmr_per_step(
     x_in : ndarray, shape (T, d_in)
         Input values (e.g. time).
     in_idx, out_idx : sequence of int
-    cov_rule : {"seed", "mixture"}
-        ``"seed"``: ``Sigma_hat = sum_i h_i^2 Sigma_i^{O|I}`` exactly as eq. (3);
+    cov_rule : {"squared-weights", "mixture"}
+        ``"squared-weights"``: ``Sigma_hat = sum_i h_i^2 Sigma_i^{O|I}`` exactly as eq. (3) of Calinon et al. 2014;
         ``"mixture"``: the covariance of the conditional mixture
         ``sum_i h_i (Sigma_i^{O|I} + m_i m_i^T) - x_hat x_hat^T``.
 
@@ -139,13 +139,13 @@ def gmr_per_step(
     s_cond = s_oo - s_oi @ gain
     s_cond = np.broadcast_to(s_cond, h.shape + s_cond.shape[-2:])
     mean = np.einsum("tk,tko->to", h, m)
-    if cov_rule == "seed":
+    if cov_rule == "squared-weights":
         cov = np.einsum("tk,tkab->tab", h * h, s_cond)
     elif cov_rule == "mixture":
         cov = np.einsum("tk,tkab->tab", h, s_cond + m[..., :, None] * m[..., None, :])
         cov -= mean[:, :, None] * mean[:, None, :]
     else:
-        raise ValueError(f"cov_rule must be 'seed' or 'mixture', got {cov_rule!r}")
+        raise ValueError(f"cov_rule must be 'squared-weights' or 'mixture', got {cov_rule!r}")
     cov = 0.5 * (cov + np.swapaxes(cov, -1, -2))
     return mean, cov, h
 
@@ -156,7 +156,7 @@ def reproduce(
     t: np.ndarray,
     in_idx: Sequence[int] = (0,),
     out_idx: Sequence[int] | None = None,
-    cov_rule: str = "seed",
+    cov_rule: str = "squared-weights",
 ) -> Reproduction:
     """Flow tube for frames (fixed or moving): eq. (2) then eq. (3) with time as input.
 
@@ -168,7 +168,7 @@ def reproduce(
     t : ndarray, shape (T,)
     in_idx, out_idx : sequence of int
         Input and output dimensions (default: time first, the rest as outputs).
-    cov_rule : {"seed", "mixture"}
+    cov_rule : {"squared-weights", "mixture"}
 
     Returns
     -------

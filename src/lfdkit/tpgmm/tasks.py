@@ -1,8 +1,8 @@
-"""Tasks with frames for TP-GMM: a synthetic peg transport (seed 002 §III) and LASA-based frame tasks.
+"""Tasks with frames for TP-GMM: a synthetic peg transport (after Calinon et al. 2014, Sec. III) and LASA-based frame tasks.
 
-**The peg-transport data are synthetic.** The seed's kinesthetic recordings on
+**The peg-transport data are synthetic.** The kinesthetic recordings of Calinon et al. 2014 on
 the Barrett WAM are not available, so :func:`peg_transport_task` generates
-recordings reproducing the set-up of §III: a peg is carried from one extruded
+recordings reproducing the set-up of its Sec. III: a peg is carried from one extruded
 cone to another; each cone is a frame with a position ``p_j`` and an axis
 orientation (rotation ``R_j``, pan-tilt angles ``r_j``).  A recording leaves
 cone 1 along its axis, travels on a smooth, individually varying arc and
@@ -200,7 +200,7 @@ def peg_transport_task(
     cone1_turn: float = 0.25,
     cone1_shift: tuple[float, float, float] = (0.05, 0.05, 0.04),
 ) -> FrameTask:
-    """Synthetic peg transport between two cones (seed 002 §III; **synthetic**, see the module doc).
+    """Synthetic peg transport between two cones (Calinon et al. 2014, Sec. III; **synthetic**, see the module doc).
 
     Parameters
     ----------

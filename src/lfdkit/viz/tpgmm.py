@@ -1,4 +1,4 @@
-"""TP-GMM figures (seed 002 Figs. 2-4): reproductions with frames, temporary GMMs, flow tube, MIC effects.
+"""TP-GMM figures (after Calinon et al. 2014, Figs. 2-4): reproductions with frames, temporary GMMs, flow tube, MIC effects.
 
 Import from this module path (``lfdkit.viz.tpgmm``).  Figures are made without
 pyplot (Agg canvas) like the rest of :mod:`lfdkit.viz`.
@@ -70,8 +70,9 @@ def plot_tpgmm_rollouts(results: Sequence, demos=None, controller: str = "", fra
     frame_colors = ("tab:blue", "black", "tab:brown", "tab:cyan")
     for frames, res in results:
         plot_flow_tube(ax, res.x_ref, res.cov, (0, 1), every=2, n_std=2.0, alpha=0.05)
-        ax.plot(res.x[:, 0], res.x[:, 1], color="tab:green", lw=1.2, zorder=4)
-        ax.plot(*res.x[-1], "o", color="tab:green", ms=3, zorder=5)
+        x = res.x[0]
+        ax.plot(x[:, 0], x[:, 1], color="tab:green", lw=1.2, zorder=4)
+        ax.plot(*x[-1], "o", color="tab:green", ms=3, zorder=5)
         A, b = frames.at(0)
         for p in range(frames.n_frames):
             one = type(frames)(A[None, p : p + 1], b[None, p : p + 1])
@@ -147,7 +148,7 @@ def plot_mic_summary(result: dict, kept: Sequence, dt: float) -> Any:
     Parameters
     ----------
     result : dict
-        One seed's output of :func:`lfdkit.bench.tpgmm_mic.run_seed` (lists ``acc``, ``jerk`` per controller).
+        The output of :func:`lfdkit.bench.tpgmm_mic.run_seed` for one generator seed (lists ``acc``, ``jerk`` per controller).
     kept : sequence of (controller, TrackingResult, KP)
         The first test situation's runs.
     dt : float
