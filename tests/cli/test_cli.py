@@ -57,10 +57,10 @@ def test_recognize_with_calibration_and_first_library(tmp_path, capsys):
     for shape in ("Angle", "Line", "CShape"):
         m = tmp_path / f"{shape}.npz"
         refine = ["--refine", "3", "--refine-horizon", "40"] if shape == "Angle" else []
-        assert main(["fit", "cldmp", f"lasa:{shape}", "--demos", "1,2,3,4", "--K", "10", "--hidden", "8",
+        assert main(["fit", "cldmp", f"lasa:{shape}", "--demos", "1,2,3,4", "--stiffness", "10", "--hidden", "8",
                      "--train-subsample", "8", "--max-iter", "60", "--jobs", "1", *refine, "--out", str(m)]) == 0
         d = tmp_path / f"dmp_{shape}.npz"
-        assert main(["fit", "dmp", f"lasa:{shape}", "--demos", "1,2,3,4", "--K", "10", "--n-basis", "20",
+        assert main(["fit", "dmp", f"lasa:{shape}", "--demos", "1,2,3,4", "--stiffness", "10", "--n-basis", "20",
                      "--multi", "optimization", "--out", str(d)]) == 0
         lib.append(str(m))
         first.append(f"{shape}={d}")

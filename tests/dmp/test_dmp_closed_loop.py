@@ -7,7 +7,7 @@ import scipy.optimize
 import lfdkit
 from lfdkit.core.demonstration import Demonstration, DemoSet
 from lfdkit.dmp import (
-    DMP, ClosedLoopDMP, levenberg_marquardt, mean_path_error, mlp_init, mlp_pack, mlp_residuals_jacobian,
+    DMP, ClosedLoopDMP, final_distance, levenberg_marquardt, mean_path_error, mlp_init, mlp_pack, mlp_residuals_jacobian,
     select_network,
 )
 
@@ -60,8 +60,8 @@ def _curved_demos(n_demos=6, seed=0):
 
 @pytest.fixture(scope="module")
 def cldmp():
-    # the exact-reproduction properties (§5.6) are about the plain LM fit of the seed (no weight decay)
-    return ClosedLoopDMP(n_hidden=8, K=25.0, cutoff_hz=None, max_iter=150, weight_decay=0.0, rng=0).fit(_curved_demos())
+    # the exact-reproduction properties (METU 2010 §5.6) are about the plain LM fit (no ridge)
+    return ClosedLoopDMP(n_hidden=8, stiffness=25.0, cutoff_hz=None, max_iter=150, ridge=0.0, rng=0).fit(_curved_demos())
 
 
 def test_start_from_a_demo_point_follows_the_demo_only_for_the_modified_dmp(cldmp):
@@ -71,7 +71,7 @@ def test_start_from_a_demo_point_follows_the_demo_only_for_the_modified_dmp(cldm
     rest = demo.x[k:]
     vel = np.gradient(demo.x, demo.t, axis=0)[k]
     gen = cldmp.rollout(demo.x[k], np.zeros(2), xdot0=vel, n_steps=len(rest) - 1).x[0]
-    classic = DMP(n_basis=20, K=25.0).fit(demo)
+    classic = DMP(n_basis=20, stiffness=25.0).fit(DemoSet((demo,)))
     gen_c = classic.rollout(x0=demo.x[k], goal=np.zeros(2), xdot0=vel, n_steps=len(rest) - 1).x[0]
     err_cl, err_classic = mean_path_error(gen, rest), mean_path_error(gen_c, rest)
     assert err_cl < 0.02
@@ -84,11 +84,11 @@ def test_training_reproduction_and_convergence(cldmp):
     assert np.all(np.diff(cldmp.loss_history_) < 0)
     # convergence is not guaranteed (§3.3) with 6 demonstrations; the dead zone (§5.4) restores it
     res = cldmp.rollout(np.array([[1.0, 0.2], [0.9, -0.2]]), np.zeros(2), duration=3.0, dead_zone=0.05)
-    assert np.all(res.final_distance() < 1e-2)
+    assert np.all(final_distance(res) < 1e-2)
 
 
 def test_dead_zone_switches_the_forcing_off():
-    m = ClosedLoopDMP(n_hidden=4, K=25.0, cutoff_hz=None, dead_zone=0.1, max_iter=20, rng=0).fit(_curved_demos(3))
+    m = ClosedLoopDMP(n_hidden=4, stiffness=25.0, cutoff_hz=None, dead_zone=0.1, max_iter=20, rng=0).fit(_curved_demos(3))
     x = np.array([[0.05, 0.0]])
     v = np.array([[0.2, -0.1]])
     np.testing.assert_allclose(m.acceleration(x, v, np.zeros(2)), 25.0 * (0 - x) - 10.0 * v)
@@ -99,7 +99,7 @@ def test_dead_zone_switches_the_forcing_off():
 def test_incremental_training_learns_new_demonstrations():
     old = _curved_demos(3, seed=0)
     new = DemoSet(tuple(d.replace(x=d.x * np.array([1.0, -1.0])) for d in _curved_demos(3, seed=5)), dt=0.01)
-    m = ClosedLoopDMP(n_hidden=8, K=25.0, cutoff_hz=None, max_iter=60, weight_decay=0.0, rng=0).fit(old)
+    m = ClosedLoopDMP(n_hidden=8, stiffness=25.0, cutoff_hz=None, max_iter=60, ridge=0.0, rng=0).fit(old)
     before = m.training_error(new)
     n_loss = len(m.loss_history_)
     m.partial_fit(new, max_iter=60)
@@ -108,8 +108,8 @@ def test_incremental_training_learns_new_demonstrations():
     assert m.training_error(old) < 3 * 0.02 * len(old)  # the old demonstrations are not forgotten
 
 
-def test_default_weight_decay_is_the_benchmark_setting():
-    assert ClosedLoopDMP().weight_decay == 1e-2
+def test_default_ridge_is_the_benchmark_setting():
+    assert ClosedLoopDMP().ridge == 1e-2
 
 
 def test_save_load_round_trip(cldmp, tmp_path):
@@ -121,7 +121,7 @@ def test_save_load_round_trip(cldmp, tmp_path):
 
 def test_algorithm2_selects_the_best_network():
     demos = _curved_demos(3)
-    sel = select_network(demos, hidden_sizes=(2, 4), n_restarts=2, K=25.0, n_jobs=1, rng=0, progress=False,
+    sel = select_network(demos, hidden_sizes=(2, 4), n_init=2, stiffness=25.0, n_jobs=1, rng=0, progress=False,
                          cutoff_hz=None, max_iter=30)
     assert sel.errors.shape == (2, 2)
     assert sel.model.n_hidden == sel.hidden_sizes[sel.best[0]]
@@ -131,7 +131,7 @@ def test_algorithm2_selects_the_best_network():
 def test_bad_input_is_rejected(cldmp):
     demos = _curved_demos(1)
     with pytest.raises(ValueError, match="too few demonstrations"):
-        ClosedLoopDMP(n_hidden=200, K=25.0, cutoff_hz=None).fit(demos)
+        ClosedLoopDMP(n_hidden=200, stiffness=25.0, cutoff_hz=None).fit(demos)
     with pytest.raises(ValueError, match=r"x0 must have shape \(n, 2\)"):
         cldmp.rollout(np.zeros(3), np.zeros(2))
     with pytest.raises(ValueError, match="goal must have shape"):
@@ -139,7 +139,7 @@ def test_bad_input_is_rejected(cldmp):
     t = np.r_[np.linspace(0, 0.5, 30), np.linspace(0.6, 1.0, 5)]
     bad = DemoSet((Demonstration(t=t, x=np.c_[t, t**2]),))
     with pytest.raises(ValueError, match="uniformly sampled"):
-        ClosedLoopDMP(n_hidden=2, K=25.0).fit(bad)
+        ClosedLoopDMP(n_hidden=2, stiffness=25.0).fit(bad)
 
 
 def test_shaping_removes_the_rest_equilibria_and_matches_the_rollout_kernel():
@@ -151,7 +151,7 @@ def test_shaping_removes_the_rest_equilibria_and_matches_the_rollout_kernel():
     # at rest the spring term e + f always points toward the goal: the goal is the only equilibrium
     assert np.all(np.sum((E + G) * E, axis=1) >= 0.1 * np.sum(E * E, axis=1) - 1e-12)
     np.testing.assert_allclose(shape_forcing(F, np.zeros((1, 2)) + 0 * F[:1], np.zeros((1, 2)), 0.5, 0.9, 1.0), 0.0)
-    m = ClosedLoopDMP(n_hidden=4, K=25.0, cutoff_hz=None, max_iter=20, rng=0).fit(_curved_demos(3))
+    m = ClosedLoopDMP(n_hidden=4, stiffness=25.0, cutoff_hz=None, max_iter=20, rng=0).fit(_curved_demos(3))
     res = m.rollout(np.array([0.9, 0.2]), np.zeros(2), xdot0=np.array([0.1, -0.3]), n_steps=40)
     np.testing.assert_allclose(m.acceleration(res.x[0], res.xdot[0], np.zeros(2)), res.xddot[0], atol=1e-9)
 
@@ -162,7 +162,7 @@ def test_lasa_trained_cldmp_reaches_the_goal_from_the_demo_starts():
 
     train, _ = dsopt_split(load_lasa("Angle"))
     train = train.subsample(2)
-    kw = dict(n_hidden=10, K=10.0, cutoff_hz=None, subsample=4, max_iter=100, rng=0)
+    kw = dict(n_hidden=10, stiffness=10.0, cutoff_hz=None, subsample=4, max_iter=100, rng=0)
     starts = np.stack([d.x[0] for d in train])
     v0 = np.stack([d.xdot[0] for d in train])
     X = train.stacked("x")
@@ -170,7 +170,7 @@ def test_lasa_trained_cldmp_reaches_the_goal_from_the_demo_starts():
     m = ClosedLoopDMP(**kw).fit(train)
     for xdot0 in (v0, None):  # with the demos' start velocities and at rest
         res = m.rollout(starts, np.zeros(2), xdot0=xdot0, dt=0.01, n_steps=3000)
-        assert np.all(res.final_distance() < tol)
+        assert np.all(final_distance(res) < tol)
     assert m.training_error(train) / len(train) < 5.0  # mm, the fit to the demonstrations is kept
     plain = ClosedLoopDMP(goal_fade=None, rest_clamp=None, **kw).fit(train)
-    assert plain.rollout(starts, np.zeros(2), xdot0=v0, dt=0.01, n_steps=3000).final_distance().max() > tol
+    assert final_distance(plain.rollout(starts, np.zeros(2), xdot0=v0, dt=0.01, n_steps=3000)).max() > tol

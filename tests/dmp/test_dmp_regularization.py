@@ -1,4 +1,4 @@
-"""Weight decay and early stopping in LM, the safety envelope of the closed-loop DMP."""
+"""Ridge (weight decay) and early stopping in LM, the safety envelope of the closed-loop DMP."""
 
 import numpy as np
 import pytest
@@ -16,10 +16,10 @@ def _linear_problem(seed=0):
     return A, b
 
 
-def test_weight_decay_converges_to_the_ridge_solution():
+def test_ridge_converges_to_the_ridge_solution():
     A, b = _linear_problem()
     lam = 3.0
-    res = levenberg_marquardt(lambda th: (A @ th - b, A), np.zeros(5), max_iter=200, weight_decay=lam, rel_tol=1e-15)
+    res = levenberg_marquardt(lambda th: (A @ th - b, A), np.zeros(5), max_iter=200, ridge=lam, rel_tol=1e-15)
     ridge = np.linalg.solve(A.T @ A + lam * np.eye(5), A.T @ b)
     np.testing.assert_allclose(res.theta, ridge, atol=1e-8)
     r = A @ ridge - b
@@ -39,8 +39,8 @@ def test_early_stopping_returns_the_best_monitored_parameters():
     res = levenberg_marquardt(lambda th: (A @ th - b, A), np.zeros(5), max_iter=200, mu=10.0, monitor=monitor, patience=3)
     assert res.status == "early_stop"
     assert monitor(res.theta) == pytest.approx(min(seen[:-1]))
-    with pytest.raises(ValueError, match="weight_decay"):
-        levenberg_marquardt(lambda th: (A @ th - b, A), np.zeros(5), weight_decay=-1.0)
+    with pytest.raises(ValueError, match="ridge"):
+        levenberg_marquardt(lambda th: (A @ th - b, A), np.zeros(5), ridge=-1.0)
 
 
 def test_envelope_factor_is_one_inside_and_gaussian_outside():
@@ -63,7 +63,7 @@ def _demos(n=5, seed=0):
 
 @pytest.fixture(scope="module")
 def enveloped():
-    return ClosedLoopDMP(n_hidden=6, K=25.0, cutoff_hz=None, max_iter=60, weight_decay=1e-3, envelope=0.5,
+    return ClosedLoopDMP(n_hidden=6, stiffness=25.0, cutoff_hz=None, max_iter=60, ridge=1e-3, envelope=0.5,
                          rng=0).fit(_demos())
 
 
@@ -86,12 +86,12 @@ def test_compiled_rollout_matches_python_euler_with_the_envelope(enveloped):
 
 
 def test_regularised_model_round_trip_and_validation_split(tmp_path):
-    m = ClosedLoopDMP(n_hidden=5, K=25.0, cutoff_hz=None, max_iter=40, weight_decay=1e-2, validation_fraction=0.4,
+    m = ClosedLoopDMP(n_hidden=5, stiffness=25.0, cutoff_hz=None, max_iter=40, ridge=1e-2, validation_fraction=0.4,
                       input_noise=0.05, envelope=1.0, rng=1).fit(_demos(5))
     assert m.lm_status_ in ("early_stop", "max_iter", "rel_tol", "grad_tol", "mu_max")
     assert m._F.shape[0] == 3 * 101  # 2 of 5 demonstrations held out for validation
     m2 = lfdkit.load(m.save(tmp_path / "reg.npz"))
-    assert m2.envelope == 1.0 and m2.weight_decay == 1e-2
+    assert m2.envelope == 1.0 and m2.ridge == 1e-2
     x0 = np.array([[1.0, 0.1], [3.0, 2.0]])
     np.testing.assert_array_equal(m2.rollout(x0, np.zeros(2), n_steps=30).x, m.rollout(x0, np.zeros(2), n_steps=30).x)
     with pytest.raises(ValueError, match="validation_fraction"):
@@ -121,7 +121,7 @@ def test_rollout_refinement_lowers_the_shooting_error_and_round_trips(tmp_path):
     from lfdkit.dmp.forcing import kinematics_of
 
     demos = _demos(5)
-    kw = dict(n_hidden=6, K=25.0, cutoff_hz=None, max_iter=30, rng=0)
+    kw = dict(n_hidden=6, stiffness=25.0, cutoff_hz=None, max_iter=30, rng=0)
     plain = ClosedLoopDMP(**kw).fit(demos)
     ref = RolloutRefinement(max_iter=10, horizon=30, stride=10, subsample=2)
     refined = ClosedLoopDMP(refine=ref, **kw).fit(demos)

@@ -25,9 +25,9 @@ def _spring_damper_demos(K0, starts, T=2.0, dt=0.005):
 def test_algorithm1_finds_the_generating_stiffness(K0):
     demos = _spring_damper_demos(K0, [np.array([0.3, -0.2]), np.array([-0.1, 0.4]), np.array([0.2, 0.2])])
     sel = select_stiffness(demos, cutoff_hz=None, goals=np.zeros((3, 2)))
-    assert sel.K == K0
-    assert sel.D == pytest.approx(2 * np.sqrt(K0))
-    assert sel.K_values.shape == sel.work.shape == (30,)
+    assert sel.stiffness == K0
+    assert sel.damping == pytest.approx(2 * np.sqrt(K0))
+    assert sel.stiffness_values.shape == sel.work.shape == (30,)
     assert sel.work.min() < 0.05 * np.median(sel.work)
 
 

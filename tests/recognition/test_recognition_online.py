@@ -20,11 +20,17 @@ def _action_demos(side, n=5, seed=0, noise=0.0):
     return DemoSet(tuple(demos), dt=0.01)
 
 
+def _rec(recognizer, **params):
+    """A recognizer with the fixture's library and objects and other parameters (not fitted)."""
+    return OnlineRecognizer(library=recognizer.library, objects=recognizer.objects, **params)
+
+
 @pytest.fixture(scope="module")
 def recognizer():
-    lib = {name: ClosedLoopDMP(n_hidden=6, K=25.0, cutoff_hz=None, max_iter=80, rng=0).fit(_action_demos(side))
+    lib = {name: ClosedLoopDMP(n_hidden=6, stiffness=25.0, cutoff_hz=None, max_iter=80, rng=0).fit(_action_demos(side))
            for name, side in (("up", 1.0), ("down", -1.0), ("straight", 0.0))}
-    return OnlineRecognizer(lib, {"origin": np.zeros(2), "far": np.array([0.0, 1.5])}, threshold=0.1, margin=0.5)
+    return OnlineRecognizer(library=lib, objects={"origin": np.zeros(2), "far": np.array([0.0, 1.5])}, threshold=0.1,
+                            margin=0.5).fit()
 
 
 @pytest.mark.parametrize("name,side", [("up", 1.0), ("down", -1.0), ("straight", 0.0)])
@@ -51,7 +57,7 @@ def test_unknown_action_names_raise(recognizer):
     with pytest.raises(ValueError, match="observed must have shape"):
         recognizer.recognize(np.zeros((10, 3)), dt=0.01)
     with pytest.raises(ValueError, match="at least one action"):
-        OnlineRecognizer({}, {"o": np.zeros(2)})
+        OnlineRecognizer(library={}, objects={"o": np.zeros(2)}).fit()
 
 
 def test_path_distances_match_brute_force():
@@ -66,7 +72,7 @@ def test_path_distances_match_brute_force():
 
 @pytest.mark.parametrize("name,side", [("up", 1.0), ("down", -1.0)])
 def test_evidence_rule_with_path_metric_tolerates_a_slower_demonstrator(recognizer, name, side):
-    rec = OnlineRecognizer(recognizer.library, recognizer.objects, metric="path", evidence=0.3)
+    rec = _rec(recognizer, metric="path", evidence=0.3).fit()
     obs = _action_demos(side, n=1, seed=12, noise=0.002)[0]
     t_slow = np.linspace(0, 1.0, 141)  # the same path, 40 % slower
     slow = np.stack([np.interp(t_slow, np.linspace(0, 1, obs.n_samples), obs.x[:, j]) for j in range(2)], axis=1)
@@ -74,11 +80,11 @@ def test_evidence_rule_with_path_metric_tolerates_a_slower_demonstrator(recogniz
     assert (res.action, res.object) == (name, "origin")
     assert res.decided and res.fraction_observed < 0.75
     # the time-aligned error blames the slower timing: its error on the right pair is larger
-    timed = OnlineRecognizer(recognizer.library, recognizer.objects, metric="time", evidence=0.3).recognize(slow, dt=0.01)
+    timed = _rec(recognizer, metric="time", evidence=0.3).fit().recognize(slow, dt=0.01)
     i = res.pairs.index((name, "origin"))
     assert res.errors[-1, i] < 0.5 * timed.errors[-1, i]
     with pytest.raises(ValueError, match="metric must be"):
-        OnlineRecognizer(recognizer.library, recognizer.objects, metric="dtw")
+        _rec(recognizer, metric="dtw").fit()
 
 
 def test_causal_state_estimate_is_exact_on_quadratics_and_causal():
@@ -114,7 +120,7 @@ def test_continuation_distances_vanish_for_the_models_own_rollout(recognizer):
 @pytest.mark.parametrize("name,side", [("up", 1.0), ("down", -1.0), ("straight", 0.0)])
 def test_predictive_rule_recognizes_early_with_a_posterior(recognizer, name, side):
     train = {a: _action_demos(s) for a, s in (("up", 1.0), ("down", -1.0), ("straight", 0.0))}
-    rec = OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8, confidence=0.99).calibrate(train)
+    rec = _rec(recognizer, predictive=8, confidence=0.99).fit(train)
     assert 0.0 < rec.sigma_ < 0.01
     obs = _action_demos(side, n=1, seed=11, noise=0.002)[0]
     res = rec.recognize(obs.x, dt=0.01)
@@ -125,15 +131,15 @@ def test_predictive_rule_recognizes_early_with_a_posterior(recognizer, name, sid
 
 
 def test_predictive_rule_needs_a_scale(recognizer):
-    rec = OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8)
+    rec = _rec(recognizer, predictive=8).fit()
     with pytest.raises(ValueError, match="needs the error scale"):
         rec.recognize(_action_demos(1.0, n=1)[0].x, dt=0.01)
     with pytest.raises(ValueError, match="confidence must be in"):
-        OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8, confidence=1.0)
+        _rec(recognizer, predictive=8, confidence=1.0).fit()
     with pytest.raises(ValueError, match="window must be an integer >= 2"):
-        OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8, window=1)
-    with pytest.raises(ValueError, match="calibrate needs the predictive rule"):
-        OnlineRecognizer(recognizer.library, recognizer.objects).calibrate({"up": _action_demos(1.0)})
+        _rec(recognizer, predictive=8, window=1).fit()
+    with pytest.raises(ValueError, match="calibrating on training data needs the predictive rule"):
+        _rec(recognizer).fit({"up": _action_demos(1.0)})
 
 
 def test_first_state_distances_vanish_for_the_models_own_rollout(recognizer):
@@ -150,8 +156,7 @@ def test_first_state_distances_vanish_for_the_models_own_rollout(recognizer):
 @pytest.mark.parametrize("name,side", [("up", 1.0), ("down", -1.0)])
 def test_predictive_rule_with_first_state_evidence_and_log_margin(recognizer, name, side):
     train = {a: _action_demos(s) for a, s in (("up", 1.0), ("down", -1.0), ("straight", 0.0))}
-    rec = OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8, first_weight=0.3,
-                           log_margin=3.0).calibrate(train)
+    rec = _rec(recognizer, predictive=8, first_weight=0.3, log_margin=3.0).fit(train)
     assert 0.0 < rec.sigma_first_ < 0.05
     obs = _action_demos(side, n=1, seed=11, noise=0.002)[0]
     res = rec.recognize(obs.x, dt=0.01)
@@ -166,10 +171,10 @@ def test_predictive_rule_with_first_state_evidence_and_log_margin(recognizer, na
 
 def test_first_weight_and_log_margin_validation(recognizer):
     with pytest.raises(ValueError, match="first_weight"):
-        OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8, first_weight=-1.0)
+        _rec(recognizer, predictive=8, first_weight=-1.0).fit()
     with pytest.raises(ValueError, match="log_margin"):
-        OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8, log_margin=0.0)
-    rec = OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8, sigma=0.01, first_weight=1.0)
+        _rec(recognizer, predictive=8, log_margin=0.0).fit()
+    rec = _rec(recognizer, predictive=8, sigma=0.01, first_weight=1.0).fit()
     with pytest.raises(ValueError, match="first-rollout scale"):
         rec.recognize(_action_demos(1.0, n=1)[0].x, dt=0.01)
 
@@ -189,32 +194,30 @@ def test_shrink_variances_is_a_geometric_interpolation():
 
 def test_per_action_scales_match_single_action_calibration(recognizer):
     train = {a: _action_demos(s) for a, s in (("up", 1.0), ("down", -1.0), ("straight", 0.0))}
-    rec = OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8, shrinkage=0.0).calibrate(train)
-    pooled = OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8).calibrate(train)
+    rec = _rec(recognizer, predictive=8, shrinkage=0.0).fit(train)
+    pooled = _rec(recognizer, predictive=8).fit(train)
     assert rec.sigma_ == pytest.approx(pooled.sigma_)
     np.testing.assert_allclose(list(pooled.sigma_by_action_.values()), pooled.sigma_, rtol=1e-12)
     for a in train:
-        alone = OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8).calibrate({a: train[a]})
+        alone = _rec(recognizer, predictive=8).fit({a: train[a]})
         assert rec.sigma_by_action_[a] == pytest.approx(alone.sigma_, rel=1e-10)
         assert rec.sigma_first_by_action_[a] == pytest.approx(alone.sigma_first_, rel=1e-10)
     with pytest.raises(ValueError, match="shrinkage must be in"):
-        OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8, shrinkage=-0.1)
+        _rec(recognizer, predictive=8, shrinkage=-0.1).fit()
 
 
 def test_per_action_rule_reduces_to_pooled_with_equal_scales_and_recognizes(recognizer):
     train = {a: _action_demos(s) for a, s in (("up", 1.0), ("down", -1.0), ("straight", 0.0))}
     obs = _action_demos(-1.0, n=1, seed=11, noise=0.002)[0]
-    rec = OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8, first_weight=0.5, log_margin=2.5,
-                           shrinkage=0.25, sigma=0.01, sigma_first=0.01)
+    rec = _rec(recognizer, predictive=8, first_weight=0.5, log_margin=2.5, shrinkage=0.25, sigma=0.01,
+               sigma_first=0.01).fit()
     with pytest.raises(ValueError, match="per-action scales"):
         rec.recognize(obs.x, dt=0.01)
-    rec = OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8, first_weight=0.5, log_margin=2.5,
-                           shrinkage=0.25)
-    rec.calibrate(train)
+    rec = _rec(recognizer, predictive=8, first_weight=0.5, log_margin=2.5, shrinkage=0.25)
+    rec.fit(train)
     res = rec.recognize(obs.x, dt=0.01)
     assert (res.action, res.object) == ("down", "origin") and res.decided and res.fraction_observed < 0.5
-    pooled = OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8, first_weight=0.5,
-                              log_margin=2.5).calibrate(train)
+    pooled = _rec(recognizer, predictive=8, first_weight=0.5, log_margin=2.5).fit(train)
     rec.sigma_by_action_ = {a: pooled.sigma_ for a in train}  # equal scales: the normaliser cancels
     rec.sigma_first_by_action_ = {a: pooled.sigma_first_ for a in train}
     np.testing.assert_allclose(rec.recognize(obs.x, dt=0.01).posterior, pooled.recognize(obs.x, dt=0.01).posterior,
@@ -222,27 +225,24 @@ def test_per_action_rule_reduces_to_pooled_with_equal_scales_and_recognizes(reco
 
 
 def test_first_library_imagines_the_first_state_path_with_other_models(recognizer):
-    from lfdkit.dmp import fit_dmp_optimization
+    from lfdkit.dmp import DMP
 
     train = {a: _action_demos(s) for a, s in (("up", 1.0), ("down", -1.0), ("straight", 0.0))}
-    dmps = {a: fit_dmp_optimization(d, n_basis=15, K=25.0)[0] for a, d in train.items()}
-    rec = OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8, first_weight=0.5, log_margin=2.5,
-                           first_library=dmps).calibrate(train)
-    own = OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8, first_weight=0.5,
-                           log_margin=2.5).calibrate(train)
+    dmps = {a: DMP(n_basis=15, stiffness=25.0, multi="optimization").fit(d) for a, d in train.items()}
+    rec = _rec(recognizer, predictive=8, first_weight=0.5, log_margin=2.5, first_library=dmps).fit(train)
+    own = _rec(recognizer, predictive=8, first_weight=0.5, log_margin=2.5).fit(train)
     assert rec.sigma_ == pytest.approx(own.sigma_)  # the continuations still come from the library
     assert rec.sigma_first_ != pytest.approx(own.sigma_first_)  # the first-state path does not
     obs = _action_demos(1.0, n=1, seed=11, noise=0.002)[0]
     res = rec.recognize(obs.x, dt=0.01)
     assert (res.action, res.object) == ("up", "origin") and res.decided and res.fraction_observed < 0.5
     with pytest.raises(ValueError, match="first_library must hold a model for every action.*straight"):
-        OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8,
-                         first_library={a: dmps[a] for a in ("up", "down")})
+        _rec(recognizer, predictive=8, first_library={a: dmps[a] for a in ("up", "down")}).fit()
 
 
-def test_recognizing_at_another_rate_than_the_calibration_warns(recognizer):
+def test_recognizing_at_another_rate_than_the_training_warns(recognizer):
     train = {a: _action_demos(s) for a, s in (("up", 1.0), ("down", -1.0), ("straight", 0.0))}
-    rec = OnlineRecognizer(recognizer.library, recognizer.objects, predictive=8).calibrate(train)
+    rec = _rec(recognizer, predictive=8).fit(train)
     assert rec.calibration_dt_ == pytest.approx(0.01)
     obs = _action_demos(1.0, n=1, seed=11)[0].x
     with pytest.warns(UserWarning, match="calibrated at dt = 0.01"):

@@ -1,4 +1,4 @@
-"""``lfdkit bench dmp-robustness``: Fig. 3.2/3.3 vs 5.9/5.10 -- holds and restarts, DMP vs modified DMP."""
+"""``lfdkit bench dmp-robustness``: Fig. 3.2/3.3 vs 5.9/5.10 of METU 2010 -- holds and restarts, DMP vs modified DMP."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ def add_arguments(parser) -> None:
 
     parser.add_argument("--action", default="R")
     parser.add_argument("--plot", default=None, help="PNG prefix for the figures")
-    add_selection_arguments(parser, hidden="5,10,15", restarts=2)
+    add_selection_arguments(parser, hidden="5,10,15", n_init=2)
 
 
 def _deviation(path: np.ndarray, ref: np.ndarray) -> float:
@@ -23,6 +23,8 @@ def _deviation(path: np.ndarray, ref: np.ndarray) -> float:
 
 def run(args) -> dict:
     from lfdkit.datasets.reaching import reaching_training_set
+    from lfdkit.core.demonstration import DemoSet
+    from lfdkit.core.perturbations import Hold
     from lfdkit.dmp import DMP
     from lfdkit.bench.dmp_common import fit_reaching_cldmp
 
@@ -30,7 +32,8 @@ def run(args) -> dict:
     cl = fit_reaching_cldmp(train, args, progress=False).model
     demo = train[0]
     goal = cl.goal_for(np.zeros(3))
-    dmp = DMP(n_basis=20, K=float(cl.K_[0]), cutoff_hz=10.0).fit(demo, goal=goal)
+    dmp = DMP(n_basis=20, stiffness=float(cl.stiffness_[0]), cutoff_hz=10.0).fit(DemoSet((demo,), dt=train.dt),
+                                                                                 goals=goal[None])
     dt, T = 0.01, 300
     models = {"dmp": lambda **kw: dmp.rollout(goal=goal, dt=dt, n_steps=T, **kw).x[0],
               "modified": lambda **kw: cl.rollout(kw.pop("x0", demo.x[0]), goal, dt=dt, n_steps=T, **kw).x[0]}
@@ -41,7 +44,7 @@ def run(args) -> dict:
         rec["hold"][m] = {}
         for start in (0.2, 0.4):
             for dur in (0.2, 0.5, 1.0):
-                p = f(x0=demo.x[0], hold=[(start, dur)])
+                p = f(x0=demo.x[0], perturbations=[Hold(start, dur)])
                 rec["hold"][m][f"t{start}_d{dur}"] = 100 * _deviation(p, ref[m])
                 paths["hold"][(m, start, dur)] = p
         rec["restart"][m] = {}

@@ -31,15 +31,16 @@ def _best(fn, repeats):
 
 
 def run(args) -> dict:
-    from lfdkit.core.demonstration import Demonstration
+    from lfdkit.core.demonstration import Demonstration, DemoSet
     from lfdkit.dmp import DMP
 
     t, Y = _demo()
     nb, rep = args.n_basis, args.repeats
     demo = Demonstration(t=t, x=Y)
-    ours = DMP(n_basis=nb, K=100.0).fit(demo)
+    one = DemoSet((demo,))
+    ours = DMP(n_basis=nb, stiffness=100.0).fit(one)
     ours.rollout(n_steps=1000)  # compile (numba cache)
-    fit_ours, _ = _best(lambda: DMP(n_basis=nb, K=100.0).fit(demo), rep)
+    fit_ours, _ = _best(lambda: DMP(n_basis=nb, stiffness=100.0).fit(one), rep)
     roll_ours, res = _best(lambda: ours.rollout(n_steps=1000), rep)
     err_ours = float(np.mean(np.linalg.norm(res.x[0] - Y, axis=1)))
     rec = {"n_basis": nb, "n_steps": 1000, "fit_s": {"lfdkit": fit_ours}, "rollout_s": {"lfdkit": roll_ours},

@@ -1,10 +1,10 @@
-"""``lfdkit bench recognition``: online recognition accuracy and decision time (seed 003 §5.7)."""
+"""``lfdkit bench recognition``: online recognition accuracy and decision time (METU 2010 §5.7)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-LASA_K = 10.0
+LASA_STIFFNESS = 10.0
 LASA_FIRST_WEIGHT = 0.5
 LASA_LOG_MARGIN = 2.5
 LASA_SHRINKAGE = 0.25
@@ -16,8 +16,8 @@ pooled one (shrinkage 0.25), first-state weight 0.5 and log margin 2.5: leave-on
 0.883 at 36.4 %), the most accurate grid point deciding before 30 % on average.
 
 The first-state path is imagined by an open-loop DMP per shape (``--lasa-first-model``,
-default ``dmp-optimization``: the single-demonstration DMP of §5.5 that best reproduces the
-training set, 20 basis functions, the same K), the continuations by the closed-loop DMP.
+default ``dmp-optimization``: the single-demonstration DMP that best reproduces the
+training set, METU 2010 §5.5, 20 basis functions, the same K), the continuations by the closed-loop DMP.
 Chosen by the same leave-one-out on demos 1-4 with the settings above: first-state path by
 the closed-loop DMP 0.900 at 29.8 % observed, by DMP averaging 0.950 at 22.3 %, by DMP
 optimization 0.967 at 21.7 %.  The rollout refinement of the closed-loop DMPs
@@ -45,7 +45,7 @@ def add_arguments(parser) -> None:
                         help="first rule: accumulated-evidence threshold (unit-free); 0 uses the ratio --margin rule")
     parser.add_argument("--margin", type=float, default=0.5, help="first rule: ratio margin (with --evidence 0)")
     parser.add_argument("--lasa", default="all", help="LASA shapes: all, none, or comma-separated names")
-    parser.add_argument("--lasa-k", type=float, default=LASA_K,
+    parser.add_argument("--lasa-stiffness", type=float, default=LASA_STIFFNESS,
                         help="LASA: stiffness K of the closed-loop DMPs (0 = Algorithm 1, which picks K = 2 on most shapes)")
     parser.add_argument("--lasa-first-weight", type=float, default=LASA_FIRST_WEIGHT,
                         help="LASA, predictive rule: weight of the first-state rollout evidence (0 = off)")
@@ -60,7 +60,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--lasa-first-model", default=LASA_FIRST_MODELS[0], choices=LASA_FIRST_MODELS,
                         help="LASA, predictive rule: model imagining the path from the first observed state "
                              "(default dmp-optimization; cldmp = the closed-loop DMP of the library)")
-    add_selection_arguments(parser, hidden="5,10,15", restarts=2)
+    add_selection_arguments(parser, hidden="5,10,15", n_init=2)
 
 
 def _summary(results, truths) -> dict:
@@ -77,14 +77,16 @@ def _recognizer(library, objects, args, training, first_weight=0.0, log_margin=0
     from lfdkit.recognition import OnlineRecognizer
 
     if args.rule == "predictive":
-        rec = OnlineRecognizer(library, objects, predictive=args.predictive, temperature=args.temperature,
-                               confidence=args.confidence, min_steps=3, first_weight=first_weight,
-                               log_margin=log_margin if log_margin > 0 else None, shrinkage=shrinkage,
-                               first_library=first_library)
-        return rec.calibrate(training)
+        rec = OnlineRecognizer(library=library, objects=objects, predictive=args.predictive,
+                               temperature=args.temperature, confidence=args.confidence, min_steps=3,
+                               first_weight=first_weight, log_margin=log_margin if log_margin > 0 else None,
+                               shrinkage=shrinkage, first_library=first_library)
+        return rec.fit(training)
     if args.evidence > 0:
-        return OnlineRecognizer(library, objects, metric=args.metric, evidence=args.evidence, min_steps=3)
-    return OnlineRecognizer(library, objects, metric=args.metric, margin=args.margin, min_steps=3)
+        return OnlineRecognizer(library=library, objects=objects, metric=args.metric, evidence=args.evidence,
+                                min_steps=3).fit()
+    return OnlineRecognizer(library=library, objects=objects, metric=args.metric, margin=args.margin,
+                            min_steps=3).fit()
 
 
 def _settings(args) -> dict:
@@ -127,7 +129,8 @@ def _lasa(args) -> dict:
     names = lasa_names() if args.lasa == "all" else args.lasa.split(",")
     data = {n: load_lasa(n) for n in names}
     train = {n: d.select(range(4)).subsample(10) for n, d in data.items()}
-    library = {n: fit_lasa_cldmp(d.select(range(4)), args, K=args.lasa_k if args.lasa_k > 0 else None,
+    library = {n: fit_lasa_cldmp(d.select(range(4)), args,
+                                 stiffness=args.lasa_stiffness if args.lasa_stiffness > 0 else None,
                                  refine=args.lasa_refine == "on").model for n, d in data.items()}
     first_library = _first_library(data, library, args.lasa_first_model)
     rec = _recognizer(library, {"origin": np.zeros(2)}, args, train, first_weight=args.lasa_first_weight,
@@ -140,7 +143,7 @@ def _lasa(args) -> dict:
             truths.append((n, "origin"))
     out = _summary(results, truths)
     if args.rule == "predictive":
-        out["settings"] = {"K": args.lasa_k, "first_weight": args.lasa_first_weight, "log_margin": args.lasa_log_margin,
+        out["settings"] = {"stiffness": args.lasa_stiffness, "first_weight": args.lasa_first_weight, "log_margin": args.lasa_log_margin,
                            "shrinkage": args.lasa_shrinkage, "first_model": args.lasa_first_model,
                            "refine": args.lasa_refine}
     if getattr(rec, "sigma_", None) is not None:
@@ -163,16 +166,13 @@ def _lasa(args) -> dict:
 
 def _first_library(data: dict, library: dict, kind: str) -> dict | None:
     """Per-shape models imagining the first-state path (``--lasa-first-model``), trained on demos 1-4."""
-    from lfdkit.dmp import fit_dmp_averaging, fit_dmp_optimization
+    from lfdkit.dmp import DMP
 
     if kind == "cldmp":
         return None
-    out = {}
-    for n, d in data.items():
-        kw = dict(n_basis=20, K=float(library[n].K_[0]))
-        train = d.select(range(4))
-        out[n] = fit_dmp_optimization(train, **kw)[0] if kind == "dmp-optimization" else fit_dmp_averaging(train, **kw)
-    return out
+    multi = "optimization" if kind == "dmp-optimization" else "averaging"
+    return {n: DMP(n_basis=20, stiffness=float(library[n].stiffness_[0]), multi=multi).fit(d.select(range(4)))
+            for n, d in data.items()}
 
 
 def nearest_demo_accuracy(data: dict, n_train: int = 4) -> float:

@@ -24,16 +24,14 @@ def demo_cldmp_lasa(out_dir: str | Path, shape: str = "Angle") -> dict:
     """
     from lfdkit.datasets import load_lasa
 
-    from lfdkit.dmp._rollout import mean_path_error
-    from lfdkit.dmp.closed_loop import ClosedLoopDMP
-    from lfdkit.dmp.refinement import RolloutRefinement
+    from lfdkit.dmp import ClosedLoopDMP, RolloutRefinement, final_distance, mean_path_error
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     demos = load_lasa(shape)
     train, test = demos.select(range(4)), demos.select(range(4, len(demos)))
     t0 = time.perf_counter()
-    model = ClosedLoopDMP(n_hidden=10, K=None, cutoff_hz=None, subsample=8, max_iter=150, refine=RolloutRefinement(),
+    model = ClosedLoopDMP(n_hidden=10, stiffness=None, cutoff_hz=None, subsample=8, max_iter=150, refine=RolloutRefinement(),
                           rng=0).fit(train)
     fit_s = time.perf_counter() - t0
     goal = np.zeros(demos.n_dims)
@@ -53,5 +51,5 @@ def demo_cldmp_lasa(out_dir: str | Path, shape: str = "Angle") -> dict:
         "model": str(model_path),
         "mean_path_error_train": float(np.mean(errs[:4])),
         "mean_path_error_test": float(np.mean(errs[4:])),
-        "max_final_distance": float(res.final_distance().max()),
+        "max_final_distance": float(final_distance(res).max()),
     }

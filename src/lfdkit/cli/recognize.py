@@ -1,4 +1,4 @@
-"""``lfdkit recognize --library MODEL... --observed DATA``: online action recognition (seed 003 §5.7).
+"""``lfdkit recognize --library MODEL... --observed DATA``: online action recognition (METU 2010 §5.7).
 
 Wire into ``lfdkit.cli.main`` with ``add_parser(subparsers)``.
 """
@@ -27,12 +27,13 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--predictive", type=int, default=0, metavar="H",
                    help="predictive rule: continuations of H samples from the current state (needs --sigma); 0 = off")
     p.add_argument("--sigma", type=float, default=None,
-                   help="predictive rule: error scale per coordinate (data units; OnlineRecognizer.calibrate gives it)")
+                   help="predictive rule: error scale per coordinate (data units; OnlineRecognizer.fit on training data "
+                        "gives it)")
     p.add_argument("--temperature", type=float, default=10.0, help="predictive rule: log-likelihood temperature")
     p.add_argument("--confidence", type=float, default=0.999, help="predictive rule: posterior at which to decide")
     p.add_argument("--calibrate", nargs="+", default=None, metavar="NAME=DATA",
                    help="predictive rule: training data of each action (e.g. Angle=lasa:Angle); sets the error "
-                        "scales from the models' own residuals (OnlineRecognizer.calibrate) instead of --sigma")
+                        "scales from the models' own residuals (OnlineRecognizer.fit) instead of --sigma")
     p.add_argument("--calibrate-demos", default=None, metavar="DEMOS",
                    help="1-based demo indices of every --calibrate set, e.g. 1,2,3,4 (default: all)")
     p.add_argument("--calibrate-subsample", type=int, default=1, metavar="N",
@@ -86,14 +87,15 @@ def cmd_recognize(args: argparse.Namespace) -> int:
     if training and args.predictive <= 0:
         raise ValueError("--calibrate, --first-weight, --log-margin and --shrinkage belong to the predictive rule: "
                          "add --predictive H")
-    rec = OnlineRecognizer(library, objects, threshold=args.threshold, margin=args.margin, metric=args.metric,
+    rec = OnlineRecognizer(library=library, objects=objects, threshold=args.threshold, margin=args.margin,
+                           metric=args.metric,
                            evidence=args.evidence if args.evidence > 0 else None,
                            predictive=args.predictive if args.predictive > 0 else None, sigma=args.sigma,
                            temperature=args.temperature, confidence=args.confidence, first_weight=args.first_weight,
                            log_margin=args.log_margin if args.log_margin > 0 else None, shrinkage=args.shrinkage,
                            first_library=first_library)
+    rec.fit(training or None)
     if training:
-        rec.calibrate(training)
         print(f"calibrated on {sum(len(d) for d in training.values())} demonstrations: sigma {rec.sigma_:.4g}, "
               f"first-state sigma {rec.sigma_first_:.4g} ({demos.units})")
     numbers = [int(k) for k in args.demos.split(",") if k.strip()] if args.demos else range(1, len(demos) + 1)

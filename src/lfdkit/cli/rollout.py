@@ -30,7 +30,13 @@ def rollout_command(args: argparse.Namespace) -> int:
         demos = load_demos(spec)
     if not isinstance(model, FirstOrderDS):
         if hasattr(model, "rollout_demos"):
-            return _report(model.rollout_demos(demos, plot=args.plot))
+            summary = model.rollout_demos(demos)
+            trajs = summary.pop("trajectories")
+            if args.plot:
+                from lfdkit.viz import plot_rollouts, save_figure
+
+                summary["figure"] = str(save_figure(plot_rollouts(trajs, demos), args.plot))
+            return _report(summary)
         raise ValueError(f"rollout of a {type(model).__name__} is not supported by this command")
     dt = args.dt or demos.dt
     n_steps = args.steps or int(3 * max(d.duration for d in demos) / dt)

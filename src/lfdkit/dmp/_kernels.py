@@ -15,7 +15,7 @@ Why a specialised integrator instead of the generic :func:`lfdkit.core.rollout.r
 the generic one calls a Python function per step; a DMP step is a few dozen
 flops, so the call overhead would dominate by two orders of magnitude (the
 dmp-speed benchmark needs < 0.25 ms for 1000 steps).  The rule is the same, and
-``tests/dmp/test_dmp_integrator.py`` checks both give the same trajectory.
+``tests/dmp/test_dmp_classic.py`` checks both give the same trajectory.
 
 All arrays are float64; ``n`` starts are integrated at once (vectorised over starts).
 """
@@ -33,7 +33,7 @@ BASIS_CUTOFF = 36.0
 
 @njit(cache=True, fastmath=False)
 def _obstacle_accel(x, v, obstacles, gamma, beta, out):
-    """Steering-angle obstacle coupling (Hoffmann et al. 2009, used in [10]), added to ``out``.
+    """Steering-angle obstacle coupling (Hoffmann et al. 2009; also used by Pastor et al. 2009), added to ``out``.
 
     ``p = gamma * R v * phi * exp(-beta * phi)``, with ``phi`` the angle between
     ``o - x`` and ``v`` and ``R`` the rotation by +90 deg about ``(o - x) x v``
@@ -108,8 +108,8 @@ def integrate_phase_dmp(
     alpha : phase decay per demo duration, ``s = exp(-alpha t / (kappa tau_demo))`` is
         passed in as ``alpha`` already divided by ``kappa * tau_demo`` (1/s).
     centers, widths : (B,) basis centres c_i and bandwidths h_i (eq. 2.12).
-    W : (D, B) weights; scale : (n, D) multiplies f_d (K for the seed formulation,
-        g - x0 for Ijspeert 2013).
+    W : (D, B) weights; scale : (n, D) multiplies f_d (K for the "metu2010" formulation,
+        g - x0 for "ijspeert2013").
     obstacles : (m, D) obstacle centres (m = 0 for none); gamma, beta : coupling gains.
 
     Returns

@@ -1,9 +1,9 @@
-"""The canonical (phase) system of the classic DMP, eq. 2.13-2.15 of seed 003.
+"""The canonical (phase) system of the classic DMP (Ijspeert et al. 2013; METU 2010 eq. 2.13-2.15).
 
 ``s_0 = 1``, ``ds/dt = -alpha s / tau``  =>  ``s(t) = exp(-alpha t / tau)``.
 
 ``tau`` is the movement duration in seconds (the demonstration's duration when
-learning); ``alpha`` is fixed by requiring ``s(tau) = s_end`` (the seed imposes
+learning); ``alpha`` is fixed by requiring ``s(tau) = s_end`` (the thesis imposes
 ``s = s_f`` "when a convergence criterion is met").
 """
 

@@ -1,25 +1,24 @@
-"""The modified (closed-loop) DMP of seed 003 §3.3 (eq. 3.1-3.2) with a neural forcing term.
+"""The closed-loop (modified) DMP of the closed-loop DMP thesis (METU 2010, §3.3, eq. 3.1-3.2).
 
 ``xddot = K (g - x) - D xdot + K f(z, W)``,  ``z = [g_1 - x_1 .. g_N - x_N, xdot_1 .. xdot_N]``
 
-``f`` is a one-hidden-layer tanh network (:mod:`lfdkit.dmp.network`) trained on
-every demonstration at once by Levenberg-Marquardt (§5.3): targets are the
-forcing values of eq. 2.16 on low-pass filtered data, inputs the state vector z
-of the unfiltered data (§5.1).  Inputs and targets are standardised (mean 0,
-std 1) with the statistics of the first training set.  The forcing term can be
-switched off within ``dead_zone`` of the goal (§5.4 footnote).
+``K`` and ``D`` are the diagonal ``stiffness`` and ``damping``.  ``f`` is a one-hidden-layer tanh
+network (:mod:`lfdkit.dmp.network`) trained on every demonstration at once by
+Levenberg-Marquardt (§5.3): targets are the forcing values ``(xddot - K (g - x) + D xdot) / K``
+(eq. 2.16) on low-pass filtered data, inputs the state vector z of the unfiltered data (§5.1).
+Inputs and targets are standardised (mean 0, std 1) with the statistics of the first training
+set.  The forcing term can be switched off within ``dead_zone`` of the goal (§5.4).  The system
+has no phase: it is autonomous, so a rollout can start from any state.
 
-Goal-side shaping (an addition to the seed, on by default; :func:`shape_forcing`): the
-network alone can cancel the spring at rest, ``f([e, 0]) = -e``, a spurious equilibrium
-short of the goal (on LASA Angle every rollout stalled 43 mm from the goal), and
+Goal-side shaping (:func:`shape_forcing`, on by default; not part of eq. 3.1): the network
+alone can cancel the spring at rest, ``f([e, 0]) = -e``, an equilibrium short of the goal, and
 ``f(0, 0) != 0`` makes the goal itself no equilibrium.  The forcing term is therefore
 (1) faded smoothly to 0 at the goal, ``f <- f (1 - exp(-|e|^2 / r^2))`` with ``r =
-goal_fade x`` the motion's extent (the smooth version of the §5.4 dead zone, relative to
-the data scale: mm on LASA, m on the reaching set), and (2) at rest its component against
-the spring is clamped, ``f <- f + w(xdot) relu(-<f, e_hat> - rest_clamp |e|) e_hat``,
-``w = exp(-|xdot|^2 / (rest_speed s)^2)``, s the mean demonstration speed, so that at
-zero velocity the acceleration has a component ``>= (1 - rest_clamp) K |e|`` toward the
-goal: the goal is the only equilibrium.
+goal_fade x`` the motion's extent (a smooth dead zone relative to the data scale), and (2) at
+rest its component against the spring is clamped, ``f <- f + w(xdot) relu(-<f, e_hat> -
+rest_clamp |e|) e_hat``, ``w = exp(-|xdot|^2 / (rest_speed s)^2)``, s the mean demonstration
+speed, so that at zero velocity the acceleration has a component ``>= (1 - rest_clamp) K |e|``
+toward the goal: the goal is the only equilibrium.
 """
 
 from __future__ import annotations
@@ -30,24 +29,39 @@ from typing import Any
 import numpy as np
 
 from lfdkit.core.demonstration import DemoSet
+from lfdkit.core.estimator import Estimator
+from lfdkit.core.perturbations import Hold, MoveGoal
+from lfdkit.core.rollout import RolloutResult
 from lfdkit.core.serialization import register_model
 from lfdkit.core.validation import check_array, check_is_fitted, check_positive, check_rng
 
 from lfdkit.dmp import _kernels
-from lfdkit.dmp._rollout import DMPRollout, check_obstacles, check_starts, goal_schedule, hold_mask, mean_path_error
+from lfdkit.dmp._rollout import check_n_steps, check_obstacles, check_starts, dmp_result, schedule
 from lfdkit.dmp.forcing import Kinematics, forcing_targets, kinematics_of
 from lfdkit.dmp.lm import levenberg_marquardt
+from lfdkit.dmp.metrics import final_distance, mean_path_error
 from lfdkit.dmp.network import MLPParams, mlp_forward, mlp_init, mlp_pack, mlp_residuals_jacobian, mlp_unpack, n_params
 from lfdkit.dmp.refinement import RolloutRefinement, refine_network, shooting_segments
+from lfdkit.dmp.stiffness import select_stiffness
 
-__all__ = ["ClosedLoopDMP", "training_pairs", "envelope_factor", "shape_forcing"]
+__all__ = ["ClosedLoopDMP", "CONVERGENCE_TOL", "training_pairs", "envelope_factor", "shape_forcing"]
 
-FORMAT_VERSION = 3
-_READABLE_VERSIONS = (1, 2, 3)
+CONVERGENCE_TOL = 0.01
+"""Default ``goal_tol`` of the rollouts, as a fraction of the motion's extent ``extent_``."""
+FORMAT_VERSION = 4
+_READABLE_VERSIONS = (1, 2, 3, 4)
 
 
-def training_pairs(kins: Sequence[Kinematics], K: np.ndarray, D: np.ndarray, subsample: int = 1) -> tuple[np.ndarray, np.ndarray]:
+def training_pairs(kins: Sequence[Kinematics], stiffness: np.ndarray, damping: np.ndarray,
+                   subsample: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """Network inputs Z = [g - x, xdot] (eq. 3.2, unfiltered) and targets F (eq. 2.16, filtered).
+
+    Parameters
+    ----------
+    kins : sequence of Kinematics
+    stiffness, damping : ndarray, shape (D,)
+        Diagonals of K and D.
+    subsample : int, default 1
 
     Returns
     -------
@@ -57,7 +71,7 @@ def training_pairs(kins: Sequence[Kinematics], K: np.ndarray, D: np.ndarray, sub
     for kin in kins:
         sl = slice(None, None, subsample)
         Zs.append(np.hstack([kin.goal - kin.x, kin.xdot])[sl])
-        Fs.append(forcing_targets(kin.x_f, kin.xdot_f, kin.xddot_f, kin.goal, K, D)[sl])
+        Fs.append(forcing_targets(kin.x_f, kin.xdot_f, kin.xddot_f, kin.goal, stiffness, damping)[sl])
     Z, F = np.vstack(Zs), np.vstack(Fs)
     if not np.all(np.isfinite(F)):
         raise ValueError("forcing targets (eq. 2.16) contain NaN/inf after filtering; check the demonstrations")
@@ -81,7 +95,7 @@ def envelope_factor(U: np.ndarray, lo: np.ndarray, hi: np.ndarray, width: float)
 
 def shape_forcing(F: np.ndarray, E: np.ndarray, V: np.ndarray, fade_radius: float | None,
                   clamp_alpha: float | None, rest_speed: float) -> np.ndarray:
-    """Goal fade and rest clamp of the forcing term (module docstring; an addition to eq. 3.1).
+    """Goal fade and rest clamp of the forcing term (module docstring; not part of eq. 3.1).
 
     Parameters
     ----------
@@ -128,7 +142,7 @@ def _std(a: np.ndarray) -> np.ndarray:
 
 
 @register_model("ClosedLoopDMP")
-class ClosedLoopDMP:
+class ClosedLoopDMP(Estimator):
     """Modified DMP (eq. 3.1) for D DOFs with a network forcing term of z = [g - x, xdot].
 
     Parameters
@@ -136,24 +150,25 @@ class ClosedLoopDMP:
     n_hidden : int, default 10
         Hidden units of the network (Algorithm 2 chooses among 5-15:
         :func:`lfdkit.dmp.select_network`).
-    K : float, optional
-        Stiffness (K I); default chosen by Algorithm 1 (:func:`lfdkit.dmp.select_stiffness`).
-    D : float, optional
-        Damping; default ``2 sqrt(K)``.
+    stiffness : float, optional
+        ``K`` (the same for every DOF); default chosen by Algorithm 1
+        (:func:`lfdkit.dmp.select_stiffness`) on the training set.
+    damping : float, optional
+        ``D``; default ``2 sqrt(K)``.
     dead_zone : float, default 0.0
-        Radius around the goal inside which the forcing term is 0 (§5.4 footnote).
+        Radius around the goal inside which the forcing term is 0 (§5.4).
     cutoff_hz : float or None, default 10.0
         Low-pass cut-off for the targets (§5.1).
     max_iter : int, default 100
         Levenberg-Marquardt iterations.
     subsample : int, default 1
         Use every n-th sample for training (speed).
-    weight_decay : float, default 1e-2
-        Weight decay ``lambda`` per target value: LM minimises
+    ridge : float, default 1e-2
+        Ridge penalty (weight decay) ``lambda`` per target value: LM minimises
         ``1/2 sum r^2 + 1/2 lambda m |W|^2`` (m target values, standardised units), which keeps
         the tanh units out of saturation and the forcing term smooth (cf. Matlab's ``trainbr``).
-        The default 1e-2 is the setting of the seed 003 benchmarks (0 diverged rollouts);
-        0 is plain LM as in the seed (§5.3), whose rollouts can diverge far from the data.
+        The default 1e-2 is the setting of the ``lfdkit bench dmp-*`` benchmarks; 0 is plain LM
+        (METU 2010 §5.3), whose rollouts can diverge far from the data.
     validation_fraction : float, default 0.0
         Fraction of the demonstrations held out for early stopping (LM keeps the weights with
         the lowest validation loss, stops after 6 steps without improvement; ``trainlm``'s
@@ -162,32 +177,32 @@ class ClosedLoopDMP:
         Standard deviation (in units of each input's standard deviation) of Gaussian noise
         added to ``noise_copies`` copies of the training inputs with unchanged targets
         (training with input noise = Tikhonov regularisation of the input gradient, Bishop
-        1995; the seed's "networks benefit from noisy input", §5.1).
+        1995; "networks benefit from noisy input", METU 2010 §5.1).
     noise_copies : int, default 1
     envelope : float or None, default None
         Safety envelope: width (in standard deviations) of a smooth fade of the forcing term
         to 0 outside the box spanned by the training inputs (``z_lo_``, ``z_hi_``).  Far from
         the data the system is then the stable spring-damper ``K (g - x) - D xdot``, so
-        rollouts stay bounded (an addition to the seed, whose §3.3 notes that convergence is
+        rollouts stay bounded (not part of the thesis, whose §3.3 notes that convergence is
         not guaranteed).  None disables it.
     goal_fade : float or None, default 0.1
         Radius of the smooth goal fade of the forcing term as a fraction of the motion's
         extent ``extent_`` (module docstring).  None disables it.
     rest_clamp : float in [0, 1) or None, default 0.9
         At rest, the forcing term may cancel at most this fraction of the spring
-        ``K (g - x)`` (module docstring); None disables it (the seed's plain eq. 3.1).
+        ``K (g - x)`` (module docstring); None disables it (plain eq. 3.1).
     rest_speed : float, default 0.1
         Width of the rest gate as a fraction of the mean demonstration speed ``speed_scale_``.
     refine : RolloutRefinement or None, default None
         After the one-step training, continue LM on the multiple-shooting rollout error of the
-        training demonstrations (:mod:`lfdkit.dmp.refinement`; an addition to the seed).  None
-        (default) is the seed's training alone.
+        training demonstrations (:mod:`lfdkit.dmp.refinement`; not part of the thesis).  None
+        (default) is the one-step training of §5.3 alone.
     rng : int or Generator, optional
         Seeds the network initialisation, the validation split and the input noise.
 
     Attributes
     ----------
-    net_ : MLPParams; K_, D_ : (D,); z_mean_, z_scale_ : (2D,); f_mean_, f_scale_ : (D,);
+    net_ : MLPParams; stiffness_, damping_ : (D,); z_mean_, z_scale_ : (2D,); f_mean_, f_scale_ : (D,);
     goal_offset_ : (D,) mean of goal - object over the training set (0 without objects);
     dt_ : float; duration_ : mean demonstration duration (s); loss_history_ : (n,) LM losses;
     z_lo_, z_hi_ : (2D,) box of the standardised training inputs (safety envelope);
@@ -198,14 +213,15 @@ class ClosedLoopDMP:
 
     def __init__(
         self,
+        *,
         n_hidden: int = 10,
-        K: float | None = None,
-        D: float | None = None,
+        stiffness: float | None = None,
+        damping: float | None = None,
         dead_zone: float = 0.0,
         cutoff_hz: float | None = 10.0,
         max_iter: int = 100,
         subsample: int = 1,
-        weight_decay: float = 1e-2,
+        ridge: float = 1e-2,
         validation_fraction: float = 0.0,
         input_noise: float = 0.0,
         noise_copies: int = 1,
@@ -217,13 +233,13 @@ class ClosedLoopDMP:
         rng: Any = None,
     ) -> None:
         self.n_hidden = n_hidden
-        self.K = K
-        self.D = D
+        self.stiffness = stiffness
+        self.damping = damping
         self.dead_zone = dead_zone
         self.cutoff_hz = cutoff_hz
         self.max_iter = max_iter
         self.subsample = subsample
-        self.weight_decay = weight_decay
+        self.ridge = ridge
         self.validation_fraction = validation_fraction
         self.input_noise = input_noise
         self.noise_copies = noise_copies
@@ -241,7 +257,7 @@ class ClosedLoopDMP:
         if int(self.subsample) != self.subsample or self.subsample < 1:
             raise ValueError(f"subsample must be an integer >= 1, got {self.subsample!r}")
         check_positive(self.dead_zone, "dead_zone", strict=False)
-        check_positive(self.weight_decay, "weight_decay", strict=False)
+        check_positive(self.ridge, "ridge", strict=False)
         check_positive(self.input_noise, "input_noise", strict=False)
         if not 0.0 <= float(self.validation_fraction) < 1.0:
             raise ValueError(f"validation_fraction must be in [0, 1), got {self.validation_fraction!r}")
@@ -273,14 +289,12 @@ class ClosedLoopDMP:
         self._check_params()
         kins = kinematics_of(demos, self.cutoff_hz, goals)
         d = demos.n_dims
-        if self.K is None:
-            from lfdkit.dmp.selection import select_stiffness
-
-            K = select_stiffness(demos, cutoff_hz=self.cutoff_hz, goals=goals).K
+        if self.stiffness is None:
+            K = select_stiffness(demos, cutoff_hz=self.cutoff_hz, goals=goals).stiffness
         else:
-            K = check_positive(self.K, "K")
-        D = 2.0 * np.sqrt(K) if self.D is None else check_positive(self.D, "D", strict=False)
-        self.K_, self.D_ = np.full(d, K), np.full(d, D)
+            K = check_positive(self.stiffness, "stiffness")
+        D = 2.0 * np.sqrt(K) if self.damping is None else check_positive(self.damping, "damping", strict=False)
+        self.stiffness_, self.damping_ = np.full(d, K), np.full(d, D)
         self.goal_offset_ = np.zeros(d)
         if objects is not None:
             obj = check_array(objects, "objects", shape=(len(demos), d))
@@ -292,7 +306,7 @@ class ClosedLoopDMP:
         perm = rng.permutation(len(kins)) if n_val else np.arange(len(kins))
         val_kins = [kins[i] for i in perm[:n_val]]
         kins = [kins[i] for i in np.sort(perm[n_val:])]
-        Z, F = training_pairs(kins, self.K_, self.D_, int(self.subsample))
+        Z, F = training_pairs(kins, self.stiffness_, self.damping_, int(self.subsample))
         P = n_params(2 * d, int(self.n_hidden), d)
         if F.size < P:
             raise ValueError(
@@ -312,7 +326,7 @@ class ClosedLoopDMP:
         self.extent_ = float(max(np.linalg.norm(k.goal - k.x, axis=1).max() for k in kins))
         self.speed_scale_ = float(np.mean(np.linalg.norm(Z[:, d:], axis=1)))
         self.loss_history_ = None
-        val = training_pairs(val_kins, self.K_, self.D_, int(self.subsample)) if val_kins else None
+        val = training_pairs(val_kins, self.stiffness_, self.damping_, int(self.subsample)) if val_kins else None
         self.net_ = self._train(net0, Z, F, int(self.max_iter), rng, val)
         self._segments, self.refine_loss_history_ = None, None
         if self.refine is not None:
@@ -330,7 +344,7 @@ class ClosedLoopDMP:
 
         The new samples are appended to the samples seen so far (kept in memory and in
         the model file), so the network does not forget the earlier demonstrations.
-        K, D and the normalisation stay those of the first :meth:`fit`.
+        The gains and the normalisation stay those of the first :meth:`fit`.
         """
         check_is_fitted(self, "net_")
         if not isinstance(demos, DemoSet):
@@ -338,7 +352,7 @@ class ClosedLoopDMP:
         if demos.n_dims != self.n_dims_:
             raise ValueError(f"demos must have dimension {self.n_dims_} like the training data, got {demos.n_dims}")
         kins = kinematics_of(demos, self.cutoff_hz, goals)
-        Z, F = training_pairs(kins, self.K_, self.D_, int(self.subsample))
+        Z, F = training_pairs(kins, self.stiffness_, self.damping_, int(self.subsample))
         self._Z, self._F = np.vstack([self._Z, Z]), np.vstack([self._F, F])
         self.net_ = self._train(self.net_, self._Z, self._F, int(max_iter), check_rng(self.rng))
         if self.refine is not None:  # segments of earlier demonstrations are kept in memory, not in files
@@ -375,7 +389,7 @@ class ClosedLoopDMP:
                 return float(np.mean(e * e))
 
         res = _with_one_thread(levenberg_marquardt, rj, mlp_pack(net0), max_iter=max_iter, residuals=r_only,
-                               weight_decay=float(self.weight_decay) * Y.size, monitor=monitor)
+                               ridge=float(self.ridge) * Y.size, monitor=monitor)
         prev = getattr(self, "loss_history_", None)
         self.loss_history_ = res.loss_history if prev is None else np.concatenate([prev, res.loss_history])
         self.lm_status_ = res.status
@@ -412,10 +426,10 @@ class ClosedLoopDMP:
         g = np.broadcast_to(check_array(goal, "goal"), X.shape)
         F = self.forcing(np.hstack([g - X, Xdot]))
         F[np.linalg.norm(g - X, axis=1) < self.dead_zone] = 0.0
-        return self.K_ * (g - X) - self.D_ * Xdot + self.K_ * F
+        return self.stiffness_ * (g - X) - self.damping_ * Xdot + self.stiffness_ * F
 
     def goal_for(self, objects: Any) -> np.ndarray:
-        """Goal for object position(s): ``object + goal_offset_`` (§5.1)."""
+        """Goal for object position(s): ``object + goal_offset_`` (METU 2010 §5.1)."""
         check_is_fitted(self, "net_")
         return np.asarray(objects, dtype=float) + self.goal_offset_
 
@@ -427,30 +441,43 @@ class ClosedLoopDMP:
         dt: float | None = None,
         n_steps: int | None = None,
         duration: float | None = None,
-        goal_changes: Sequence = (),
-        hold: Sequence = (),
+        perturbations: Sequence[Hold | MoveGoal] = (),
         obstacles: Any = None,
         dead_zone: float | None = None,
         obstacle_gain: float = 1000.0,
         obstacle_beta: float = 20.0 / np.pi,
-    ) -> DMPRollout:
+        goal_tol: float | None = None,
+    ) -> RolloutResult:
         """Generate trajectories from one or many starts (vectorised over starts).
 
         Parameters
         ----------
-        x0 : array_like (D,) or (n, D)
-        goal : array_like (D,) or (n, D)
-        xdot0 : array_like, optional (default zero velocity)
-        dt : float, optional (default the training sampling period)
+        x0 : array_like, shape (D,) or (n, D)
+        goal : array_like, shape (D,) or (n, D)
+        xdot0 : array_like, optional
+            Start velocities (default zero).
+        dt : float, optional
+            Integration step; default the training sampling period.
         n_steps : int, optional
             Integration steps (T = n_steps + 1 samples); default ``duration / dt``.
         duration : float, optional
             Seconds to integrate when ``n_steps`` is not given; default 1.5 x the mean
             demonstration duration.
-        goal_changes, hold, obstacles, obstacle_gain, obstacle_beta
-            As in :meth:`lfdkit.dmp.DMP.rollout`.
+        perturbations, obstacles, obstacle_gain, obstacle_beta
+            As in :meth:`lfdkit.dmp.DMP.rollout` (:class:`~lfdkit.core.perturbations.Hold`,
+            :class:`~lfdkit.core.perturbations.MoveGoal`).
         dead_zone : float, optional
             Overrides the model's dead-zone radius.
+        goal_tol : float, optional
+            A start is ``converged`` when its last position lies within ``goal_tol`` of its last
+            goal; default ``CONVERGENCE_TOL * extent_`` (1 % of the motion's extent).
+
+        Returns
+        -------
+        RolloutResult
+            ``x``, ``xdot``, ``xddot`` and ``goals`` of shape (n, T, D); every start takes
+            ``n_steps`` steps unless it diverges (non-finite state: frozen at its last finite
+            sample, ``diverged`` set).
         """
         check_is_fitted(self, "net_")
         d = self.n_dims_
@@ -460,21 +487,28 @@ class ClosedLoopDMP:
         if n_steps is None:
             dur = 1.5 * self.duration_ if duration is None else check_positive(duration, "duration")
             n_steps = max(1, int(round(dur / dt)))
-        if int(n_steps) != n_steps or n_steps < 1:
-            raise ValueError(f"n_steps must be an integer >= 1, got {n_steps!r}")
-        T = int(n_steps) + 1
-        goals = goal_schedule(goal, n, d, T, dt, goal_changes)
+        T = check_n_steps(n_steps) + 1
+        goals, mask = schedule(goal, n, d, T, dt, perturbations)
+        X, V, A = self._integrate(x0, v0, goals, mask, dt, dead_zone, obstacles, obstacle_gain, obstacle_beta)
+        ext = getattr(self, "extent_", None)
+        tol = (CONVERGENCE_TOL * ext if ext else 0.0) if goal_tol is None else goal_tol
+        return dmp_result(dt, X, V, A, goals, tol)
+
+    def _integrate(self, x0: np.ndarray, v0: np.ndarray, goals: np.ndarray, mask: np.ndarray, dt: float,
+                   dead_zone: float | None = None, obstacles: Any = None, obstacle_gain: float = 1000.0,
+                   obstacle_beta: float = 20.0 / np.pi) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The compiled integrator: (n, T, D) positions, velocities, accelerations, non-finite values kept."""
+        d = self.n_dims_
         dz = self.dead_zone if dead_zone is None else check_positive(dead_zone, "dead_zone", strict=False)
         fr, ca, vs = self._shaping()
-        X, V, A = _kernels.integrate_network_dmp(
-            x0, v0, goals, hold_mask(T, dt, hold), float(dt), self.K_, self.D_,
+        return _kernels.integrate_network_dmp(
+            x0, v0, goals, mask, float(dt), self.stiffness_, self.damping_,
             np.ascontiguousarray(self.net_.W1), self.net_.b1, np.ascontiguousarray(self.net_.W2), self.net_.b2,
             self.z_mean_, self.z_scale_, self.f_mean_, self.f_scale_, float(dz),
             check_obstacles(obstacles, d), float(obstacle_gain), float(obstacle_beta),
             self.z_lo_, self.z_hi_, -1.0 if self.envelope is None else float(self.envelope),
             -1.0 if fr is None else fr * fr, -1.0 if ca is None else ca, vs * vs,
         )
-        return DMPRollout(t=np.arange(T) * dt, x=X, xdot=V, xddot=A, goals=goals)
 
     def training_error(self, demos: DemoSet, goals: Any = None) -> float:
         """Algorithm 2's error: sum over demonstrations of mean |x_demo(t) - x_gen(t)| from the demo's start."""
@@ -488,19 +522,25 @@ class ClosedLoopDMP:
                            xdot0=np.stack([k.xdot[0] for k in kins]), n_steps=T - 1)
         return [mean_path_error(res.x[i], k.x) for i, k in enumerate(kins)]
 
-    def rollout_demos(self, demos: DemoSet, plot: str | None = None) -> dict:
-        """Roll out from every demo start to its goal; summary for ``lfdkit rollout``."""
+    def rollout_demos(self, demos: DemoSet) -> dict:
+        """Roll out from every demonstration's start to its last position.
+
+        Returns
+        -------
+        dict
+            ``model``, ``n_rollouts``, ``mean_path_error[units]`` (from each demonstration's first
+            position and velocity, :meth:`path_errors_kin`), ``max_final_distance[units]`` and
+            ``converged`` (fraction of the rollouts from rest, 1.5 x the mean training duration,
+            that end within ``CONVERGENCE_TOL * extent_`` of the goal), and ``trajectories`` (list
+            of (T, D) arrays of those rollouts, one per demonstration).
+        """
         kins = kinematics_of(demos, None, None)
         errs = self.path_errors_kin(kins)
         res = self.rollout(np.stack([k.x[0] for k in kins]), np.stack([k.goal for k in kins]))
-        out = {"model": "ClosedLoopDMP", "n_rollouts": len(demos),
-               f"mean_path_error[{demos.units}]": float(np.mean(errs)),
-               f"max_final_distance[{demos.units}]": float(res.final_distance().max())}
-        if plot:
-            from lfdkit.viz import plot_rollouts, save_figure
-
-            out["figure"] = str(save_figure(plot_rollouts(res.trajectories(), demos), plot))
-        return out
+        return {"model": "ClosedLoopDMP", "n_rollouts": len(demos),
+                f"mean_path_error[{demos.units}]": float(np.mean(errs)),
+                f"max_final_distance[{demos.units}]": float(final_distance(res).max()),
+                "converged": float(np.mean(res.converged)), "trajectories": res.trajectories()}
 
     # --------------------------------------------------------- serialization
     def to_dict(self) -> tuple[dict, dict[str, np.ndarray]]:
@@ -510,7 +550,9 @@ class ClosedLoopDMP:
             "cutoff_hz": None if self.cutoff_hz is None else float(self.cutoff_hz), "max_iter": int(self.max_iter),
             "subsample": int(self.subsample), "dt": self.dt_, "duration": self.duration_,
             "training_data": getattr(self, "training_data_", None),
-            "weight_decay": float(self.weight_decay), "validation_fraction": float(self.validation_fraction),
+            "stiffness": None if self.stiffness is None else float(self.stiffness),
+            "damping": None if self.damping is None else float(self.damping),
+            "ridge": float(self.ridge), "validation_fraction": float(self.validation_fraction),
             "input_noise": float(self.input_noise), "noise_copies": int(self.noise_copies),
             "envelope": None if self.envelope is None else float(self.envelope),
             "goal_fade": None if self.goal_fade is None else float(self.goal_fade),
@@ -520,7 +562,7 @@ class ClosedLoopDMP:
         }
         arrays = {
             "W1": self.net_.W1, "b1": self.net_.b1, "W2": self.net_.W2, "b2": self.net_.b2,
-            "K": self.K_, "D": self.D_, "z_mean": self.z_mean_, "z_scale": self.z_scale_,
+            "K": self.stiffness_, "D": self.damping_, "z_mean": self.z_mean_, "z_scale": self.z_scale_,
             "f_mean": self.f_mean_, "f_scale": self.f_scale_, "goal_offset": self.goal_offset_,
             "loss_history": self.loss_history_, "train_Z": self._Z, "train_F": self._F,
             "z_lo": self.z_lo_, "z_hi": self.z_hi_,
@@ -531,19 +573,28 @@ class ClosedLoopDMP:
 
     @classmethod
     def from_dict(cls, params: dict, arrays: dict[str, np.ndarray]) -> ClosedLoopDMP:
-        if params.get("version") not in _READABLE_VERSIONS:
-            raise ValueError(f"ClosedLoopDMP format version {params.get('version')!r} is not supported")
-        m = cls(n_hidden=params["n_hidden"], K=float(arrays["K"][0]), D=float(arrays["D"][0]),
+        version = params.get("version")
+        if version not in _READABLE_VERSIONS:
+            raise ValueError(f"ClosedLoopDMP format version {version!r} is not supported")
+        if version < 4:  # the fitted gains and "weight_decay" (the ridge) were stored
+            stiffness, damping = float(arrays["K"][0]), float(arrays["D"][0])
+            ridge = params.get("weight_decay", 0.0)
+        else:
+            stiffness, damping, ridge = params["stiffness"], params["damping"], params["ridge"]
+        refine = params.get("refine")
+        if refine is not None and "weight_decay" in refine:
+            refine = {**{k: v for k, v in refine.items() if k != "weight_decay"}, "ridge": refine["weight_decay"]}
+        m = cls(n_hidden=params["n_hidden"], stiffness=stiffness, damping=damping,
                 dead_zone=params["dead_zone"], cutoff_hz=params["cutoff_hz"], max_iter=params["max_iter"],
-                subsample=params["subsample"], weight_decay=params.get("weight_decay", 0.0),
+                subsample=params["subsample"], ridge=ridge,
                 validation_fraction=params.get("validation_fraction", 0.0), input_noise=params.get("input_noise", 0.0),
                 noise_copies=params.get("noise_copies", 1), envelope=params.get("envelope"),
                 goal_fade=params.get("goal_fade"), rest_clamp=params.get("rest_clamp"),
                 rest_speed=params.get("rest_speed", 0.1),  # files before version 3: no shaping, as written
-                refine=None if params.get("refine") is None else RolloutRefinement(**params["refine"]))
+                refine=None if refine is None else RolloutRefinement(**refine))
         f = {k: np.asarray(v, dtype=float) for k, v in arrays.items()}
         m.net_ = MLPParams(f["W1"], f["b1"], f["W2"], f["b2"])
-        m.K_, m.D_ = f["K"], f["D"]
+        m.stiffness_, m.damping_ = f["K"], f["D"]
         m.z_mean_, m.z_scale_, m.f_mean_, m.f_scale_ = f["z_mean"], f["z_scale"], f["f_mean"], f["f_scale"]
         m.goal_offset_, m.loss_history_ = f["goal_offset"], f["loss_history"]
         m._Z, m._F = f["train_Z"], f["train_F"]

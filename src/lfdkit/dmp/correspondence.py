@@ -1,4 +1,4 @@
-"""Correspondence scaling (seed 003 §5.8): demonstrator-to-robot size ratio."""
+"""Correspondence scaling (METU 2010 §5.8): demonstrator-to-robot size ratio."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ __all__ = ["scale_to_robot"]
 def scale_to_robot(demos: DemoSet, ratio: float, origin: Any = None) -> DemoSet:
     """Scale demonstrations by ``1 / ratio`` about ``origin`` (positions, velocities, accelerations).
 
-    The seed divides the human's Cartesian positions by the ratio of the
+    The closed-loop DMP thesis (METU 2010) divides the human's Cartesian positions by the ratio of the
     demonstrator's arm length to the robot's (1.5 for the iCub); velocities and
     accelerations scale the same way.
 

@@ -1,23 +1,29 @@
-"""The classic DMP (seed 003 eq. 2.10-2.16, Appendix A), in two documented formulations.
+r"""The classic discrete DMP (Ijspeert et al. 2013), in two formulations of its forcing term.
 
 Transformation system with temporal scaling ``kappa = tau / tau_demo``::
 
     kappa^2 xddot = K (g - x) - D kappa xdot + a_f(s) + C(x, xdot)
 
-* ``formulation="seed"`` (eq. 2.10): ``a_f = K f(s)`` -- no amplitude scaling, the
-  same forcing acceleration whatever the start and goal;
+* ``formulation="metu2010"`` (the closed-loop DMP thesis, METU 2010, eq. 2.10):
+  ``a_f = K f(s)`` -- the forcing term is scaled by the stiffness only, so the forcing
+  acceleration is the same whatever the start and goal;
 * ``formulation="ijspeert2013"`` (Ijspeert et al., Neural Computation 2013, eq. 2.1-2.4):
   ``a_f = (g - x0) f(s)`` -- the forcing term is scaled by the start-goal distance of
   each DOF, so the shape scales with the movement (but a DOF with ``g = x0`` cannot
   move: see the warning raised by :meth:`DMP.fit`).
 
-``f(s) = sum_i psi_i(s) w_i / sum_i psi_i(s) * s`` (eq. 2.11-2.12), the phase
-``s = exp(-alpha t / tau)`` (eq. 2.15), and ``C`` an optional obstacle-avoidance
-coupling term (superposition, §3.1; :mod:`lfdkit.dmp._kernels`).  With ``kappa = 1``
-(execution at the demonstrated speed) the equation is exactly eq. 2.10.
+``f(s) = sum_i psi_i(s) w_i / sum_i psi_i(s) * s`` with Gaussian basis functions
+``psi_i(s) = exp(-h_i (s - c_i)^2)``, the phase ``s = exp(-alpha t / tau)``, and ``C`` an optional
+obstacle-avoidance coupling term (the steering angle of Hoffmann et al. 2009;
+:mod:`lfdkit.dmp._kernels`).  With ``kappa = 1`` (execution at the demonstrated speed) the
+equation is eq. 2.10 of the thesis.  ``K`` and ``D`` are the diagonal ``stiffness`` and
+``damping``.
 
-Weights are learned by least squares (Appendix A, eq. A.4) from the targets of
-eq. 2.16 computed on the (optionally low-pass filtered) demonstration.
+Weights are learned by least squares, ``w = (Phi^T Phi + lambda I)^-1 Phi^T F``, from the targets
+``F = (xddot - K (g - x) + D xdot) / K`` computed on the (optionally low-pass filtered)
+demonstration.  Several demonstrations are combined as in the thesis (§5.5): by *averaging*
+the per-demonstration weights, or by *optimization*, keeping the per-demonstration DMP that best
+reproduces the whole training set.
 """
 
 from __future__ import annotations
@@ -29,64 +35,90 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
-from lfdkit.core.demonstration import Demonstration, DemoSet
+from lfdkit.core.demonstration import DemoSet
+from lfdkit.core.estimator import Estimator
+from lfdkit.core.perturbations import Hold, MoveGoal
+from lfdkit.core.rollout import RolloutResult
 from lfdkit.core.serialization import register_model
 from lfdkit.core.validation import check_array, check_is_fitted, check_positive
 
 from lfdkit.dmp import _kernels
-from lfdkit.dmp._rollout import DMPRollout, check_obstacles, check_starts, goal_schedule, hold_mask
+from lfdkit.dmp._rollout import check_n_steps, check_obstacles, check_starts, dmp_result, schedule
 from lfdkit.dmp.basis import basis_centers_widths, forcing_features
 from lfdkit.dmp.canonical import phase, phase_alpha
-from lfdkit.dmp.forcing import Kinematics, demo_kinematics, forcing_targets
+from lfdkit.dmp.forcing import Kinematics, forcing_targets, kinematics_of
+from lfdkit.dmp.metrics import mean_path_error
+from lfdkit.dmp.stiffness import select_stiffness
 
-__all__ = ["DMP", "FORMULATIONS", "fit_forcing_weights", "least_squares_weights"]
+__all__ = ["DMP", "FORMULATIONS", "MULTI_DEMO", "CONVERGENCE_TOL", "fit_forcing_weights", "least_squares_weights"]
 
-FORMULATIONS = ("seed", "ijspeert2013")
-FORMAT_VERSION = 1
+FORMULATIONS = ("metu2010", "ijspeert2013")
+"""Forcing-term scalings: ``K f(s)`` (METU 2010 eq. 2.10) and ``(g - x0) f(s)`` (Ijspeert et al. 2013)."""
+MULTI_DEMO = ("averaging", "optimization")
+"""How :meth:`DMP.fit` combines several demonstrations (METU 2010 §5.5)."""
+CONVERGENCE_TOL = 0.01
+"""Default ``goal_tol`` of the rollouts, as a fraction of the motion's extent ``extent_``."""
+FORMAT_VERSION = 2
+_READABLE_VERSIONS = (1, 2)
+_OLD_FORMULATIONS = {"seed": "metu2010"}  # version-1 files
 
 
-def least_squares_weights(Phi: np.ndarray, targets: np.ndarray, reg: float = 1e-10) -> np.ndarray:
-    """Least-squares basis weights ``w = (Phi^T Phi + lambda I)^-1 Phi^T t`` (eq. A.4).
+def least_squares_weights(Phi: np.ndarray, targets: np.ndarray, ridge: float = 1e-10) -> np.ndarray:
+    """Least-squares basis weights ``w = (Phi^T Phi + lambda I)^-1 Phi^T t`` (METU 2010 eq. A.4).
 
-    ``lambda = reg * mean(diag(Phi^T Phi))`` is a tiny ridge that keeps the solve
+    ``lambda = ridge * mean(diag(Phi^T Phi))``: a tiny relative ridge keeps the solve
     defined when a basis function sees no samples.
 
     Parameters
     ----------
-    Phi : ndarray, shape (N, B)  design matrix (eq. A.3)
+    Phi : ndarray, shape (N, B)
+        Design matrix (eq. A.3).
     targets : ndarray, shape (N, D)
+    ridge : float, default 1e-10
 
     Returns
     -------
     W : ndarray, shape (D, B)
     """
     G = Phi.T @ Phi
-    lam = reg * max(float(np.mean(np.diag(G))), 1e-300)
+    lam = ridge * max(float(np.mean(np.diag(G))), 1e-300)
     G[np.diag_indices_from(G)] += lam
     return scipy.linalg.solve(G, Phi.T @ targets, assume_a="pos").T
 
 
 def fit_forcing_weights(
     kin: Kinematics,
-    K: np.ndarray,
-    D: np.ndarray,
+    stiffness: np.ndarray,
+    damping: np.ndarray,
     alpha: float,
     centers: np.ndarray,
     widths: np.ndarray,
     formulation: str,
-    reg: float = 1e-10,
+    ridge: float = 1e-10,
 ) -> np.ndarray:
     """Weights W (D, B) of one demonstration (eq. 2.16 targets, eq. 2.11 features, eq. A.4).
+
+    Parameters
+    ----------
+    kin : Kinematics
+    stiffness, damping : ndarray, shape (D,)
+        Diagonals of K and D.
+    alpha : float
+        Phase decay constant.
+    centers, widths : ndarray, shape (B,)
+    formulation : {"metu2010", "ijspeert2013"}
+    ridge : float, default 1e-10
 
     Under ``"ijspeert2013"`` a DOF whose goal equals its start gets zero weights
     and a :class:`UserWarning` (the forcing term is multiplied by ``g - x0 = 0``).
     """
+    K = stiffness
     tau = float(kin.t[-1])
     s = phase(kin.t, tau, alpha)
-    F = forcing_targets(kin.x_f, kin.xdot_f, kin.xddot_f, kin.goal, K, D)  # eq. 2.16
+    F = forcing_targets(kin.x_f, kin.xdot_f, kin.xddot_f, kin.goal, stiffness, damping)  # eq. 2.16
     Phi = forcing_features(s, centers, widths)
-    if formulation == "seed":
-        return least_squares_weights(Phi, F, reg)
+    if formulation == "metu2010":
+        return least_squares_weights(Phi, F, ridge)
     amp = kin.goal - kin.x_f[0]
     extent = np.ptp(kin.x_f, axis=0)
     degenerate = np.abs(amp) <= 1e-8 * np.maximum(extent, 1e-12) + 1e-12
@@ -96,121 +128,199 @@ def fit_forcing_weights(
         warnings.warn(
             f"goal equals start in dimension(s) {dims} under formulation 'ijspeert2013': the forcing term is "
             "scaled by g - x0 = 0 there, so the DMP cannot reproduce the motion of those DOFs (they stay on the "
-            "spring-damper line; a known limitation, see pydmps issue #5). Use formulation='seed' "
-            "(no amplitude scaling) to learn such movements.",
+            "spring-damper line; a known limitation, see pydmps issue #5). Use formulation='metu2010' "
+            "(forcing scaled by the stiffness, not the amplitude) to learn such movements.",
             UserWarning,
             stacklevel=3,
         )
     safe = np.where(degenerate, 1.0, amp)
-    W = least_squares_weights(Phi, K * F / safe, reg)
+    W = least_squares_weights(Phi, K * F / safe, ridge)
     W[degenerate] = 0.0
     return W
 
 
+def _param_value(v: Any) -> Any:
+    """A gain as given (None, a float or a per-DOF list) in JSON form."""
+    if v is None:
+        return None
+    a = np.asarray(v, dtype=float)
+    return float(a) if a.ndim == 0 else a.tolist()
+
+
 @register_model("DMP")
-class DMP:
-    """Classic discrete DMP for any number of DOFs (eq. 2.10-2.16).
+class DMP(Estimator):
+    """Classic discrete DMP for any number of DOFs (Ijspeert et al. 2013; METU 2010 eq. 2.10-2.16).
 
     Parameters
     ----------
     n_basis : int, default 30
-        Number of Gaussian basis functions N of eq. 2.11.
-    K : float or array_like (D,), default 100.0
-        Stiffness (diagonal of **K**), 1/s^2 at the demonstrated speed.
-    D : float or array_like (D,), optional
-        Damping; default ``2 sqrt(K)`` (critically damped).
-    formulation : {"seed", "ijspeert2013"}, default "seed"
-        Forcing acceleration ``K f(s)`` (eq. 2.10) or ``(g - x0) f(s)`` (Ijspeert et al. 2013).
+        Number of Gaussian basis functions of the forcing term.
+    stiffness : float, array_like (D,) or None, default 100.0
+        ``K`` (its diagonal), 1/s^2 at the demonstrated speed.  None chooses it by Algorithm 1
+        (:func:`~lfdkit.dmp.select_stiffness`, K in 2, 4, ..., 60) on the training set.
+    damping : float or array_like (D,), optional
+        ``D``; default ``2 sqrt(K)`` (critically damped).
+    formulation : {"metu2010", "ijspeert2013"}, default "metu2010"
+        Forcing acceleration ``K f(s)`` or ``(g - x0) f(s)`` (module docstring).
+    multi : {"averaging", "optimization"}, default "averaging"
+        How :meth:`fit` combines several demonstrations: the mean of the per-demonstration
+        weights, duration, start and goal, or the per-demonstration DMP with the smallest
+        summed mean path error over the training set (METU 2010 §5.5).
     s_end : float, default 0.01
-        Phase value at the end of the demonstration (fixes alpha, eq. 2.15).
+        Phase value at the end of the demonstration (fixes ``alpha = -ln s_end``).
     overlap : float, default 0.5
         Value at which neighbouring basis functions cross.
     cutoff_hz : float, optional
         Low-pass the demonstration's velocity at this frequency before computing the
-        targets (§5.1); None (default) uses it as given.
-    reg : float, default 1e-10
-        Relative ridge of the least-squares solve.
+        targets; None (default) uses it as given.
+    ridge : float, default 1e-10
+        Relative ridge of the least-squares solve (:func:`least_squares_weights`).
 
     Attributes
     ----------
-    weights_ : ndarray (D, B); centers_, widths_ : (B,); alpha_ : float;
-    K_, D_ : (D,); x0_, goal_ : (D,) start and goal of the demonstration;
-    tau_ : float, demonstration duration (s); dt_ : its sampling period; n_dims_ : int.
+    weights_ : ndarray, shape (D, B)
+    centers_, widths_ : ndarray, shape (B,)
+    alpha_ : float
+    stiffness_, damping_ : ndarray, shape (D,)
+    x0_, goal_ : ndarray, shape (D,)
+        Start and goal of the (combined) demonstration.
+    goal_offset_ : ndarray, shape (D,)
+        Mean of goal - object over the training set (0 without ``objects``); :meth:`goal_for`.
+    tau_ : float
+        Demonstration duration (s).
+    dt_ : float
+        Its sampling period.
+    extent_ : float
+        Largest distance of a training sample to its goal (the scale of ``goal_tol``).
+    demo_errors_ : ndarray, shape (n_demos,) or None
+        ``multi="optimization"``: summed training-set error of each per-demonstration DMP.
+    n_dims_ : int
     """
 
     def __init__(
         self,
+        *,
         n_basis: int = 30,
-        K: float | Sequence[float] = 100.0,
-        D: float | Sequence[float] | None = None,
-        formulation: str = "seed",
+        stiffness: float | Sequence[float] | None = 100.0,
+        damping: float | Sequence[float] | None = None,
+        formulation: str = "metu2010",
+        multi: str = "averaging",
         s_end: float = 0.01,
         overlap: float = 0.5,
         cutoff_hz: float | None = None,
-        reg: float = 1e-10,
+        ridge: float = 1e-10,
     ) -> None:
         self.n_basis = n_basis
-        self.K = K
-        self.D = D
+        self.stiffness = stiffness
+        self.damping = damping
         self.formulation = formulation
+        self.multi = multi
         self.s_end = s_end
         self.overlap = overlap
         self.cutoff_hz = cutoff_hz
-        self.reg = reg
+        self.ridge = ridge
 
     # ------------------------------------------------------------------ fit
-    def _gains(self, n_dims: int) -> tuple[np.ndarray, np.ndarray]:
-        K = np.broadcast_to(np.asarray(self.K, dtype=float), (n_dims,)).copy()
+    def _gains(self, n_dims: int, stiffness: Any) -> tuple[np.ndarray, np.ndarray]:
+        K = np.broadcast_to(np.asarray(stiffness, dtype=float), (n_dims,)).copy()
         if np.any(~np.isfinite(K)) or np.any(K <= 0):
-            raise ValueError(f"K must be finite and > 0, got {self.K!r}")
-        D = 2.0 * np.sqrt(K) if self.D is None else np.broadcast_to(np.asarray(self.D, dtype=float), (n_dims,)).copy()
+            raise ValueError(f"stiffness must be finite and > 0, got {stiffness!r}")
+        if self.damping is None:
+            D = 2.0 * np.sqrt(K)
+        else:
+            D = np.broadcast_to(np.asarray(self.damping, dtype=float), (n_dims,)).copy()
         if np.any(~np.isfinite(D)) or np.any(D < 0):
-            raise ValueError(f"D must be finite and >= 0, got {self.D!r}")
+            raise ValueError(f"damping must be finite and >= 0, got {self.damping!r}")
         return K, D
 
-    def fit(self, demo: Demonstration | DemoSet, goal: Any = None) -> DMP:
-        """Learn the weights from ONE demonstration (a DMP is a single-demonstration model).
+    def fit(self, demos: DemoSet, goals: Any = None, objects: Any = None) -> DMP:
+        """Learn the weights from a set of demonstrations.
+
+        One demonstration is learned as it is; several are combined by ``multi``.  A single
+        :class:`~lfdkit.core.demonstration.Demonstration` is passed as ``DemoSet((demo,))``.
 
         Parameters
         ----------
-        demo : Demonstration or DemoSet holding exactly one demonstration
-            For several, use :func:`lfdkit.dmp.fit_dmp_averaging` or
-            :func:`lfdkit.dmp.fit_dmp_optimization` (§5.5).
-        goal : array_like (D,), optional
-            Goal of the demonstration; default its last position.
+        demos : DemoSet
+        goals : array_like, shape (n_demos, D), optional
+            Goal of each demonstration; default its last position.
+        objects : array_like, shape (n_demos, D), optional
+            Object position of each demonstration; sets ``goal_offset_`` (:meth:`goal_for`).
+
+        Returns
+        -------
+        self
         """
-        if isinstance(demo, DemoSet):
-            if len(demo) != 1:
-                raise ValueError(
-                    f"DMP.fit learns from one demonstration, got a DemoSet of {len(demo)}; use "
-                    "lfdkit.dmp.fit_dmp_averaging or fit_dmp_optimization for several (seed 003 §5.5)"
-                )
-            demo = demo[0]
-        if not isinstance(demo, Demonstration):
-            raise ValueError(f"demo must be a Demonstration or DemoSet, got {type(demo).__name__}")
+        if not isinstance(demos, DemoSet):
+            raise ValueError(
+                f"demos must be a DemoSet, got {type(demos).__name__} (wrap one demonstration as DemoSet((demo,)))"
+            )
         if self.formulation not in FORMULATIONS:
             raise ValueError(f"formulation must be one of {FORMULATIONS}, got {self.formulation!r}")
-        if demo.n_samples < 3:
-            raise ValueError(f"a DMP needs a demonstration of at least 3 samples, got {demo.n_samples}")
-        kin = demo_kinematics(demo, self.cutoff_hz, goal)
-        return self._fit_kinematics(kin)
+        if self.multi not in MULTI_DEMO:
+            raise ValueError(f"multi must be one of {MULTI_DEMO}, got {self.multi!r}")
+        check_positive(self.ridge, "ridge", strict=False)
+        short = [i for i, d in enumerate(demos) if d.n_samples < 3]
+        if short:
+            raise ValueError(f"a DMP needs demonstrations of at least 3 samples; demo(s) {short} are shorter")
+        kins = kinematics_of(demos, self.cutoff_hz, goals)
+        K, D = self._gains(demos.n_dims, self._stiffness_for(demos, goals))
+        if len(kins) == 1:
+            self._fit_kinematics(kins[0], K, D)
+        else:
+            per = [type(self)(**self.get_params())._fit_kinematics(k, K, D) for k in kins]
+            if self.multi == "averaging":
+                self._copy_fitted(per[0])
+                self.weights_ = np.mean([m.weights_ for m in per], axis=0)
+                self.tau_ = float(np.mean([m.tau_ for m in per]))
+                self.x0_ = np.mean([m.x0_ for m in per], axis=0)
+                self.goal_ = np.mean([m.goal_ for m in per], axis=0)
+                self.extent_ = float(max(m.extent_ for m in per))
+            else:
+                errors = np.array([float(np.sum(set_errors(m, kins, float(demos.dt)))) for m in per])
+                errors[~np.isfinite(errors)] = np.inf
+                self._copy_fitted(per[int(np.argmin(errors))])
+                self.demo_errors_ = errors
+        self.goal_offset_ = np.zeros(demos.n_dims)
+        if objects is not None:
+            obj = check_array(objects, "objects", shape=(len(demos), demos.n_dims))
+            self.goal_offset_ = np.mean(np.stack([k.goal for k in kins]) - obj, axis=0)
+        return self
 
-    def _fit_kinematics(self, kin: Kinematics) -> DMP:
+    def _stiffness_for(self, demos: DemoSet, goals: Any) -> Any:
+        if self.stiffness is None:
+            return select_stiffness(demos, cutoff_hz=self.cutoff_hz, goals=goals).stiffness
+        return self.stiffness
+
+    def _copy_fitted(self, other: DMP) -> None:
+        for name, value in vars(other).items():
+            if name.endswith("_") and not name.startswith("_"):
+                setattr(self, name, value)
+
+    def _fit_kinematics(self, kin: Kinematics, K: np.ndarray, D: np.ndarray) -> DMP:
+        """Learn from one demonstration's kinematics with the gains K, D (D,)."""
         n_dims = kin.x.shape[1]
-        K, D = self._gains(n_dims)
         alpha = phase_alpha(self.s_end)
         centers, widths = basis_centers_widths(self.n_basis, alpha, self.overlap)
-        self.weights_ = fit_forcing_weights(kin, K, D, alpha, centers, widths, self.formulation, self.reg)
-        self.K_, self.D_, self.alpha_ = K, D, alpha
+        self.weights_ = fit_forcing_weights(kin, K, D, alpha, centers, widths, self.formulation, float(self.ridge))
+        self.stiffness_, self.damping_, self.alpha_ = K, D, alpha
         self.centers_, self.widths_ = centers, widths
         self.x0_ = kin.x_f[0].copy()
         self.goal_ = kin.goal.copy()
         self.tau_ = float(kin.t[-1])
         self.dt_ = float(np.median(np.diff(kin.t)))
+        self.extent_ = float(np.linalg.norm(kin.x - kin.goal, axis=1).max())
+        self.goal_offset_ = np.zeros(n_dims)
+        self.demo_errors_ = None
         self.n_dims_ = n_dims
         return self
 
     # ------------------------------------------------------------ evaluation
+    def goal_for(self, objects: Any) -> np.ndarray:
+        """Goal for object position(s): ``object + goal_offset_``."""
+        check_is_fitted(self, "weights_")
+        return np.asarray(objects, dtype=float) + self.goal_offset_
+
     def forcing(self, s: Any) -> np.ndarray:
         """Learned ``f(s)`` (eq. 2.11), shape (N, D) for phases ``s`` of shape (N,)."""
         check_is_fitted(self, "weights_")
@@ -235,11 +345,11 @@ class DMP:
         kappa = tau / self.tau_
         s = np.exp(-self.alpha_ * float(t) / tau)
         f = (forcing_features(np.array([s]), self.centers_, self.widths_) @ self.weights_.T)[0]
-        if self.formulation == "seed":
-            scale = self.K_
+        if self.formulation == "metu2010":
+            scale = self.stiffness_
         else:
             scale = g - (self.x0_ if x0 is None else np.broadcast_to(check_array(x0, "x0"), X.shape))
-        return (self.K_ * (g - X) - self.D_ * kappa * Xdot + scale * f) / kappa**2
+        return (self.stiffness_ * (g - X) - self.damping_ * kappa * Xdot + scale * f) / kappa**2
 
     def rollout(
         self,
@@ -249,19 +359,19 @@ class DMP:
         dt: float | None = None,
         n_steps: int | None = None,
         xdot0: Any = None,
-        goal_changes: Sequence = (),
-        hold: Sequence = (),
+        perturbations: Sequence[Hold | MoveGoal] = (),
         obstacles: Any = None,
         obstacle_gain: float = 1000.0,
         obstacle_beta: float = 20.0 / np.pi,
-    ) -> DMPRollout:
+        goal_tol: float | None = None,
+    ) -> RolloutResult:
         """Generate trajectories from one or many starts (vectorised over starts).
 
         Parameters
         ----------
-        x0 : array_like (D,) or (n, D), optional
+        x0 : array_like, shape (D,) or (n, D), optional
             Start positions; default the demonstration's start.
-        goal : array_like (D,) or (n, D), optional
+        goal : array_like, shape (D,) or (n, D), optional
             Goal; default the demonstration's goal.
         tau : float, optional
             Movement duration in seconds (temporal scaling); default ``tau_``.
@@ -269,20 +379,26 @@ class DMP:
             Integration step; default the demonstration's sampling period.
         n_steps : int, optional
             Number of integration steps (T = n_steps + 1 samples); default covers ``tau``.
-        xdot0 : array_like (D,) or (n, D), optional
+        xdot0 : array_like, shape (D,) or (n, D), optional
             Start velocities (default 0).
-        goal_changes : sequence of (time_s, goal)
-            Goal changes during execution.
-        hold : sequence of (start_s, duration_s)
-            Intervals during which the end-effector is held still (Fig. 3.2); the phase runs on.
-        obstacles : array_like (m, D), optional
+        perturbations : sequence of Hold, MoveGoal
+            :class:`~lfdkit.core.perturbations.MoveGoal` changes the goal during execution;
+            :class:`~lfdkit.core.perturbations.Hold` holds the end-effector still for a while
+            (the phase runs on).
+        obstacles : array_like, shape (m, D), optional
             Point obstacles for the steering coupling term (D = 2 or 3).
         obstacle_gain, obstacle_beta : float
             gamma and beta of the coupling term.
+        goal_tol : float, optional
+            A start is ``converged`` when its last position lies within ``goal_tol`` of its last
+            goal; default ``CONVERGENCE_TOL * extent_`` (1 % of the motion's extent).
 
         Returns
         -------
-        DMPRollout
+        RolloutResult
+            ``x``, ``xdot``, ``xddot`` and ``goals`` of shape (n, T, D); every start takes
+            ``n_steps`` steps unless it diverges (non-finite state: frozen at its last finite
+            sample, ``diverged`` set).
         """
         check_is_fitted(self, "weights_")
         d = self.n_dims_
@@ -292,42 +408,50 @@ class DMP:
         dt = self.dt_ if dt is None else check_positive(dt, "dt")
         if n_steps is None:
             n_steps = int(np.ceil(tau / dt - 1e-9))
-        if int(n_steps) != n_steps or n_steps < 1:
-            raise ValueError(f"n_steps must be an integer >= 1, got {n_steps!r}")
-        T = int(n_steps) + 1
-        goals = goal_schedule(self.goal_ if goal is None else goal, n, d, T, dt, goal_changes)
-        mask = hold_mask(T, dt, hold)
+        T = check_n_steps(n_steps) + 1
+        goals, mask = schedule(self.goal_ if goal is None else goal, n, d, T, dt, perturbations)
         obst = check_obstacles(obstacles, d)
+        tol = CONVERGENCE_TOL * self.extent_ if goal_tol is None else goal_tol
         kappa = tau / self.tau_
-        if self.formulation == "seed":
-            scale = np.repeat(self.K_[None, :], n, axis=0)
+        if self.formulation == "metu2010":
+            scale = np.repeat(self.stiffness_[None, :], n, axis=0)
         else:
             scale = goals[0] - x0
         X, V, A = _kernels.integrate_phase_dmp(
-            x0, v0, goals, mask, float(dt), float(kappa), self.K_, self.D_, float(self.alpha_ / tau),
+            x0, v0, goals, mask, float(dt), float(kappa), self.stiffness_, self.damping_, float(self.alpha_ / tau),
             self.centers_, self.widths_, np.ascontiguousarray(self.weights_), np.ascontiguousarray(scale),
             obst, float(obstacle_gain), float(obstacle_beta),
         )
-        return DMPRollout(t=np.arange(T) * dt, x=X, xdot=V, xddot=A, goals=goals)
+        return dmp_result(dt, X, V, A, goals, tol)
 
-    def reproduce(self, demo: Demonstration, **kwargs: Any) -> np.ndarray:
-        """Roll out from a demonstration's start (zero velocity) to its end, on its time grid, (N, D)."""
+    def reproduce(self, demo: Any, **kwargs: Any) -> np.ndarray:
+        """Positions (N, D) rolled out from a demonstration's start (zero velocity) on its time grid.
+
+        Parameters
+        ----------
+        demo : Demonstration
+        **kwargs
+            Passed to :meth:`rollout` (``goal`` defaults to the demonstration's last position).
+        """
         res = self.rollout(x0=demo.x[0], goal=kwargs.pop("goal", demo.x[-1]), dt=float(np.median(np.diff(demo.t))),
                            n_steps=demo.n_samples - 1, **kwargs)
         return res.x[0]
 
-    def rollout_demos(self, demos: DemoSet, plot: str | None = None) -> dict:
-        """Roll out from every demo start to its goal; summary for ``lfdkit rollout``."""
-        from lfdkit.dmp._rollout import mean_path_error
+    def rollout_demos(self, demos: DemoSet) -> dict:
+        """Roll out from every demonstration's start (at rest) to its last position, on its time grid.
 
-        errs = [mean_path_error(self.reproduce(d), d.x) for d in demos]
+        Returns
+        -------
+        dict
+            ``model``, ``n_rollouts``, ``mean_path_error[units]`` (mean over demonstrations of
+            :func:`~lfdkit.dmp.mean_path_error`), ``max_final_distance[units]`` and
+            ``trajectories`` (list of (N_i, D) arrays, one per demonstration).
+        """
         trajs = [self.reproduce(d) for d in demos]
-        out = {"model": "DMP", "n_rollouts": len(demos), f"mean_path_error[{demos.units}]": float(np.mean(errs))}
-        if plot:
-            from lfdkit.viz import plot_rollouts, save_figure
-
-            out["figure"] = str(save_figure(plot_rollouts(trajs, demos), plot))
-        return out
+        errs = [mean_path_error(tr, d.x) for tr, d in zip(trajs, demos)]
+        final = [float(np.linalg.norm(tr[-1] - d.x[-1])) for tr, d in zip(trajs, demos)]
+        return {"model": "DMP", "n_rollouts": len(demos), f"mean_path_error[{demos.units}]": float(np.mean(errs)),
+                f"max_final_distance[{demos.units}]": float(np.max(final)), "trajectories": trajs}
 
     # --------------------------------------------------------- serialization
     def to_dict(self) -> tuple[dict, dict[str, np.ndarray]]:
@@ -335,35 +459,68 @@ class DMP:
         params = {
             "version": FORMAT_VERSION,
             "n_basis": int(self.n_basis),
+            "stiffness": _param_value(self.stiffness),
+            "damping": _param_value(self.damping),
             "formulation": self.formulation,
+            "multi": self.multi,
             "s_end": float(self.s_end),
             "overlap": float(self.overlap),
             "cutoff_hz": None if self.cutoff_hz is None else float(self.cutoff_hz),
-            "reg": float(self.reg),
+            "ridge": float(self.ridge),
             "alpha": float(self.alpha_),
             "tau": float(self.tau_),
             "dt": float(self.dt_),
+            "extent": float(self.extent_),
             "training_data": getattr(self, "training_data_", None),
         }
         arrays = {
             "weights": self.weights_, "centers": self.centers_, "widths": self.widths_,
-            "K": self.K_, "D": self.D_, "x0": self.x0_, "goal": self.goal_,
+            "K": self.stiffness_, "D": self.damping_, "x0": self.x0_, "goal": self.goal_,
+            "goal_offset": self.goal_offset_,
         }
+        if getattr(self, "demo_errors_", None) is not None:
+            arrays["demo_errors"] = self.demo_errors_
         return params, arrays
 
     @classmethod
     def from_dict(cls, params: dict, arrays: dict[str, np.ndarray]) -> DMP:
-        if params.get("version") != FORMAT_VERSION:
-            raise ValueError(f"DMP format version {params.get('version')!r} is not supported")
-        m = cls(n_basis=params["n_basis"], K=arrays["K"].tolist(), D=arrays["D"].tolist(),
-                formulation=params["formulation"], s_end=params["s_end"], overlap=params["overlap"],
-                cutoff_hz=params["cutoff_hz"], reg=params["reg"])
-        m.weights_ = np.asarray(arrays["weights"], dtype=float)
-        m.centers_, m.widths_ = np.asarray(arrays["centers"], float), np.asarray(arrays["widths"], float)
-        m.K_, m.D_ = np.asarray(arrays["K"], float), np.asarray(arrays["D"], float)
-        m.x0_, m.goal_ = np.asarray(arrays["x0"], float), np.asarray(arrays["goal"], float)
+        version = params.get("version")
+        if version not in _READABLE_VERSIONS:
+            raise ValueError(f"DMP format version {version!r} is not supported")
+        f = {k: np.asarray(v, dtype=float) for k, v in arrays.items()}
+        if version == 1:  # gains were stored as fitted; "reg" was the ridge
+            stiffness, damping, ridge = f["K"].tolist(), f["D"].tolist(), params["reg"]
+        else:
+            stiffness, damping, ridge = params["stiffness"], params["damping"], params["ridge"]
+        m = cls(n_basis=params["n_basis"], stiffness=stiffness, damping=damping,
+                formulation=_OLD_FORMULATIONS.get(params["formulation"], params["formulation"]),
+                multi=params.get("multi", "averaging"), s_end=params["s_end"], overlap=params["overlap"],
+                cutoff_hz=params["cutoff_hz"], ridge=ridge)
+        m.weights_ = f["weights"]
+        m.centers_, m.widths_ = f["centers"], f["widths"]
+        m.stiffness_, m.damping_ = f["K"], f["D"]
+        m.x0_, m.goal_ = f["x0"], f["goal"]
+        m.goal_offset_ = f.get("goal_offset", np.zeros_like(m.goal_))
+        m.demo_errors_ = f.get("demo_errors")
         m.alpha_, m.tau_, m.dt_ = params["alpha"], params["tau"], params["dt"]
+        m.extent_ = float(params.get("extent") or np.linalg.norm(m.goal_ - m.x0_))
         m.n_dims_ = int(m.weights_.shape[0])
         if params.get("training_data") is not None:
             m.training_data_ = params["training_data"]
         return m
+
+
+def set_errors(dmp: DMP, kins: Sequence[Kinematics], dt: float) -> np.ndarray:
+    """Mean path error of ``dmp`` from each demonstration's start (at rest) to its goal, shape (n_demos,).
+
+    Parameters
+    ----------
+    dmp : fitted DMP
+    kins : sequence of Kinematics
+    dt : float
+        Sampling period of the demonstrations.
+    """
+    T = max(len(k.t) for k in kins)
+    res = dmp.rollout(x0=np.stack([k.x[0] for k in kins]), goal=np.stack([k.goal for k in kins]), dt=dt,
+                      n_steps=T - 1)
+    return np.array([mean_path_error(res.x[i], k.x) for i, k in enumerate(kins)])

@@ -1,4 +1,8 @@
-"""Forcing-term targets (eq. 2.16) and the filtered / unfiltered kinematics of §5.1 of seed 003."""
+"""Forcing-term targets and the filtered / unfiltered kinematics of a demonstration.
+
+Equation numbers refer to the closed-loop DMP thesis (METU 2010): the targets are eq. 2.16,
+``f = (xddot - K (g - x) + D xdot) / K``, on low-pass filtered signals (§5.1).
+"""
 
 from __future__ import annotations
 
@@ -8,7 +12,7 @@ import numpy as np
 
 from lfdkit.core.demonstration import Demonstration, DemoSet
 
-__all__ = ["Kinematics", "demo_kinematics", "forcing_targets", "average_forcing_work", "spring_damper"]
+__all__ = ["Kinematics", "demo_kinematics", "kinematics_of", "forcing_targets", "average_forcing_work", "spring_damper"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -64,7 +68,8 @@ def demo_kinematics(demo: Demonstration, cutoff_hz: float | None = 10.0, goal: n
 
 
 def forcing_targets(
-    x: np.ndarray, xdot: np.ndarray, xddot: np.ndarray, goal: np.ndarray, K: np.ndarray, D: np.ndarray
+    x: np.ndarray, xdot: np.ndarray, xddot: np.ndarray, goal: np.ndarray, stiffness: np.ndarray,
+    damping: np.ndarray,
 ) -> np.ndarray:
     """Forcing term ``f = (xddot - K (g - x) + D xdot) / K`` (eq. 2.16).
 
@@ -72,24 +77,31 @@ def forcing_targets(
     ----------
     x, xdot, xddot : ndarray, shape (N, D)
     goal : ndarray, shape (D,) or (N, D)
-    K, D : ndarray, shape (D,) diagonal stiffness and damping.
+    stiffness, damping : ndarray, shape (D,)
+        Diagonals of K and D.
 
     Returns
     -------
     f : ndarray, shape (N, D)
     """
+    K, D = stiffness, damping
     return (xddot - K * (goal - x) + D * xdot) / K
 
 
-def average_forcing_work(kin: Kinematics, K: float, D: float) -> float:
-    """Mean over samples of ``|K f|`` (the non-linear part's work, Algorithm 1), filtered signals."""
+def average_forcing_work(kin: Kinematics, stiffness: float, damping: float) -> float:
+    """Mean over samples of ``|K f|`` (the non-linear part's work, Algorithm 1), filtered signals.
+
+    ``K f = xddot - K (g - x) + D xdot`` with ``K = stiffness``, ``D = damping``.
+    """
+    K, D = stiffness, damping
     Kf = kin.xddot_f - K * (kin.goal - kin.x_f) + D * kin.xdot_f
     return float(np.mean(np.linalg.norm(Kf, axis=1)))
 
 
-def spring_damper(x: np.ndarray, xdot: np.ndarray, goal: np.ndarray, K: np.ndarray, D: np.ndarray) -> np.ndarray:
-    """Canonical part of eq. 2.10, ``K (g - x) - D xdot``, shape like ``x``."""
-    return K * (goal - x) - D * xdot
+def spring_damper(x: np.ndarray, xdot: np.ndarray, goal: np.ndarray, stiffness: np.ndarray,
+                  damping: np.ndarray) -> np.ndarray:
+    """Canonical part of eq. 2.10, ``K (g - x) - D xdot`` (``K = stiffness``, ``D = damping``), shape like ``x``."""
+    return stiffness * (goal - x) - damping * xdot
 
 
 def kinematics_of(demos: DemoSet, cutoff_hz: float | None, goals: np.ndarray | None) -> list[Kinematics]:

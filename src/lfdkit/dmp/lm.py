@@ -1,4 +1,6 @@
-"""Levenberg-Marquardt least squares (Marquardt 1963; the trainer of §5.3, as Matlab's ``trainlm``).
+"""Levenberg-Marquardt least squares (Marquardt 1963), the network trainer of the closed-loop DMP.
+
+The trainer of the closed-loop DMP thesis (METU 2010, §5.3), as Matlab's ``trainlm``.
 
 Minimises ``L(theta) = 1/2 |r(theta)|^2`` by solving, at every iteration,
 ``(J^T J + mu I) delta = -J^T r``: a step is accepted when it lowers the loss
@@ -47,7 +49,7 @@ def levenberg_marquardt(
     grad_tol: float = 1e-10,
     rel_tol: float = 1e-9,
     residuals: Callable[[np.ndarray], np.ndarray] | None = None,
-    weight_decay: float = 0.0,
+    ridge: float = 0.0,
     monitor: Callable[[np.ndarray], float] | None = None,
     patience: int = 6,
 ) -> LMResult:
@@ -69,9 +71,9 @@ def levenberg_marquardt(
         Stop when an accepted step lowers the loss by less than ``rel_tol`` relatively.
     residuals : callable, optional
         ``theta -> r`` (cheaper than the Jacobian) for evaluating trial steps.
-    weight_decay : float, default 0
-        ``lambda`` of the penalised loss ``1/2 |r|^2 + lambda/2 |theta|^2`` (weight decay, the
-        prior of Matlab's Bayesian-regularised ``trainbr`` with a fixed ratio): the normal
+    ridge : float, default 0
+        ``lambda`` of the penalised loss ``1/2 |r|^2 + lambda/2 |theta|^2`` (a ridge penalty, or
+        weight decay: the prior of Matlab's Bayesian-regularised ``trainbr`` with a fixed ratio): the normal
         equations become ``(J^T J + (lambda + mu) I) delta = -(J^T r + lambda theta)``.
     monitor : callable, optional
         ``theta -> float`` evaluated after every accepted step (e.g. the loss on held-out
@@ -86,9 +88,9 @@ def levenberg_marquardt(
     """
     theta = np.array(theta0, dtype=float)
     resid = residuals if residuals is not None else (lambda th: residuals_jacobian(th)[0])
-    lam = float(weight_decay)
+    lam = float(ridge)
     if not np.isfinite(lam) or lam < 0:
-        raise ValueError(f"weight_decay must be a finite value >= 0, got {weight_decay!r}")
+        raise ValueError(f"ridge must be a finite value >= 0, got {ridge!r}")
 
     def total(r_, th):
         return 0.5 * float(r_ @ r_) + 0.5 * lam * float(th @ th)

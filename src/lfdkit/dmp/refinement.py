@@ -1,10 +1,9 @@
-"""Rollout refinement of a closed-loop DMP's network (an addition to seed 003 §5.3).
+"""Rollout refinement of a closed-loop DMP's network (multiple shooting; not part of METU 2010).
 
-The network of eq. 3.1 is trained on one-step targets (the forcing values of eq. 2.16 at
-the demonstrated states).  A small error of ``f`` moves a rollout off the demonstrated
-states, where ``f`` was never trained, and the errors compound: on LASA the one-step fit
-explains 99 % of the target variance while rollouts from the demonstrations' own starts miss
-them by 5-10 mm.  Refinement continues Levenberg-Marquardt on what Algorithm 2 scores, the
+The network of eq. 3.1 of the closed-loop DMP thesis (METU 2010) is trained on one-step
+targets (the forcing values of eq. 2.16 at the demonstrated states).  A small error of ``f``
+moves a rollout off the demonstrated states, where ``f`` was never trained, and the errors
+compound.  Refinement continues Levenberg-Marquardt on what Algorithm 2 scores, the
 *rollout* error, by multiple shooting: every demonstration is cut into segments that start at
 its recorded state ``(x, xdot)`` every ``stride`` samples and last ``horizon`` samples; each
 segment is integrated with the model (Euler, the rollout kernel) and compared with the
@@ -13,7 +12,7 @@ minimised over the network weights.  Short segments keep the problem well condit
 long chaotic rollouts) while still penalising the drift one-step training cannot see.
 
 The Jacobian is taken by forward differences: ``P + 1`` vectorised rollouts of every segment
-per iteration (P ~ 100 weights for the seed's 5-15 hidden units).
+per iteration (P ~ 100 weights for Algorithm 2's 5-15 hidden units).
 """
 
 from __future__ import annotations
@@ -46,33 +45,33 @@ class RolloutRefinement:
     subsample : int, default 4
         Every n-th demonstration sample; the segments are integrated with ``subsample`` times
         the training period.
-    weight_decay : float, default 1e-4
-        Weight decay per segment sample: LM minimises ``1/2 |r|^2 + 1/2 lambda m |W|^2`` with
-        ``m = n_segments x horizon`` (residuals in units of the motion's extent).
+    ridge : float, default 1e-4
+        Ridge penalty (weight decay) per segment sample: LM minimises
+        ``1/2 |r|^2 + 1/2 lambda m |W|^2`` with ``m = n_segments x horizon`` (residuals in units
+        of the motion's extent).
 
-    The defaults were chosen by leave-one-out on LASA demos 1-4 (train on three, roll out from
-    the fourth's start; all 30 shapes, n = 120): mean path error 5.89 mm unrefined; horizon 25:
-    5.69, 50: 3.70, 100: 3.49, 200: 3.66 mm (15 iterations, stride 25 (50 for 200), weight
-    decay 1e-4); at horizon 100, weight decay 1e-3: 4.19, 1e-5: 3.65; 30 iterations: 3.55.
+    The defaults are the best of a leave-one-out on LASA demos 1-4 (train on three, roll out from
+    the fourth's start; all 30 shapes): horizons 25, 50, 100, 200; ridge 1e-3, 1e-4, 1e-5;
+    15 or 30 iterations.
     """
 
     max_iter: int = 15
     horizon: int = 100
     stride: int = 25
     subsample: int = 4
-    weight_decay: float = 1e-4
+    ridge: float = 1e-4
 
     def __post_init__(self) -> None:
         for name in ("max_iter", "horizon", "stride", "subsample"):
             val = getattr(self, name)
             if isinstance(val, bool) or int(val) != val or val < 1:
                 raise ValueError(f"RolloutRefinement.{name} must be an integer >= 1, got {val!r}")
-        if not np.isfinite(self.weight_decay) or self.weight_decay < 0:
-            raise ValueError(f"RolloutRefinement.weight_decay must be finite and >= 0, got {self.weight_decay!r}")
+        if not np.isfinite(self.ridge) or self.ridge < 0:
+            raise ValueError(f"RolloutRefinement.ridge must be finite and >= 0, got {self.ridge!r}")
 
     def to_dict(self) -> dict:
         return {"max_iter": int(self.max_iter), "horizon": int(self.horizon), "stride": int(self.stride),
-                "subsample": int(self.subsample), "weight_decay": float(self.weight_decay)}
+                "subsample": int(self.subsample), "ridge": float(self.ridge)}
 
 
 @dataclass(frozen=True, eq=False)
@@ -144,11 +143,14 @@ def refine_network(model: Any, segments: ShootingSegments, settings: RolloutRefi
     n_in, n_hidden, n_out = model.net_.shape
     scale = float(model.extent_) if getattr(model, "extent_", None) else 1.0
     H = segments.target.shape[1] - 1
+    goals = np.ascontiguousarray(np.broadcast_to(segments.goal, (H + 1, *segments.goal.shape)))
+    no_hold = np.zeros(H + 1, dtype=np.bool_)
+    x0, v0 = np.ascontiguousarray(segments.x0), np.ascontiguousarray(segments.xdot0)
 
     def residuals(theta: np.ndarray) -> np.ndarray:
         model.net_ = mlp_unpack(theta, n_in, n_hidden, n_out)
         with np.errstate(all="ignore"):
-            x = model.rollout(segments.x0, segments.goal, xdot0=segments.xdot0, dt=segments.dt, n_steps=H).x
+            x = model._integrate(x0, v0, goals, no_hold, segments.dt)[0]
         r = ((x - segments.target) / scale).ravel()
         return np.nan_to_num(r, nan=1e3, posinf=1e3, neginf=-1e3)  # a diverging trial step is rejected
 
@@ -165,6 +167,6 @@ def refine_network(model: Any, segments: ShootingSegments, settings: RolloutRefi
     theta0 = mlp_pack(model.net_)
     m = segments.target.shape[0] * H
     res = levenberg_marquardt(residuals_jacobian, theta0, max_iter=int(settings.max_iter), residuals=residuals,
-                              weight_decay=float(settings.weight_decay) * m)
+                              ridge=float(settings.ridge) * m)
     model.net_ = mlp_unpack(res.theta, n_in, n_hidden, n_out)
     return model.net_, res.loss_history

@@ -1,76 +1,49 @@
-"""Online action recognition with learned motion models (seed 003 §3.3, §5.7).
+"""Online action recognition with learned motion models (the closed-loop DMP thesis, METU 2010, §3.3, §5.7).
 
-"Starting from the first observed point of an action, the observer generates a
-different trajectory in his mind by considering each action and object pair.
-Then he compares the observed trajectory with the ones generated as the action
-unfolds.  The action-object pair that gives the smallest error can be
-recognized if the error is below a threshold."
+The observer of the thesis recognises an action while it unfolds: "starting from the first
+observed point of an action, the observer generates a different trajectory in his mind by
+considering each action and object pair.  Then he compares the observed trajectory with the
+ones generated as the action unfolds."  The closed-loop DMP is autonomous (no phase, no start
+time), so an imagined trajectory depends only on the observed state and the pair's goal,
+``g = model.goal_for(object)`` (the object position for models without ``goal_for``).
 
-For every (action, object) pair the model of the action is rolled out from the
-first observed state towards the goal of the object (``model.goal_for(object)``
-when the model has it, else the object position).  After each new sample k the
-error of pair j is the mean distance between the observed path and the imagined
-one over samples 0..k.  A decision is made at the first k (>= ``min_steps``)
-where the best pair's error is below ``threshold`` and the runner-up's error is
-at least ``(1 + margin)`` times larger; the confidence is ``1 - e_best / e_second``.
-The modified DMP is closed-loop, so no phase or start time of the actor is
-needed; the imagined path only depends on the observed first state.
+Two decision rules are implemented by :class:`OnlineRecognizer`.
 
-Two refinements (options, measured in ``lfdkit bench recognition``):
+**First-state rule** (default).  Every pair ``j`` is rolled out once from the first observed
+state; after sample ``k`` its error is the running mean
+``e_j(k) = 1/(k+1) sum_{i<=k} d_j(i)`` of the distances ``d_j(i)`` between observation ``i``
+and the imagined point at the same time (``metric="time"``) or the nearest imagined point
+(``metric="path"``).  The best pair is accepted at the first ``k >= min_steps - 1`` where
+``e_best < threshold`` and ``e_second >= (1 + margin) e_best`` (confidence
+``1 - e_best / e_second``), or, with ``evidence=tau``, where the accumulated evidence
+``E_j(k) = sum_{i<=k} (d_j(i) / L)^2`` (``L`` the median distance from the first observed
+point to the goals) of every other pair exceeds the best one's by ``tau`` (a sequential
+probability-ratio test for Gaussian deviations).
 
-* ``metric="path"`` -- the per-sample distance is to the *nearest point* of the imagined
-  path instead of the imagined point at the same time, so a demonstrator who is faster or
-  slower than the model is not penalised (no DTW needed);
-* ``evidence=tau`` -- a sequential test instead of the ratio margin: the squared
-  distances, divided by the scale ``L`` (median distance from the first observed point to
-  the candidate goals, so the rule is unit-free), are summed over the observed samples, and
-  the best pair is accepted once every other pair's sum exceeds its own by ``tau`` (Wald's
-  sequential probability-ratio test for Gaussian path deviations).  Early samples, where all
-  imagined paths still coincide, add almost no evidence, so easy motions are decided early
-  and ambiguous ones wait.
+**Predictive rule** (``predictive=H``).  The comparison is repeated "as the action unfolds":
+at every ``launch_every``-th sample ``s`` the current state ``(x_s, xdot_s)`` is estimated
+causally (:func:`causal_state_estimate`) and every pair is rolled out from it for ``H``
+samples.  Observation ``i`` in ``(s, s + H]`` is compared with the nearest point of that
+continuation; ``c_j(i)`` is the mean squared distance over the continuations covering ``i``
+(:func:`continuation_distances`).  With ``first_weight = w`` the time-aligned squared distance
+``f_j(i)`` to the rollout from the first observed state is added
+(:func:`first_state_distances`; imagined by ``first_library``, e.g. open-loop DMPs).  Pair
+``j`` of action ``a`` then has the tempered Gaussian log-likelihood
 
-The predictive rule (``predictive=H``, the default of ``lfdkit bench recognition``)
-follows the seed more literally: "he compares the observed trajectory with the ones
-generated *as the action unfolds*".  At every new sample s (every ``launch_every``-th)
-the current state is estimated causally (:func:`causal_state_estimate`: position and
-velocity of a local quadratic fit to the last ``window`` samples) and every pair is rolled
-out "in the mind" from that state for H samples; each later observation i in
-(s, s + H] is compared with the nearest point of that continuation.  The closed-loop DMP
-needs no phase, so the continuation only depends on the observed state.  The squared
-distances, averaged over the continuations that cover sample i, form a Gaussian
-log-likelihood ``-d^2 / (2 sigma^2)`` per pair (``sigma`` from the training residuals,
-:meth:`OnlineRecognizer.calibrate`), summed over the observed samples and divided by a
-``temperature`` (successive errors are correlated and the observed demonstrator is not
-the trained one).  The posterior over pairs (flat prior) is updated at every sample and
-the best pair is accepted once its posterior reaches ``confidence``.  Re-launching from
-the current state stops the error of one long imagined path from accumulating (the model
-is only asked to predict the next H samples), and the goal enters every prediction through
-``g - x``, which separates the same action towards different objects.
+    ``l_j(k) = -1 / (2 T) sum_{0<i<=k} [ c_j(i) / sigma_a^2 + w f_j(i) / sigma_{f,a}^2
+    + n D (log sigma_a^2 + w log sigma_{f,a}^2) ]``
 
-Two options of the predictive rule (added for the LASA part of the benchmark, where 30
-shapes share one goal and differ by their start and early path):
+with ``T`` the ``temperature``, ``D`` the dimension, ``n = 1`` when the scales differ between
+actions (``shrinkage < 1``) and 0 otherwise.  The noise scales come from :meth:`OnlineRecognizer.fit`
+on training demonstrations: the pooled RMS ``sigma`` of each model's continuation errors on its
+own data, and per action ``log sigma_a^2 = (1 - lam) log s_a^2 + lam log sigma^2``
+(:func:`shrink_variances`, ``lam`` the ``shrinkage``).  The posterior over pairs (flat prior)
+is ``p_j(k) = exp l_j(k) / sum_m exp l_m(k)``; the best pair is accepted once ``p_best >=
+confidence``, or with ``log_margin=m`` once ``l_best - l_second >= m``, and its running mean
+error is below ``threshold``.
 
-* ``first_weight=w`` adds the evidence of the seed's original imagined path: the
-  time-aligned squared distance of every observation to the rollout of each pair from the
-  *first* observed state, ``w d_first^2 / (2 sigma_first^2)`` per sample (``sigma_first_``
-  from :meth:`OnlineRecognizer.calibrate`).  It carries where a motion starts and how it
-  unfolds from there, which the local continuations forget;
-* ``log_margin=m`` decides once the best pair's (tempered) log-likelihood exceeds the
-  runner-up's by ``m`` (Wald's test between the two best pairs) instead of a posterior
-  ``confidence`` over all pairs, whose value depends on how many pairs there are;
-* ``shrinkage=lam`` < 1 gives every action its own noise scales, calibrated on its own
-  training residuals and shrunk towards the pooled value in log space,
-  ``log sigma_a^2 = (1 - lam) log s_a^2 + lam log s_pooled^2`` (:func:`shrink_variances`);
-  the per-sample negative log-likelihood then carries the Gaussian normaliser,
-  ``d^2 / sigma_a^2 + D log sigma_a^2``, so that an action with a loose model does not win
-  merely because its errors are divided by a larger scale.  ``lam = 1`` (default) is the
-  single pooled scale;
-* ``first_library={action: model}`` imagines the first-state path with other models than the
-  continuations, e.g. open-loop DMPs, which reproduce a whole motion from its start more closely
-  (on LASA the leave-one-out accuracy rose from 0.900 to 0.967).
-
-A recognizer calibrated by :meth:`OnlineRecognizer.calibrate` warns when it observes at another
-sampling period than the calibration data (the continuations then span another time).
+A recognizer fitted on training data warns when it observes at another sampling period than
+the training data (a continuation of ``H`` samples then spans another time).
 """
 
 from __future__ import annotations
@@ -82,10 +55,14 @@ from typing import Any
 
 import numpy as np
 
-from lfdkit.core.validation import check_array, check_positive
+from lfdkit.core.estimator import Estimator
+from lfdkit.core.validation import check_array, check_is_fitted, check_positive
 
-__all__ = ["RecognitionResult", "OnlineRecognizer", "path_distances", "causal_state_estimate", "continuation_distances",
-           "first_state_distances", "shrink_variances"]
+from lfdkit.recognition.distances import (
+    causal_state_estimate, continuation_distances, first_state_distances, path_distances, shrink_variances,
+)
+
+__all__ = ["RecognitionResult", "OnlineRecognizer"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -98,7 +75,8 @@ class RecognitionResult:
     decided : whether the margin and threshold rule fired before the observation ended.
     step : sample index of the decision (the last sample when not decided).
     fraction_observed : ``(step + 1) / n_samples``.
-    confidence : ``1 - e_best / e_second`` at the decision.
+    confidence : ``1 - e_best / e_second`` at the decision (first-state rule), the best pair's
+        posterior (predictive rule).
     pairs : list of (action, object) in the order of the columns of ``errors``.
     errors : (n_samples, n_pairs) running mean path error of every pair.
     posterior : (n_samples, n_pairs) posterior probability of every pair after each sample
@@ -116,14 +94,19 @@ class RecognitionResult:
     posterior: np.ndarray | None = None
 
 
-class OnlineRecognizer:
+class OnlineRecognizer(Estimator):
     """Recognise (action, object) pairs sample by sample from a library of learned actions.
+
+    ``OnlineRecognizer(library=..., objects=..., predictive=10).fit(training).recognize(x, dt)``;
+    :meth:`fit` checks the parameters and, given training demonstrations, calibrates the noise
+    scales of the predictive rule (module docstring).
 
     Parameters
     ----------
     library : mapping action name -> fitted model
-        Models with ``rollout(x0, goal, xdot0=..., dt=..., n_steps=...)`` returning
-        an object with ``x`` (n, T, D) (:class:`~lfdkit.dmp.ClosedLoopDMP`, :class:`~lfdkit.dmp.DMP`).
+        Models with ``rollout(x0, goal, xdot0=..., dt=..., n_steps=...)`` returning a
+        :class:`~lfdkit.core.rollout.RolloutResult` (:class:`~lfdkit.dmp.ClosedLoopDMP`,
+        :class:`~lfdkit.dmp.DMP`).
     objects : mapping object name -> position (D,)
         Candidate objects (goals).
     threshold : float, default inf
@@ -144,12 +127,12 @@ class OnlineRecognizer:
         The imagined paths are ``horizon`` times as long as the observation (at least).
     predictive : int, optional
         Use the predictive rule (module docstring): continuations of this many samples
-        launched from the current observed state.  Needs ``sigma`` or :meth:`calibrate`.
+        launched from the current observed state.  Needs ``sigma`` or :meth:`fit`.
     launch_every : int, default 1
         Launch a continuation at every n-th sample (predictive rule).
     sigma : float, optional
         Standard deviation per coordinate of the continuation errors (data units);
-        :meth:`calibrate` sets ``sigma_`` from training demonstrations.
+        :meth:`fit` sets ``sigma_`` from training demonstrations.
     temperature : float, default 10.0
         Divides the log-likelihoods (predictive rule).
     confidence : float, default 0.999
@@ -158,10 +141,10 @@ class OnlineRecognizer:
         Samples of the causal state estimate (:func:`causal_state_estimate`).
     first_weight : float, default 0.0
         Weight of the first-state rollout evidence in the predictive rule (module docstring);
-        needs ``sigma_first`` or :meth:`calibrate`.
+        needs ``sigma_first`` or :meth:`fit`.
     sigma_first : float, optional
         Standard deviation per coordinate of the time-aligned distances to the rollout from the
-        first observed state (data units); :meth:`calibrate` sets ``sigma_first_``.
+        first observed state (data units); :meth:`fit` sets ``sigma_first_``.
     log_margin : float, optional
         Predictive rule: decide when the best log-likelihood exceeds the runner-up's by this
         much (instead of the posterior ``confidence``).
@@ -171,12 +154,13 @@ class OnlineRecognizer:
         closely than the closed-loop one, which is better at continuing from any state.
     shrinkage : float in [0, 1], default 1.0
         Predictive rule: 1 uses one pooled ``sigma`` / ``sigma_first`` for every action; below 1
-        each action gets its own scales from :meth:`calibrate`, shrunk towards the pooled ones
+        each action gets its own scales from :meth:`fit`, shrunk towards the pooled ones
         (:func:`shrink_variances`), with the Gaussian normaliser in the log-likelihood.
     """
 
     def __init__(
         self,
+        *,
         library: Mapping[str, Any],
         objects: Mapping[str, Any],
         threshold: float = np.inf,
@@ -198,53 +182,107 @@ class OnlineRecognizer:
         shrinkage: float = 1.0,
         first_library: Mapping[str, Any] | None = None,
     ) -> None:
-        if not library:
-            raise ValueError("library must hold at least one action model, got none")
-        if not objects:
-            raise ValueError("objects must hold at least one object position, got none")
-        self.library = dict(library)
-        self.objects = {k: np.asarray(v, dtype=float) for k, v in objects.items()}
-        self.threshold = float(threshold)
-        self.margin = check_positive(margin, "margin", strict=False)
-        if int(min_steps) != min_steps or min_steps < 1:
-            raise ValueError(f"min_steps must be an integer >= 1, got {min_steps!r}")
-        self.min_steps = int(min_steps)
-        if metric not in ("time", "path"):
-            raise ValueError(f"metric must be 'time' or 'path', got {metric!r}")
+        self.library = library
+        self.objects = objects
+        self.threshold = threshold
+        self.margin = margin
+        self.min_steps = min_steps
         self.metric = metric
-        self.evidence = None if evidence is None else check_positive(evidence, "evidence")
-        self.relative = bool(relative)
-        self.horizon = check_positive(horizon, "horizon")
-        if self.horizon < 1.0:
-            raise ValueError(f"horizon must be >= 1, got {horizon!r}")
-        for name, val, lo in (("predictive", predictive, 1), ("launch_every", launch_every, 1), ("window", window, 2)):
+        self.evidence = evidence
+        self.relative = relative
+        self.horizon = horizon
+        self.predictive = predictive
+        self.launch_every = launch_every
+        self.sigma = sigma
+        self.temperature = temperature
+        self.confidence = confidence
+        self.window = window
+        self.first_weight = first_weight
+        self.sigma_first = sigma_first
+        self.log_margin = log_margin
+        self.shrinkage = shrinkage
+        self.first_library = first_library
+
+    def _validate(self) -> None:
+        """Check the parameters; set ``library_``, ``objects_`` and ``first_library_``."""
+        if not self.library:
+            raise ValueError("library must hold at least one action model, got none")
+        if not self.objects:
+            raise ValueError("objects must hold at least one object position, got none")
+        float(self.threshold)
+        check_positive(self.margin, "margin", strict=False)
+        if int(self.min_steps) != self.min_steps or self.min_steps < 1:
+            raise ValueError(f"min_steps must be an integer >= 1, got {self.min_steps!r}")
+        if self.metric not in ("time", "path"):
+            raise ValueError(f"metric must be 'time' or 'path', got {self.metric!r}")
+        if self.evidence is not None:
+            check_positive(self.evidence, "evidence")
+        if check_positive(self.horizon, "horizon") < 1.0:
+            raise ValueError(f"horizon must be >= 1, got {self.horizon!r}")
+        for name, lo in (("predictive", 1), ("launch_every", 1), ("window", 2)):
+            val = getattr(self, name)
             if val is not None and (int(val) != val or val < lo):
                 raise ValueError(f"{name} must be an integer >= {lo}, got {val!r}")
-        self.predictive = None if predictive is None else int(predictive)
-        self.launch_every = int(launch_every)
-        self.window = int(window)
-        self.sigma = None if sigma is None else check_positive(sigma, "sigma")
-        self.temperature = check_positive(temperature, "temperature")
-        if not 0.0 < float(confidence) < 1.0:
-            raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
-        self.confidence = float(confidence)
-        self.first_weight = check_positive(first_weight, "first_weight", strict=False)
-        self.sigma_first = None if sigma_first is None else check_positive(sigma_first, "sigma_first")
-        self.log_margin = None if log_margin is None else check_positive(log_margin, "log_margin")
-        if not 0.0 <= float(shrinkage) <= 1.0:
-            raise ValueError(f"shrinkage must be in [0, 1], got {shrinkage!r}")
-        self.shrinkage = float(shrinkage)
-        self.first_library = dict(self.library if first_library is None else first_library)
-        missing = sorted(set(self.library) - set(self.first_library))
+        for name in ("sigma", "sigma_first"):
+            if getattr(self, name) is not None:
+                check_positive(getattr(self, name), name)
+        check_positive(self.temperature, "temperature")
+        if not 0.0 < float(self.confidence) < 1.0:
+            raise ValueError(f"confidence must be in (0, 1), got {self.confidence!r}")
+        check_positive(self.first_weight, "first_weight", strict=False)
+        if self.log_margin is not None:
+            check_positive(self.log_margin, "log_margin")
+        if not 0.0 <= float(self.shrinkage) <= 1.0:
+            raise ValueError(f"shrinkage must be in [0, 1], got {self.shrinkage!r}")
+        library = dict(self.library)
+        first_library = dict(library if self.first_library is None else self.first_library)
+        missing = sorted(set(library) - set(first_library))
         if missing:
             raise ValueError(f"first_library must hold a model for every action of the library; missing {missing}")
+        self.library_ = library
+        self.objects_ = {k: np.asarray(v, dtype=float) for k, v in self.objects.items()}
+        self.first_library_ = first_library
+
+    def fit(self, training: Mapping[str, Any] | None = None, goals: Mapping[str, Any] | None = None,
+            max_demos: int = 30) -> OnlineRecognizer:
+        """Check the parameters and, given training data, calibrate the noise scales of the predictive rule.
+
+        Parameters
+        ----------
+        training : mapping action name -> DemoSet, optional
+            Demonstrations of (a subset of) the actions in the library.  Without them only the
+            parameters are checked (the first-state rule, or the predictive rule with ``sigma``).
+        goals : mapping action name -> array (n_demos, D), optional
+            Goal of every demonstration (default: each one's last position).
+        max_demos : int, default 30
+            Use at most this many (evenly spaced) demonstrations per action.
+
+        Returns
+        -------
+        self
+            With training data: ``sigma_`` = RMS per coordinate of the distances of
+            :func:`continuation_distances` over every action (one pooled value, so that no
+            action is favoured by a smaller noise model), and ``sigma_first_`` = RMS per
+            coordinate of the time-aligned distances of each demonstration to its own model's
+            rollout from its first state (:func:`first_state_distances`), pooled likewise;
+            ``sigma_by_action_`` and ``sigma_first_by_action_`` (dicts action -> float) hold the
+            per-action RMS values shrunk towards the pooled ones by ``shrinkage``
+            (:func:`shrink_variances`; equal to the pooled values when ``shrinkage = 1``);
+            ``calibration_dt_`` is the training sampling period.  Without: all of them None.
+        """
+        self._validate()
+        self.sigma_ = self.sigma_first_ = self.sigma_by_action_ = self.sigma_first_by_action_ = None
+        self.calibration_dt_ = None
+        if training is not None:
+            self._calibrate(training, goals, max_demos)
+        return self
 
     def _pairs(self, actions: Iterable[str] | None) -> list[tuple[str, str]]:
-        names = list(self.library) if actions is None else list(actions)
-        unknown = [a for a in names if a not in self.library]
+        names = list(self.library_) if actions is None else list(actions)
+        unknown = [a for a in names if a not in self.library_]
         if unknown:
-            raise ValueError(f"unknown action name(s) {unknown}; the library has {sorted(self.library)}")
-        return [(a, o) for a in names for o in self.objects]
+            raise ValueError(f"unknown action name(s) {unknown}; the library has {sorted(self.library_)}")
+        return [(a, o) for a in names for o in self.objects_]
 
     def imagine(self, x0: Any, xdot0: Any, dt: float, n_steps: int, actions: Iterable[str] | None = None) -> tuple[list, np.ndarray]:
         """Roll every (action, object) pair out "in the mind" from the observed first state.
@@ -253,47 +291,27 @@ class OnlineRecognizer:
         -------
         pairs : list of (action, object); paths : ndarray (n_pairs, n_steps + 1, D)
         """
+        check_is_fitted(self, "library_")
         pairs = self._pairs(actions)
         paths = []
         for action, obj in pairs:
-            model = self.library[action]
-            pos = self.objects[obj]
+            model = self.library_[action]
+            pos = self.objects_[obj]
             goal = model.goal_for(pos) if hasattr(model, "goal_for") else pos
             res = model.rollout(x0=x0, goal=goal, xdot0=xdot0, dt=dt, n_steps=n_steps)
             paths.append(res.x[0])
         return pairs, np.stack(paths)
 
-    def calibrate(self, training: Mapping[str, Any], goals: Mapping[str, Any] | None = None, max_demos: int = 30) -> OnlineRecognizer:
-        """Set ``sigma_`` from the continuation errors of each action's model on its own training data.
-
-        Parameters
-        ----------
-        training : mapping action name -> DemoSet
-            Demonstrations of (a subset of) the actions in the library.
-        goals : mapping action name -> (n_demos, D) array, optional
-            Goal of every demonstration (default: each one's last position).
-        max_demos : int, default 30
-            Use at most this many (evenly spaced) demonstrations per action.
-
-        Returns
-        -------
-        self, with ``sigma_`` = RMS per coordinate of the distances of
-        :func:`continuation_distances` over every action (one pooled value, so that
-        no action is favoured by a smaller noise model), and ``sigma_first_`` = RMS per
-        coordinate of the time-aligned distances of each demonstration to its own model's
-        rollout from its first state (:func:`first_state_distances`), pooled likewise;
-        ``sigma_by_action_`` and ``sigma_first_by_action_`` (dicts action -> float) hold the
-        per-action RMS values shrunk towards the pooled ones by ``shrinkage``
-        (:func:`shrink_variances`; equal to the pooled values when ``shrinkage = 1``).
-        """
+    def _calibrate(self, training: Mapping[str, Any], goals: Mapping[str, Any] | None, max_demos: int) -> None:
         if self.predictive is None:
-            raise ValueError("calibrate needs the predictive rule: construct the recognizer with predictive=H")
+            raise ValueError("calibrating on training data needs the predictive rule: construct the recognizer "
+                             "with predictive=H (or call fit() without training)")
         total, count, total_f, count_f = 0.0, 0.0, 0.0, 0.0
         per_action = {}
         for action, demos in training.items():
-            if action not in self.library:
-                raise ValueError(f"unknown action name {action!r}; the library has {sorted(self.library)}")
-            model = self.library[action]
+            if action not in self.library_:
+                raise ValueError(f"unknown action name {action!r}; the library has {sorted(self.library_)}")
+            model = self.library_[action]
             idx = np.unique(np.linspace(0, len(demos) - 1, min(int(max_demos), len(demos))).astype(int))
             start = (total, count, total_f, count_f)
             for i in idx:
@@ -305,14 +323,14 @@ class OnlineRecognizer:
                 total += float(sq.sum())
                 count += float(cov.sum())
                 x0dot = None if demo.xdot is None else demo.xdot[0]
-                df = first_state_distances(self.first_library[action], g, demo.x, float(demos.dt), x0dot)
+                df = first_state_distances(self.first_library_[action], g, demo.x, float(demos.dt), x0dot)
                 total_f += float(np.sum(df[1:] ** 2))
                 count_f += float(df.shape[0] - 1)
             per_action[action] = (total - start[0], count - start[1], total_f - start[2], count_f - start[3])
         dts = sorted({float(demos.dt) for demos in training.values()})
         self.calibration_dt_ = dts[0] if dts[-1] <= 1.05 * dts[0] else None  # None: mixed rates, no check
         if count == 0:
-            raise ValueError("calibrate got no training samples: pass DemoSets with at least 2 samples per demo")
+            raise ValueError("fit got no training samples: pass DemoSets with at least 2 samples per demo")
         d = next(iter(training.values())).n_dims
         self.sigma_ = float(np.sqrt(total / count / d))
         self.sigma_first_ = float(np.sqrt(total_f / count_f / d))
@@ -323,7 +341,6 @@ class OnlineRecognizer:
         var_f = shrink_variances(own_f, self.sigma_first_**2, self.shrinkage)
         self.sigma_by_action_ = {a: float(np.sqrt(v)) for a, v in zip(names, var)}
         self.sigma_first_by_action_ = {a: float(np.sqrt(v)) for a, v in zip(names, var_f)}
-        return self
 
     def recognize(self, observed: Any, dt: float, xdot0: Any = None, actions: Iterable[str] | None = None) -> RecognitionResult:
         """Recognise an observed motion, deciding as early as the rule allows.
@@ -339,8 +356,9 @@ class OnlineRecognizer:
         actions : iterable of str, optional
             Restrict the candidates to these actions.
         """
+        check_is_fitted(self, "library_")
         dt = check_positive(dt, "dt")
-        first = next(iter(self.library.values()))
+        first = next(iter(self.library_.values()))
         d = getattr(first, "n_dims_", None)
         obs = check_array(observed, "observed", shape=(None, d), min_rows=2)
         n = obs.shape[0]
@@ -355,7 +373,7 @@ class OnlineRecognizer:
         thr = self.threshold * scale if self.relative else self.threshold
         if self.evidence is not None:
             ev = np.cumsum((dist / scale) ** 2, axis=0)
-            for k in range(self.min_steps - 1, n):
+            for k in range(int(self.min_steps) - 1, n):
                 best, second, conf = _best_two(ev[k])
                 gap = np.inf if len(pairs) == 1 else ev[k, second] - ev[k, best]
                 if errors[k, best] < thr and gap >= self.evidence:
@@ -363,7 +381,7 @@ class OnlineRecognizer:
             best, second, conf = _best_two(ev[-1])
             return self._result(pairs, best, False, n - 1, n, conf, errors)
         # the decision is taken online: scan the samples in order
-        for k in range(self.min_steps - 1, n):
+        for k in range(int(self.min_steps) - 1, n):
             best, second, conf = _best_two(errors[k])
             if len(pairs) == 1:
                 if errors[k, best] < thr:
@@ -377,27 +395,27 @@ class OnlineRecognizer:
     def _recognize_predictive(self, obs: np.ndarray, dt: float, xdot0: Any, actions) -> RecognitionResult:
         sigma = self.sigma if self.sigma is not None else getattr(self, "sigma_", None)
         if sigma is None:
-            raise ValueError("the predictive rule needs the error scale: pass sigma=... or call calibrate(training) first")
+            raise ValueError("the predictive rule needs the error scale: pass sigma=... or call fit(training) first")
         n, d = obs.shape
         pairs = self._pairs(actions)
         dt_cal = getattr(self, "calibration_dt_", None) if self.sigma is None else None
         if dt_cal is not None and abs(dt / dt_cal - 1.0) > 0.05:
             warnings.warn(f"observed with dt = {dt:.4g} s but calibrated at dt = {dt_cal:.4g} s: a continuation of "
                           f"{self.predictive} samples then spans another time, so the error scales do not fit; "
-                          "calibrate on demonstrations sampled like the observation", UserWarning, stacklevel=3)
+                          "fit on demonstrations sampled like the observation", UserWarning, stacklevel=3)
         X, V = causal_state_estimate(obs, dt, self.window, xdot0=xdot0)
         sq = np.zeros((n, len(pairs)))
         cov = np.ones(n)
         for j, (action, obj) in enumerate(pairs):
-            model = self.library[action]
-            pos = self.objects[obj]
+            model = self.library_[action]
+            pos = self.objects_[obj]
             goal = model.goal_for(pos) if hasattr(model, "goal_for") else pos
             sq[:, j], cov = continuation_distances(model, goal, obs, X, V, dt, self.predictive, self.launch_every)
         per_sample = sq / np.maximum(cov, 1.0)[:, None]  # mean squared distance of the continuations covering i
         errors = np.cumsum(np.sqrt(per_sample), axis=0) / np.arange(1, n + 1)[:, None]
         per_class = self.shrinkage < 1.0
         if per_class and getattr(self, "sigma_by_action_", None) is None:
-            raise ValueError("shrinkage < 1 needs per-action scales: call calibrate(training) first")
+            raise ValueError("shrinkage < 1 needs per-action scales: call fit(training) first")
         if per_class:
             missing = sorted({a for a, _ in pairs} - set(self.sigma_by_action_))
             if missing:
@@ -410,20 +428,20 @@ class OnlineRecognizer:
         if self.first_weight > 0:
             sigma_f = self.sigma_first if self.sigma_first is not None else getattr(self, "sigma_first_", None)
             if sigma_f is None:
-                raise ValueError("first_weight > 0 needs the first-rollout scale: pass sigma_first=... or call calibrate(training)")
+                raise ValueError("first_weight > 0 needs the first-rollout scale: pass sigma_first=... or call fit(training)")
             for j, (action, obj) in enumerate(pairs):
-                model = self.library[action]
-                pos = self.objects[obj]
+                model = self.library_[action]
+                pos = self.objects_[obj]
                 goal = model.goal_for(pos) if hasattr(model, "goal_for") else pos
                 var_f = self.sigma_first_by_action_[action] ** 2 if per_class else sigma_f * sigma_f
-                nll[:, j] += self.first_weight * first_state_distances(self.first_library[action], goal, obs, dt, xdot0) ** 2 / var_f
+                nll[:, j] += self.first_weight * first_state_distances(self.first_library_[action], goal, obs, dt, xdot0) ** 2 / var_f
                 if per_class:
                     nll[:, j] += self.first_weight * d * np.log(var_f) * later
         loglik = -0.5 * np.cumsum(nll, axis=0) / self.temperature
         post = np.exp(loglik - loglik.max(axis=1, keepdims=True))
         post /= post.sum(axis=1, keepdims=True)
         thr = self.threshold * sigma if self.relative else self.threshold
-        for k in range(self.min_steps - 1, n):
+        for k in range(int(self.min_steps) - 1, n):
             best = int(np.argmax(post[k]))
             if self.log_margin is not None:
                 gap = np.inf if len(pairs) == 1 else loglik[k, best] - np.partition(loglik[k], -2)[-2]
@@ -442,29 +460,6 @@ class OnlineRecognizer:
                                  confidence=float(conf), pairs=list(pairs), errors=errors, posterior=posterior)
 
 
-def path_distances(observed: np.ndarray, paths: np.ndarray, metric: str = "time") -> np.ndarray:
-    """Per-sample distance of an observation to each imagined path.
-
-    Parameters
-    ----------
-    observed : (N, D); paths : (P, T, D) with T >= N; metric : "time" (same sample) or
-        "path" (nearest point of the whole imagined path).
-
-    Returns
-    -------
-    ndarray (N, P)
-    """
-    n = observed.shape[0]
-    if metric == "time":
-        return np.linalg.norm(paths[:, :n] - observed[None], axis=2).T
-    out = np.empty((n, paths.shape[0]))
-    for p in range(paths.shape[0]):
-        d2 = (np.sum(observed**2, axis=1)[:, None] + np.sum(paths[p] ** 2, axis=1)[None, :]
-              - 2.0 * observed @ paths[p].T)
-        out[:, p] = np.sqrt(np.maximum(d2.min(axis=1), 0.0))
-    return out
-
-
 def _best_two(e: np.ndarray) -> tuple[int, int, float]:
     order = np.argsort(e)
     best = int(order[0])
@@ -473,121 +468,3 @@ def _best_two(e: np.ndarray) -> tuple[int, int, float]:
     second = int(order[1])
     conf = 1.0 - e[best] / e[second] if e[second] > 0 else 0.0
     return best, second, float(conf)
-
-
-def causal_state_estimate(observed: np.ndarray, dt: float, window: int = 7, degree: int = 2,
-                          xdot0: Any = None) -> tuple[np.ndarray, np.ndarray]:
-    """Position and velocity at every sample from the samples seen so far (no look-ahead).
-
-    A polynomial of ``degree`` is fitted by least squares to the last ``window`` samples
-    (fewer at the start) and evaluated with its derivative at the newest one (the end-point
-    Savitzky-Golay filter); it averages out measurement noise that a finite difference
-    would amplify by ``1/dt``.
-
-    Parameters
-    ----------
-    observed : (N, D); dt : float; window : int >= 2; degree : int >= 1.
-    xdot0 : (D,), optional
-        Velocity at the first sample (default 0: a motion observed from rest).
-
-    Returns
-    -------
-    X, V : ndarray (N, D) each.
-    """
-    n = observed.shape[0]
-    X = np.array(observed, dtype=float)
-    V = np.zeros_like(X)
-    if xdot0 is not None:
-        V[0] = np.asarray(xdot0, dtype=float).reshape(-1)
-    coeffs = {}
-    for k in range(1, n):
-        w = min(int(window), k + 1)
-        if w not in coeffs:
-            tt = np.arange(-w + 1, 1, dtype=float)
-            pinv = np.linalg.pinv(np.vander(tt, min(int(degree), w - 1) + 1, increasing=True))
-            coeffs[w] = (pinv[0], pinv[1] / dt)
-        cp, cv = coeffs[w]
-        if w == int(window):  # the rest has the full window: one vectorised pass
-            win = np.lib.stride_tricks.sliding_window_view(observed[k - w + 1:], w, axis=0)  # (n-k, D, w)
-            X[k:] = win @ cp
-            V[k:] = win @ cv
-            break
-        seg = observed[k - w + 1 : k + 1]
-        X[k], V[k] = cp @ seg, cv @ seg
-    return X, V
-
-
-def continuation_distances(model: Any, goal: np.ndarray, observed: np.ndarray, X: np.ndarray, V: np.ndarray,
-                           dt: float, horizon: int, launch_every: int = 1) -> tuple[np.ndarray, np.ndarray]:
-    """Squared distances of the observations to continuations imagined from the observed states.
-
-    From every ``launch_every``-th sample s the model is rolled out from the estimated state
-    ``(X[s], V[s])`` (the first observed point itself at s = 0) towards ``goal`` for
-    ``1.5 horizon`` samples; observation i in (s, s + horizon] is compared with the
-    nearest point of that continuation (integration steps no longer than the model's
-    training period, ``model.dt_``).
-
-    Returns
-    -------
-    sq : (N,) sum over the continuations covering sample i of the squared distance;
-    cov : (N,) how many continuations cover sample i.
-    """
-    n = observed.shape[0]
-    S = np.arange(0, n - 1, int(launch_every))
-    x0, v0 = X[S].copy(), V[S].copy()
-    x0[0] = observed[0]
-    sub = max(1, int(np.ceil(dt / float(getattr(model, "dt_", dt)) - 1e-9)))
-    n_img = int(np.ceil(1.5 * horizon))
-    paths = model.rollout(x0=x0, goal=np.broadcast_to(goal, x0.shape), xdot0=v0, dt=dt / sub, n_steps=n_img * sub).x[:, ::sub]
-    sq, cov = np.zeros(n), np.zeros(n)
-    for li, s in enumerate(S):
-        hi = min(n, s + int(horizon) + 1)
-        seg = observed[s + 1 : hi]
-        d2 = (np.sum(seg**2, axis=1)[:, None] + np.sum(paths[li] ** 2, axis=1)[None, :] - 2.0 * seg @ paths[li].T)
-        sq[s + 1 : hi] += np.maximum(d2.min(axis=1), 0.0)
-        cov[s + 1 : hi] += 1.0
-    return sq, cov
-
-
-def first_state_distances(model: Any, goal: np.ndarray, observed: np.ndarray, dt: float, xdot0: Any = None) -> np.ndarray:
-    """Time-aligned distances of the observations to the model's rollout from the first observed state.
-
-    The seed's imagined trajectory (§5.7): ``model`` is rolled out from ``observed[0]`` with
-    velocity ``xdot0`` (default 0) towards ``goal`` for ``N - 1`` samples of ``dt``
-    (integration steps no longer than the model's training period ``model.dt_``).
-
-    Parameters
-    ----------
-    model : fitted model with ``rollout``; goal : (D,); observed : (N, D); dt : float;
-    xdot0 : (D,), optional.
-
-    Returns
-    -------
-    ndarray (N,), ``|x_obs(t_i) - x_imagined(t_i)|`` (0 at i = 0).
-    """
-    n = observed.shape[0]
-    sub = max(1, int(np.ceil(dt / float(getattr(model, "dt_", dt)) - 1e-9)))
-    path = model.rollout(x0=observed[0], goal=goal, xdot0=xdot0, dt=dt / sub, n_steps=max(1, (n - 1) * sub)).x[0, ::sub]
-    return np.linalg.norm(path[:n] - observed, axis=1)
-
-
-def shrink_variances(own: Any, pooled: float, shrinkage: float) -> np.ndarray:
-    """Shrink per-class variances towards a pooled one in log space.
-
-    ``log v_a = (1 - lam) log own_a + lam log pooled``: a geometric interpolation, so a class
-    calibrated on a few demonstrations cannot get an arbitrarily small or large scale.
-
-    Parameters
-    ----------
-    own : array_like (n_classes,), positive; pooled : float > 0; shrinkage : float in [0, 1].
-
-    Returns
-    -------
-    ndarray (n_classes,)
-    """
-    own = np.asarray(own, dtype=float)
-    if np.any(own <= 0) or not pooled > 0:
-        raise ValueError(f"variances must be positive, got own min {own.min() if own.size else None!r}, pooled {pooled!r}")
-    if not 0.0 <= float(shrinkage) <= 1.0:
-        raise ValueError(f"shrinkage must be in [0, 1], got {shrinkage!r}")
-    return np.exp((1.0 - shrinkage) * np.log(own) + shrinkage * np.log(float(pooled)))
