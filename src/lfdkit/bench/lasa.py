@@ -73,10 +73,9 @@ def _fit_lpvds(train, args: argparse.Namespace, seed: int):
 def _fit_dmp(train, args: argparse.Namespace, seed: int):
     """Classic DMP, "optimization" baseline of seed 003 §5.5: the single-demo DMP that best reproduces
     the training set (goal at the LASA attractor, the origin)."""
-    from lfdkit.dmp import fit_dmp_optimization
+    from lfdkit.dmp import DMP
 
-    model, _ = fit_dmp_optimization(train, goals=np.zeros((len(train), train.n_dims)))
-    return model
+    return DMP(multi="optimization").fit(train, goals=np.zeros((len(train), train.n_dims)))
 
 
 def _fit_cldmp(train, args: argparse.Namespace, seed: int):
@@ -86,7 +85,7 @@ def _fit_cldmp(train, args: argparse.Namespace, seed: int):
 
     from lfdkit.bench.dmp_common import fit_lasa_cldmp
 
-    return fit_lasa_cldmp(train, SimpleNamespace(seed=seed, weight_decay=1e-2), K=10.0, refine=True).model
+    return fit_lasa_cldmp(train, SimpleNamespace(seed=seed, ridge=1e-2), stiffness=10.0, refine=True).model
 
 
 METHODS: dict[str, Callable] = {"seds": _fit_seds, "lpvds": _fit_lpvds, "dmp": _fit_dmp, "cldmp": _fit_cldmp}
