@@ -26,6 +26,7 @@ from __future__ import annotations
 import hashlib
 import json
 import zipfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -42,7 +43,7 @@ class ModelFileError(ValueError):
     """A model file is missing, malformed, truncated, tampered with or of an unknown class."""
 
 
-def register_model(name: str):
+def register_model(name: str) -> Callable[[type], type]:
     """Class decorator: make ``cls`` loadable under ``name`` and give it ``save(path)``."""
 
     def deco(cls: type) -> type:

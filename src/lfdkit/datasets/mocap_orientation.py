@@ -7,8 +7,11 @@ the DeepMimic humanoid's chain (root -> chest -> shoulder -> elbow, root -> hip
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
+from lfdkit.datasets.mocap import MocapClip, load_deepmimic_clip
 from lfdkit.stats import quaternion as quat
 
 __all__ = ["SEGMENTS", "segment_orientation", "mocap_orientation_demos", "ORIENTATION_SETS"]
@@ -37,8 +40,12 @@ ORIENTATION_SETS: dict[str, tuple[tuple[str, ...], str, str]] = {
 """Benchmark sets: name -> (clips, segment, stroke)."""
 
 
-def segment_orientation(clip, segment: str) -> np.ndarray:
-    """World orientation of a body segment over a clip, unit quaternions of shape (T, 4)."""
+def segment_orientation(clip: MocapClip, segment: str) -> np.ndarray:
+    """World orientation of a body segment over a clip, unit quaternions of shape (T, 4).
+
+    ``q = q_root (x) q_j1 (x) q_j2 ...`` along the chain of :data:`SEGMENTS`, a hinge
+    angle ``a`` entering as ``(cos a/2, 0, 0, sin a/2)``; the signs are made continuous.
+    """
     if segment not in SEGMENTS:
         raise ValueError(f"unknown segment {segment!r}; expected one of {sorted(SEGMENTS)}")
     q = np.asarray(clip.root_rot, dtype=float)
@@ -51,7 +58,7 @@ def segment_orientation(clip, segment: str) -> np.ndarray:
     return quat.make_continuous(q)
 
 
-def mocap_orientation_demos(clips, segment: str, stroke: str = "full") -> tuple[list[np.ndarray], float]:
+def mocap_orientation_demos(clips: Sequence[str], segment: str, stroke: str = "full") -> tuple[list[np.ndarray], float]:
     """Orientation demonstrations of one segment from DeepMimic clips.
 
     Parameters
@@ -70,8 +77,6 @@ def mocap_orientation_demos(clips, segment: str, stroke: str = "full") -> tuple[
     dt : float
         The clips' frame period (the first clip's).
     """
-    from lfdkit.datasets.mocap import load_deepmimic_clip
-
     if stroke not in ("full", "out"):
         raise ValueError(f"stroke must be 'full' or 'out', got {stroke!r}")
     demos, dt = [], None
