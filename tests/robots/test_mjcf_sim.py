@@ -131,3 +131,20 @@ def test_reach_accepts_only_robot_perturbations(wam_sim):
         run_reach(wam_sim, DSPolicy(LinearDS()), np.zeros(3), duration=0.01, perturbations=[Push(0.0, np.zeros(3))])
     with pytest.raises(ValueError, match="new_goal"):
         run_reach(wam_sim, DSPolicy(LinearDS()), np.zeros(3), duration=0.01, perturbations=[MoveGoal(0.0, np.zeros(2))])
+
+
+@pytest.mark.skipif(
+    __import__("lfdkit.datasets.dsopt", fromlist=["x"]).find_shared_dsopt() is None,
+    reason="ds-opt recordings (shared/data/dsopt beside the checkout) not found",
+)
+def test_ds_policy_matches_the_public_seds_derivatives():
+    from lfdkit.bench.robot_fixtures import cshape_seds
+
+    model, _ = cshape_seds(n_components=3, max_iter=30, n_points=40)
+    target = np.array([0.5, 0.0, 0.55])
+    policy = DSPolicy(model, scale=3.0)
+    x = target + np.array([0.05, -0.1, 0.2])
+    out = policy.step(x, None, 0.0, 1e-3, target, order=3)
+    ref = model.derivatives(x - target + model.attractor_, 3)
+    for k in range(3):
+        np.testing.assert_allclose(out[k], 3.0 ** (k + 1) * ref[k], rtol=1e-10, atol=1e-12)

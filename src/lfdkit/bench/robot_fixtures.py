@@ -41,15 +41,14 @@ def cshape_seds(path: str = CSHAPE_PATH, n_components: int = 4, max_iter: int = 
     import warnings
 
     from lfdkit.datasets import load_dataset
-    from lfdkit.ds.seds import SEDS, seed_preprocessing
+    from lfdkit.ds.seds import SEDS, khansari2011_preprocessing
 
     if not Path(path).exists():
         raise FileNotFoundError(f"C-shape data not found: {path}")
-    demos = seed_preprocessing(n_points=n_points)(load_dataset(f"dsopt:{path}"))
+    demos = khansari2011_preprocessing(n_points=n_points)(load_dataset(f"dsopt:{path}"))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # max_iter-limited fits warn; the model is still stable by construction
-        model = SEDS(n_components=n_components, n_restarts=1, rng=rng, progress=False,
-                     solver_options={"max_iter": int(max_iter)}).fit(demos)
+        model = SEDS(n_components=n_components, n_init=1, max_iter=int(max_iter), rng=rng, progress=False).fit(demos)
     return model, demos
 
 
@@ -139,14 +138,14 @@ def cshape_pose_demos(q_goal: Any, path: str = CSHAPE_PATH, n_points: int = 100,
         ``x`` (N, 3) metres, ``q`` (N, 4) on every demonstration.
     """
     from lfdkit.datasets import load_dataset
-    from lfdkit.ds.seds import seed_preprocessing
+    from lfdkit.ds.seds import khansari2011_preprocessing
 
     if not Path(path).exists():
         raise FileNotFoundError(f"C-shape data not found: {path}")
     q_goal = np.asarray(q_goal, dtype=float)
     if q_goal.shape != (4,) or abs(np.linalg.norm(q_goal) - 1.0) > 1e-6:
         raise ValueError(f"q_goal must be a unit quaternion (w, x, y, z) of shape (4,), got {np.asarray(q_goal).shape}")
-    demos = seed_preprocessing(n_points=n_points)(load_dataset(f"dsopt:{path}"))
+    demos = khansari2011_preprocessing(n_points=n_points)(load_dataset(f"dsopt:{path}"))
     starts = _random_start_orientations(q_goal, len(demos), angle_deg, rng)
     return demos.replace(demos=tuple(d.replace(q=minimum_jerk_slerp(q0, q_goal, d.t)) for d, q0 in zip(demos.demos, starts)),
                          name=f"{demos.name} + synthetic minimum-jerk orientations")
@@ -163,8 +162,7 @@ def cshape_pose_models(q_goal: Any, path: str = CSHAPE_PATH, n_components: int =
     demos = cshape_pose_demos(q_goal, path, n_points=n_points, rng=rng)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        pos = SEDS(n_components=n_components, n_restarts=1, rng=rng, progress=False,
-                   solver_options={"max_iter": int(max_iter)}).fit(demos)
+        pos = SEDS(n_components=n_components, n_init=1, max_iter=int(max_iter), rng=rng, progress=False).fit(demos)
     ori = QuaternionDS(n_components=orientation_components, rng=rng).fit(demos)
     return pos, ori, demos
 

@@ -63,7 +63,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     r.add_argument("--scale", type=float, default=1.0, help="speed factor of the policy (default 1)")
     r.add_argument("--refs", default="full", choices=["velocity", "full"], help="reference signals (default full)")
     r.add_argument("--target", default=None, help="target X,Y,Z in the robot base frame (m)")
-    r.add_argument("--start", default=None, help="start X,Y,Z (default: target + the model's first demo start, or home)")
+    r.add_argument("--start", default=None, help="start X,Y,Z (default: the tool position at the robot's home configuration)")
     r.add_argument("--move-target", action="append", default=[], metavar="T:DX,DY,DZ", help="move the target by DX,DY,DZ (m) at time T (s)")
     r.add_argument("--push", action="append", default=[], metavar="T:FX,FY,FZ", help="push the tool with force FX,FY,FZ (N) for 0.1 s from time T (s)")
     r.add_argument("--duration", type=float, default=4.0, help="simulated seconds (default 4)")

@@ -71,13 +71,9 @@ def _config(args):
 
 def cmd_learn(args: argparse.Namespace) -> int:
     os.environ.setdefault("MUJOCO_GL", "egl")
-    from dataclasses import replace
-
-    from lfdkit.subspace.walk import learn_walk, prepare_gait, preset_space
+    from lfdkit.subspace.walk import learn_walk
 
     cfg = _config(args)
-    gait, _ = prepare_gait(args.clip, args.period, args.components, retarget=args.retarget)
-    cfg = replace(cfg, space=replace(preset_space(gait, args.retarget, 0.02), eps_r=args.eps_r, eps_h=args.eps_h))
 
     def log(entry):
         print(
@@ -87,75 +83,24 @@ def cmd_learn(args: argparse.Namespace) -> int:
             flush=True,
         )
 
-    result = learn_walk(args.clip, args.out, cfg, rng=args.seed, period_s=args.period, n_components=args.components, log=log, retarget=args.retarget)
+    result = learn_walk(args.clip, args.out, cfg, rng=args.seed, period_s=args.period, n_components=args.components, log=log, retarget=args.retarget,
+                        eps_r=args.eps_r, eps_h=args.eps_h)
     s = result.summary()
     print(
         f"clip {s['clip']}: max stable scale {s['max_stable_scale']:.3f}, distance {s['distance_m'] or 0:.3f} m, "
         f"{s['episodes']} episodes, {s['wall_s']:.1f} s; variance explained {sum(s['variance_explained']):.3f} -> {result.out}"
     )
     if not args.no_figures:
-        for path in write_figures(result, Path(args.out)):
+        from lfdkit.viz.subspace import write_walk_figures
+
+        for path in write_walk_figures(result, Path(args.out)):
             print(f"  wrote {path}")
     return 0
 
 
-def write_figures(result, out: Path) -> list[Path]:
-    """Eigenpose plots in the style of Chalodhorn et al. (2007, 2010, Figs. 6-7), joint trajectories, gyro before/after, learning curve, GIF."""
-    import numpy as np
-
-    from lfdkit.robots.humanoid import JOINT_NAMES, HumanoidSim
-    from lfdkit.subspace.action_selection import sample_search_space
-    from lfdkit.subspace.learning import NominalController, run_episode
-    from lfdkit.subspace.walk import ReplayController, preset_space
-    from lfdkit.viz import save_figure
-    from lfdkit.viz.subspace import (
-        plot_eigenpose_trajectories,
-        plot_gyro_comparison,
-        plot_joint_trajectories,
-        plot_learning_curve,
-        plot_scaling,
-        render_walk_frames,
-        save_gif,
-    )
-
-    gait, lr = result.gait, result.learning
-    eig, emb = gait.eigenposes, gait.embedding
-    written = []
-    Y = eig.transform(result.retarget.angles)
-    grid = np.linspace(0, 2 * np.pi, 200)
-    best = lr.best
-    opt_Y = space_Y = None
-    if best is not None:
-        opt_Y = emb.from_cylindrical(best.actions)
-        space = preset_space(gait, result.preset, best.control_dt)
-        rng = np.random.default_rng(0)
-        samples = [sample_search_space(a[0], lambda p: emb.g(p), space, rng, scale=best.scale) for a in best.actions[::5]]
-        space_Y = emb.from_cylindrical(np.concatenate(samples))
-    written.append(save_figure(plot_eigenpose_trajectories(Y * (best.scale if best else 1.0), emb.eigenposes_on_curve(grid, best.scale if best else 1.0), opt_Y, space_Y,
-                                                           title=f"eigenposes at scale {best.scale if best else 1.0:.2f}"), out / "eigenposes.png"))
-    curves = {"target pattern": emb.eigenposes_on_curve(grid, 1.0)}
-    for s in (0.3, 0.5, 0.7):
-        curves[f"scale {s}"] = emb.eigenposes_on_curve(grid, s)
-    written.append(save_figure(plot_scaling(curves, opt_Y), out / "scaling.png"))
-    sim = HumanoidSim(result.spec, control_dt=best.control_dt if best else 0.02) if result.spec is not None else HumanoidSim(control_dt=best.control_dt if best else 0.02)
-    step = gait.phase_rate * sim.control_dt
-    if best is not None:
-        before = run_episode(sim, gait, NominalController(lambda p: best.scale * emb.g(p), step, clock=gait.clock), best.scale, best.duration, 2.0, record_postures=True)
-        after = run_episode(sim, gait, ReplayController(best.actions), best.scale, best.duration, 0.0, record_postures=True)
-        t = np.arange(len(after.gyro)) * sim.control_dt
-        written.append(save_figure(plot_joint_trajectories(t, {"unoptimised": before.postures, "optimised": after.postures}, JOINT_NAMES), out / "joints.png"))
-        written.append(save_figure(plot_gyro_comparison(before, after), out / "gyro.png"))
-        frames, how = render_walk_frames(sim, gait, ReplayController(best.actions), min(best.duration, 10.0), every=5)
-        written.append(save_gif(frames, out / f"walk_{how}.gif", fps=10))
-    written.append(save_figure(plot_learning_curve(lr.log), out / "learning.png"))
-    return written
-
-
 def cmd_play(args: argparse.Namespace) -> int:
     os.environ.setdefault("MUJOCO_GL", "egl")
-    from lfdkit.robots.humanoid import HumanoidSim
-    from lfdkit.subspace.learning import NominalController
-    from lfdkit.subspace.walk import ReplayController, load_walk, play_walk, spec_from_json
+    from lfdkit.subspace.walk import play_walk, walk_playback
 
     ep = play_walk(args.dir, scale=args.scale, duration_s=args.duration)
     status = f"fell at {ep.fall_time:.2f} s" if ep.fell else "stable"
@@ -163,13 +108,7 @@ def cmd_play(args: argparse.Namespace) -> int:
     if args.gif:
         from lfdkit.viz.subspace import render_walk_frames, save_gif
 
-        gait, _, meta, arrays = load_walk(args.dir)
-        sim = HumanoidSim(spec_from_json(meta.get("spec")), control_dt=float(meta.get("control_dt", 0.02)))
-        if args.scale is None:
-            ctrl = ReplayController(arrays["best_actions"])
-        else:
-            s = args.scale
-            ctrl = NominalController(lambda p: s * gait.embedding.g(p), gait.phase_rate * sim.control_dt, clock=gait.clock)
-        frames, how = render_walk_frames(sim, gait, ctrl, min(args.duration, 10.0), every=5, ramp_s=0.0 if args.scale is None else 2.0)
+        p = walk_playback(args.dir, scale=args.scale)
+        frames, how = render_walk_frames(p.sim, p.gait, p.controller, min(args.duration, 10.0), every=5, ramp_s=p.ramp_s)
         print(f"wrote {save_gif(frames, args.gif)} ({len(frames)} {how} frames)")
     return 0

@@ -356,20 +356,27 @@ class LearningResult:
 
 
 def default_space(
-    gait: GaitModel, control_dt: float, n_samples: int = 64, lambdas=(1.0, 1.0, 0.25), phase_step_range: tuple[float, float] = (0.5, 2.0)
+    gait: GaitModel,
+    control_dt: float,
+    n_samples: int = 64,
+    lambdas=(1.0, 1.0, 0.25),
+    phase_step_range: tuple[float, float] = (0.5, 2.0),
+    eps_r: float = 0.0,
+    eps_h: float = 0.0,
 ) -> SearchSpace:
-    """Motion-phase search space with phase steps in ``phase_step_range`` x the nominal step.
+    """Search space with phase steps in ``phase_step_range`` x the nominal step ``phase_rate * control_dt``.
 
     The default (0.5, 2.0) lets the optimiser halve or double the phase speed;
     a dynamically balanced pattern needs its timing kept (the ``balanced``
-    preset uses (0.9, 1.1): with (0.5, 2.0) its optimised episodes fell from
-    scale 0.4 on, with (0.9, 1.1) learning reached 1.0 on the walk clip).
+    preset of :mod:`lfdkit.subspace.walk` uses (0.9, 1.1)).  ``eps_r = eps_h = 0``
+    (the default) is motion-phase optimisation; positive half-widths also search
+    ``r`` and ``h`` around ``g(phi)``.
     """
     lo, hi = (float(v) for v in phase_step_range)
     if not 0.0 <= lo < hi:
         raise ValueError(f"phase_step_range must be (lo, hi) with 0 <= lo < hi, got {phase_step_range!r}")
     step = gait.phase_rate * control_dt
-    return SearchSpace(eps_phi=hi * step, min_phase_step=lo * step, n_samples=n_samples, lambdas=tuple(lambdas))
+    return SearchSpace(eps_phi=hi * step, eps_r=float(eps_r), eps_h=float(eps_h), min_phase_step=lo * step, n_samples=n_samples, lambdas=tuple(lambdas))
 
 
 def _scaled_g(embedding: CylindricalEmbedding, factor: float):

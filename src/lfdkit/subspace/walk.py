@@ -37,6 +37,8 @@ __all__ = [
     "learn_walk",
     "load_walk",
     "play_walk",
+    "walk_playback",
+    "WalkPlayback",
     "ReplayController",
 ]
 
@@ -221,11 +223,16 @@ def learn_walk(
     control_dt: float = 0.02,
     log=None,
     retarget: str = DEFAULT_PRESET,
+    eps_r: float = 0.0,
+    eps_h: float = 0.0,
 ) -> WalkResult:
     """Learn a walk by imitation: retarget ``clip``, build the subspace and run :func:`learn_gait`.
 
     ``spec`` defaults to the preset's robot (:func:`make_spec`); ``rng`` (an int
     seed or a Generator) drives the action sampling of :func:`learn_gait`.
+    Without ``config.space`` the search space is the preset's
+    (:func:`preset_space`) with half-widths ``eps_r`` / ``eps_h`` in ``r`` / ``h``
+    (0: motion-phase optimisation).
     """
     import time
 
@@ -239,7 +246,7 @@ def learn_walk(
     if config.space is None:
         from dataclasses import replace
 
-        config = replace(config, space=preset_space(gait, retarget, sim.control_dt))
+        config = replace(config, space=preset_space(gait, retarget, sim.control_dt, eps_r=eps_r, eps_h=eps_h))
     learning = learn_gait(sim, gait, config, rng=rng, progress=progress, log=log)
     result = WalkResult(clip, gait, learning, motion, time.perf_counter() - t0, spec=spec, preset=retarget)
     if out is not None:
@@ -324,12 +331,24 @@ class ReplayController:
         return np.concatenate([[a_prev[0] + step], self.actions[-1, 1:]])
 
 
-def play_walk(folder: str | Path, scale: float | None = None, duration_s: float = 20.0, record_postures: bool = True) -> EpisodeRecord:
-    """Play a learned walk in the simulator.
+@dataclass
+class WalkPlayback:
+    """What :func:`walk_playback` sets up: the robot, the gait, its controller, the scale and the ramp-up time."""
+
+    sim: Any
+    gait: GaitModel
+    controller: Any
+    scale: float
+    ramp_s: float
+
+
+def walk_playback(folder: str | Path, scale: float | None = None) -> WalkPlayback:
+    """The simulator, gait and controller that play a learned walk (see :func:`play_walk`).
 
     Without ``scale`` the best (largest stable scale) episode's actions are
-    replayed; with ``scale`` the unoptimised human pattern is played at that
-    scale instead (for comparison).
+    replayed (:class:`ReplayController`, no ramp); with ``scale`` the
+    unoptimised human pattern is played at that scale (:class:`NominalController`,
+    2 s ramp-up).
     """
     from lfdkit.robots.humanoid import HumanoidSim
 
@@ -338,9 +357,18 @@ def play_walk(folder: str | Path, scale: float | None = None, duration_s: float 
     if scale is None:
         if arrays["best_actions"].shape[0] < 2:
             raise ValueError(f"{folder} holds no stable episode to replay; pass scale= to play the unoptimised pattern")
-        ctrl = ReplayController(arrays["best_actions"])
-        s = float(meta["best_scale"])
-    else:
-        s = float(scale)
-        ctrl = NominalController(lambda phi: s * gait.embedding.g(phi), gait.phase_rate * sim.control_dt, clock=gait.clock)
-    return run_episode(sim, gait, ctrl, s, duration_s, ramp_s=2.0 if scale is not None else 0.0, record_postures=record_postures)
+        return WalkPlayback(sim, gait, ReplayController(arrays["best_actions"]), float(meta["best_scale"]), 0.0)
+    s = float(scale)
+    ctrl = NominalController(lambda phi: s * gait.embedding.g(phi), gait.phase_rate * sim.control_dt, clock=gait.clock)
+    return WalkPlayback(sim, gait, ctrl, s, 2.0)
+
+
+def play_walk(folder: str | Path, scale: float | None = None, duration_s: float = 20.0, record_postures: bool = True) -> EpisodeRecord:
+    """Play a learned walk in the simulator for ``duration_s`` seconds.
+
+    Without ``scale`` the best (largest stable scale) episode's actions are
+    replayed; with ``scale`` the unoptimised human pattern is played at that
+    scale instead (for comparison).
+    """
+    p = walk_playback(folder, scale)
+    return run_episode(p.sim, p.gait, p.controller, p.scale, duration_s, ramp_s=p.ramp_s, record_postures=record_postures)

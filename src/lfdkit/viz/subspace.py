@@ -25,6 +25,7 @@ __all__ = [
     "plot_learning_curve",
     "render_walk_frames",
     "save_gif",
+    "write_walk_figures",
 ]
 
 
@@ -218,3 +219,56 @@ def save_gif(frames: Sequence[np.ndarray], path: str | Path, fps: float = 10.0) 
     imgs = [Image.fromarray(np.asarray(f, dtype=np.uint8)) for f in frames]
     imgs[0].save(path, save_all=True, append_images=imgs[1:], duration=int(1000 / fps), loop=0)
     return path
+
+
+def write_walk_figures(result: Any, out: str | Path) -> list[Path]:
+    """Write the figures of a learned walk into folder ``out``; returns the paths written.
+
+    ``eigenposes.png`` and ``scaling.png`` (in the style of Chalodhorn et al. 2007,
+    2010, Figs. 6-7), ``joints.png`` and ``gyro.png`` (unoptimised vs optimised
+    episode at the best scale), a GIF of the optimised walk and ``learning.png``.
+
+    Parameters
+    ----------
+    result : lfdkit.subspace.walk.WalkResult
+    out : str or Path
+    """
+    from lfdkit.robots.humanoid import JOINT_NAMES, HumanoidSim
+    from lfdkit.subspace.action_selection import sample_search_space
+    from lfdkit.subspace.learning import NominalController, run_episode
+    from lfdkit.subspace.walk import ReplayController, preset_space
+    from lfdkit.viz import save_figure
+
+    out = Path(out)
+
+    gait, lr = result.gait, result.learning
+    eig, emb = gait.eigenposes, gait.embedding
+    written = []
+    Y = eig.transform(result.retarget.angles)
+    grid = np.linspace(0, 2 * np.pi, 200)
+    best = lr.best
+    opt_Y = space_Y = None
+    if best is not None:
+        opt_Y = emb.from_cylindrical(best.actions)
+        space = preset_space(gait, result.preset, best.control_dt)
+        rng = np.random.default_rng(0)
+        samples = [sample_search_space(a[0], lambda p: emb.g(p), space, rng, scale=best.scale) for a in best.actions[::5]]
+        space_Y = emb.from_cylindrical(np.concatenate(samples))
+    written.append(save_figure(plot_eigenpose_trajectories(Y * (best.scale if best else 1.0), emb.eigenposes_on_curve(grid, best.scale if best else 1.0), opt_Y, space_Y,
+                                                           title=f"eigenposes at scale {best.scale if best else 1.0:.2f}"), out / "eigenposes.png"))
+    curves = {"target pattern": emb.eigenposes_on_curve(grid, 1.0)}
+    for s in (0.3, 0.5, 0.7):
+        curves[f"scale {s}"] = emb.eigenposes_on_curve(grid, s)
+    written.append(save_figure(plot_scaling(curves, opt_Y), out / "scaling.png"))
+    sim = HumanoidSim(result.spec, control_dt=best.control_dt if best else 0.02) if result.spec is not None else HumanoidSim(control_dt=best.control_dt if best else 0.02)
+    step = gait.phase_rate * sim.control_dt
+    if best is not None:
+        before = run_episode(sim, gait, NominalController(lambda p: best.scale * emb.g(p), step, clock=gait.clock), best.scale, best.duration, 2.0, record_postures=True)
+        after = run_episode(sim, gait, ReplayController(best.actions), best.scale, best.duration, 0.0, record_postures=True)
+        t = np.arange(len(after.gyro)) * sim.control_dt
+        written.append(save_figure(plot_joint_trajectories(t, {"unoptimised": before.postures, "optimised": after.postures}, JOINT_NAMES), out / "joints.png"))
+        written.append(save_figure(plot_gyro_comparison(before, after), out / "gyro.png"))
+        frames, how = render_walk_frames(sim, gait, ReplayController(best.actions), min(best.duration, 10.0), every=5)
+        written.append(save_gif(frames, out / f"walk_{how}.gif", fps=10))
+    written.append(save_figure(plot_learning_curve(lr.log), out / "learning.png"))
+    return written
