@@ -51,6 +51,8 @@ def test_em_recovers_known_tpgmm_through_known_frames():
     X = np.concatenate(parts)
     model = TPGMM(n_components=2, time_input=False, init="kmeans", n_init=3, reg_covar=1e-6, shrinkage=0.0, rng=1).fit_tensor(X)
     p = model.params_
+    # tolerances: 1600 samples per component, so standard errors ~sqrt(0.06 / 1600) = 0.006 for the centers
+    # (atol 0.05 ~ 8 SE) and ~sqrt(2 * 0.06^2 / 1600) = 0.002 for the covariance entries (atol 0.012 ~ 6 SE)
     # match components: component k whose frame-0 covariance is smallest is the frame-0 component
     k0 = int(np.argmin(np.linalg.det(p.covs[0])))
     k1 = 1 - k0
@@ -76,6 +78,14 @@ def test_identity_frame_reduces_to_gmm():
         2, weights_init=init.priors, means_init=init.means[0], precisions_init=np.linalg.inv(init.covs[0]),
         reg_covar=1e-9, tol=1e-12, max_iter=500,
     ).fit(X)
+    # both stop when the log-likelihood gain falls below 1e-12, short of the common fixed point; their
+    # distance to it (measured ~6e-8 here, from EM run to a 1e-15 gain) bounds how far apart they can be
+    fixed, _, _, _ = tpgmm_em(X[:, None, :], init, reg, max_iter=5000, tol=1e-15)
+    gap = max(np.abs(a - b).max() for a, b in ((params.priors, fixed.priors), (params.means, fixed.means),
+                                                (params.covs, fixed.covs)))
+    gap_sk = max(np.abs(sk.weights_ - fixed.priors).max(), np.abs(sk.means_ - fixed.means[0]).max(),
+                 np.abs(sk.covariances_ - fixed.covs[0]).max())
+    assert 4.0 * (gap + gap_sk) < 1e-6
     assert np.allclose(params.priors, sk.weights_, atol=1e-6)
     assert np.allclose(params.means[0], sk.means_, atol=1e-6)
     assert np.allclose(params.covs[0], sk.covariances_, atol=1e-6)
