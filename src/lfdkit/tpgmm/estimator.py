@@ -397,7 +397,9 @@ class TPGMM(Estimator):
     @classmethod
     def from_dict(cls, params: dict, arrays: dict[str, np.ndarray]) -> TPGMM:
         model = cls(
-            n_components=params["n_components"], max_components=params["max_components"], reg_covar=params["reg_covar"],
+            n_components=params["n_components"],
+            max_components=params.get("max_components", max(params.get("candidates") or [6])),  # older files: candidates
+            reg_covar=params["reg_covar"],
             shrinkage=params.get("shrinkage", 0.0), shrink=params.get("shrink", "joint"),
             distance_floor=params.get("distance_floor", 0.0), floor_dims=params.get("floor_dims"),
             floor_power=params.get("floor_power", 1.0), max_iter=params["max_iter"], tol=params["tol"], n_init=params["n_init"], init=params["init"],
