@@ -75,6 +75,8 @@ def schedule(goal: Any, n: int, n_dims: int, T: int, dt: float,
     goals = np.empty((T, n, n_dims))
     goals[:] = _goal_rows(goal, n, n_dims, "goal")
     mask = np.zeros(T, dtype=np.bool_)
+    if not events:
+        return goals, mask
     t = np.arange(T) * dt
     moves = []
     for i, ev in enumerate(events):
@@ -123,9 +125,12 @@ def dmp_result(dt: float, X: np.ndarray, V: np.ndarray, A: np.ndarray, goals: np
     """
     n, T, _ = X.shape
     goals = np.ascontiguousarray(goals.transpose(1, 0, 2))
-    bad = ~(np.isfinite(X).all(axis=2) & np.isfinite(V).all(axis=2) & np.isfinite(A).all(axis=2))  # (n, T)
-    diverged = bad.any(axis=1)
     taken = np.full(n, T - 1, dtype=np.int64)
+    if np.isfinite(X).all() and np.isfinite(V).all() and np.isfinite(A).all():  # the usual case, fast
+        diverged = np.zeros(n, dtype=bool)
+    else:
+        bad = ~(np.isfinite(X).all(axis=2) & np.isfinite(V).all(axis=2) & np.isfinite(A).all(axis=2))  # (n, T)
+        diverged = bad.any(axis=1)
     for i in np.flatnonzero(diverged):
         k = max(int(np.argmax(bad[i])) - 1, 0)
         taken[i] = k
