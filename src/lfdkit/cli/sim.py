@@ -156,21 +156,18 @@ def cmd_sim_reach(args: argparse.Namespace) -> int:
     import lfdkit
     from lfdkit.core.perturbations import ForcePush
     from lfdkit.robots.arm import (
-        AccelerationPolicy, ArmSimulation, DSPolicy, arm_setup, default_target, inverse_kinematics, run_reach, settle_time,
+        ArmSimulation, DSPolicy, arm_setup, default_target, inverse_kinematics, policy_for, run_reach, settle_time,
     )
     from lfdkit.viz.robots import plot_reach
 
     model = lfdkit.load(args.model)
     setup = arm_setup(args.robot)
     task = setup.reduced()
-    if hasattr(model, "acceleration") and hasattr(model, "goal_for"):
-        policy = AccelerationPolicy(model, int(model.n_dims_), time_scale=args.scale)
-        att = None
-    elif hasattr(model, "velocity"):
-        policy = DSPolicy(model, scale=args.scale)
-        att = policy.attractor
-    else:
-        raise ValueError(f"{args.model}: a {type(model).__name__} is not a policy lfdkit can run (needs velocity or acceleration)")
+    try:
+        policy = policy_for(model, scale=args.scale)
+    except ValueError as e:
+        raise ValueError(f"{args.model}: {e}") from None
+    att = policy.attractor if isinstance(policy, DSPolicy) else None
     if policy.n_dims != task.n_rows:
         raise ValueError(f"{args.model} is a {policy.n_dims}-D model; the robot's task space is {task.n_rows}-D (x, y, z)")
     target = _vec(args.target, "--target") if args.target else default_target(args.robot)

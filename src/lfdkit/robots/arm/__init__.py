@@ -12,7 +12,14 @@ Perturbations of a reach are :class:`lfdkit.core.perturbations.MoveGoal` and
 """
 
 from lfdkit.robots.arm.ik import inverse_kinematics, pose_inverse_kinematics
-from lfdkit.robots.arm.policies import AccelerationPolicy, DSPolicy, PosePolicy, flow_derivatives_fd, orientation_error_deg
+from lfdkit.robots.arm.policies import (
+    AccelerationPolicy,
+    DSPolicy,
+    PosePolicy,
+    flow_derivatives_fd,
+    orientation_error_deg,
+    policy_for,
+)
 from lfdkit.robots.arm.runner import SimResult, run_reach, settle_time
 from lfdkit.robots.arm.setup import (
     ICUB_HOME,
@@ -40,6 +47,7 @@ __all__ = [
     "DSPolicy",
     "AccelerationPolicy",
     "PosePolicy",
+    "policy_for",
     "flow_derivatives_fd",
     "orientation_error_deg",
     "SimResult",

@@ -28,6 +28,26 @@ def inverse_kinematics(
 
     The residual (m) is the distance left when the target is out of reach; the
     caller decides what to do with it.
+
+    Parameters
+    ----------
+    task : ReducedChain
+        Active joints and task rows (``task.n_rows`` entries of ``x_target``).
+    x_target : array_like (n_rows,)
+    q0 : array_like (n_active,)
+        Start of the iteration.
+    max_iter : int
+    tol : float
+        Stop when the task error is below ``tol`` (m).
+    damping : float
+        ``lambda`` of the step ``J^T (J J^T + lambda I)^{-1} e``.
+    joint_limits : bool
+        Clip every iterate to the chain's joint limits.
+
+    Returns
+    -------
+    q : ndarray (n_active,)
+    residual : float (m)
     """
     x_target = check_array(x_target, "x_target", shape=(task.n_rows,))
     q = check_array(q0, "q0", shape=(task.n_joints,)).copy()

@@ -25,7 +25,7 @@ import numpy as np
 from lfdkit.core.validation import check_array, check_positive
 from lfdkit.stats.quaternion import quat_conjugate, quat_from_rotvec, quat_multiply, quat_to_matrix
 
-__all__ = ["DSPolicy", "AccelerationPolicy", "PosePolicy", "flow_derivatives_fd", "orientation_error_deg"]
+__all__ = ["DSPolicy", "AccelerationPolicy", "PosePolicy", "policy_for", "flow_derivatives_fd", "orientation_error_deg"]
 
 
 def flow_derivatives_fd(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray, order: int = 3, h: float = 1e-4):
@@ -267,3 +267,26 @@ class PosePolicy:
         lin = self.position.step(x, None, t, dt, target, order)
         rot = self.rotation_derivatives(quat, order)
         return [np.concatenate([a, b]) for a, b in zip(lin, rot)]
+
+
+def policy_for(model: Any, scale: float = 1.0) -> DSPolicy | AccelerationPolicy:
+    """The closed-loop policy of a fitted model, with speed factor ``scale``.
+
+    A second-order model with ``acceleration`` and ``goal_for`` (a closed-loop
+    DMP) becomes an :class:`AccelerationPolicy` (``time_scale = scale``); a
+    first-order DS with ``velocity`` (SEDS, GMR-DS, LPV-DS) a :class:`DSPolicy`.
+
+    Parameters
+    ----------
+    model : object
+    scale : float, default 1
+
+    Returns
+    -------
+    DSPolicy or AccelerationPolicy
+    """
+    if hasattr(model, "acceleration") and hasattr(model, "goal_for"):
+        return AccelerationPolicy(model, int(model.n_dims_), time_scale=scale)
+    if hasattr(model, "velocity"):
+        return DSPolicy(model, scale=scale)
+    raise ValueError(f"a {type(model).__name__} is not a policy lfdkit can run (needs velocity or acceleration)")

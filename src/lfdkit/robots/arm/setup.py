@@ -103,7 +103,17 @@ def arm_setup(robot: str | DHChain = "wam", **overrides: Any) -> ArmSetup:
     torso locked at 0, the 4 arm joints active, iCub-like masses and limits
     ``[..., 12, 12, 8, 6] N m``, gravity ``-y`` (y is up in those tables).
 
-    Keyword arguments override any :class:`ArmSetup` field.
+    Parameters
+    ----------
+    robot : str or DHChain
+        A preset name, a D-H table file (:func:`lfdkit.robots.get_robot`) or a chain
+        (all joints active, unit masses, 30 N m limits).
+    **overrides
+        Any :class:`ArmSetup` field (per-joint arrays may be given as scalars).
+
+    Returns
+    -------
+    ArmSetup
     """
     if isinstance(robot, DHChain):
         chain = robot

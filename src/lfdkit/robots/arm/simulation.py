@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from lfdkit.core.perturbations import ForcePush
 from lfdkit.core.validation import check_array
 from lfdkit.robots.arm.mjcf import build_model
 from lfdkit.robots.arm.setup import ArmSetup
@@ -61,6 +62,7 @@ class ArmSimulation:
         mj.mj_forward(self.model, self.data)
 
     def forward(self) -> None:
+        """Recompute kinematics, inertia and bias forces at the current state (``mj_forward``)."""
         self._mj.mj_forward(self.model, self.data)
 
     def mass_matrix(self) -> np.ndarray:
@@ -68,14 +70,19 @@ class ArmSimulation:
         self._mj.mj_fullM(self.model, self.data, self._M)
         return self._M
 
-    def step(self, ctrl: np.ndarray, n_steps: int = 1, push: tuple[np.ndarray, float] | None = None) -> None:
-        """Hold ``ctrl`` for ``n_steps`` physics steps; ``push = (force (3,), until_time)`` at the tool point."""
+    def step(self, ctrl: np.ndarray, n_steps: int = 1, push: ForcePush | None = None) -> None:
+        """Hold the motor command ``ctrl`` (n,) for ``n_steps`` physics steps.
+
+        ``push`` applies its force at the tool point in the steps whose time ``t``
+        satisfies ``push.t <= t < push.t + push.duration``.
+        """
         d = self.data
         d.ctrl[:] = ctrl
+        force = None if push is None else check_array(push.force, "ForcePush.force", shape=(3,))
         for _ in range(n_steps):
             d.qfrc_applied[:] = 0.0
-            if push is not None and d.time < push[1]:
-                self._mj.mj_applyFT(self.model, d, push[0], np.zeros(3), d.site_xpos[self.site].copy(), self.tool_body, d.qfrc_applied)
+            if force is not None and push.t <= d.time < push.t + push.duration:
+                self._mj.mj_applyFT(self.model, d, force, np.zeros(3), d.site_xpos[self.site].copy(), self.tool_body, d.qfrc_applied)
             self._mj.mj_step(self.model, d)
         d.qfrc_applied[:] = 0.0
 
