@@ -42,7 +42,7 @@ def test_single_gaussian_equals_analytic_conditional(i_in, i_out):
     mu, S = rng.standard_normal(3), _spd(rng, 3)
     params = GMMParams(np.array([1.0]), mu[None], S[None])
     X = rng.standard_normal((25, len(i_in)))
-    for covariance in ("total", "squared_weights"):
+    for covariance in ("mixture", "squared-weights"):
         means, covs = gmr(params, X, i_in, i_out, covariance=covariance)
         for n in range(len(X)):
             m_ref, c_ref = _analytic_conditional(mu, S, i_in, i_out, X[n])
@@ -67,7 +67,7 @@ def test_total_covariance_is_covariance_of_conditional_mixture(mixture):
         np.testing.assert_allclose(means[n], m, atol=1e-10)
         np.testing.assert_allclose(covs[n], second - np.outer(m, m), atol=1e-9)
         eq3 = sum(h[k] ** 2 * cond.covs[k] for k in range(len(h)))
-        np.testing.assert_allclose(gmr(mixture, X[n], i_in, i_out, covariance="squared_weights")[1], eq3, atol=1e-10)
+        np.testing.assert_allclose(gmr(mixture, X[n], i_in, i_out, covariance="squared-weights")[1], eq3, atol=1e-10)
 
 
 def test_responsibilities_are_posteriors_of_input_marginal(mixture):
@@ -126,7 +126,7 @@ def test_bad_inputs_raise(mixture):
         gmr_mean(precompute_gmr(mixture, [0, 1]), X, [1, 2])
     with pytest.raises(ValueError, match="X_in must be finite"):
         gmr_mean(precompute_gmr(mixture, [0, 1]), np.array([[np.nan, 0.0]]))
-    with pytest.raises(ValueError, match="covariance must be 'total' or 'squared_weights'"):
+    with pytest.raises(ValueError, match="covariance must be 'mixture' or 'squared-weights'"):
         gmr(mixture, X, [0, 1], covariance="h2")
     with pytest.raises(ValueError, match="in_idx is required"):
         gmr_mean(mixture, X)

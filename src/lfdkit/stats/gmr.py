@@ -9,11 +9,11 @@ is again a mixture, with
 * component covariances ``S_k^O - S_k^OI (S_k^I)^-1 S_k^IO`` (independent of x).
 
 GMR returns the mean ``m(x) = sum_k h_k m_k`` and, by default, the
-exact covariance of the conditional mixture (law of total covariance)
+exact covariance of the conditional mixture (``covariance="mixture"``; law of total covariance)
 
     S(x) = sum_k h_k [S_k^O|I + (m_k - m)(m_k - m)^T];
 
-``covariance="squared_weights"`` gives instead ``sum_k h_k^2 S_k^O|I``, the
+``covariance="squared-weights"`` gives instead ``sum_k h_k^2 S_k^O|I``, the
 covariance of a weighted sum of independent Gaussians written in Calinon et al. (2007).
 
 Everything that does not depend on the query is computed once by
@@ -332,7 +332,7 @@ def gmr(
     X_in: Any,
     in_idx: Iterable[int] | None = None,
     out_idx: Iterable[int] | None = None,
-    covariance: str = "total",
+    covariance: str = "mixture",
 ) -> tuple[np.ndarray, np.ndarray]:
     """Gaussian mixture regression: the conditional ``p(xi_O | xi_I = x)`` of a mixture.
 
@@ -344,9 +344,9 @@ def gmr(
     in_idx, out_idx : sequence of int
         Input and output dimensions (``out_idx`` defaults to the complement;
         both optional with a GMRPrecomputed).
-    covariance : {"total", "squared_weights"}
-        ``"total"``: exact covariance of the conditional mixture,
-        ``sum_k h_k [S_k^O|I + (m_k - m)(m_k - m)^T]``; ``"squared_weights"``: the
+    covariance : {"mixture", "squared-weights"}
+        ``"mixture"`` (default): exact covariance of the conditional mixture,
+        ``sum_k h_k [S_k^O|I + (m_k - m)(m_k - m)^T]``; ``"squared-weights"``: the
         ``sum_k h_k^2 S_k^O|I`` of Calinon et al. (2007).
 
     Returns
@@ -355,8 +355,8 @@ def gmr(
     covs : ndarray, shape (n, d_out, d_out)
         (shapes (d_out,) and (d_out, d_out) for a single point).
     """
-    if covariance not in ("total", "squared_weights"):
-        raise ValueError(f"covariance must be 'total' or 'squared_weights', got {covariance!r}")
+    if covariance not in ("mixture", "squared-weights"):
+        raise ValueError(f"covariance must be 'mixture' or 'squared-weights', got {covariance!r}")
     pre = _resolve(params, in_idx, out_idx)
     X, single = _check_queries(X_in, pre.d_in)
     n, k, do = X.shape[0], pre.n_components, pre.d_out
@@ -364,7 +364,7 @@ def gmr(
     m = _component_means(pre, X)
     mean = np.einsum("nk,nkd->nd", h, m)
     flat_cond = pre.cond_covs.reshape(k, do * do)
-    if covariance == "total":
+    if covariance == "mixture":
         cov = (h @ flat_cond).reshape(n, do, do)
         dm = m - mean[:, None, :]
         cov += np.matmul((dm * h[:, :, None]).transpose(0, 2, 1), dm)
