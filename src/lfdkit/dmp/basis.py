@@ -1,4 +1,8 @@
-"""Gaussian basis functions over the phase and the forcing-term design matrix (eq. 2.11-2.12)."""
+"""Gaussian basis functions over the phase and the forcing-term design matrix.
+
+``psi_i(s) = exp(-h_i (s - c_i)^2)`` and ``f(s) = sum_i psi_i(s) w_i / sum_i psi_i(s) * s`` (Ijspeert et al.
+2013; METU 2010 eq. 2.11-2.12).
+"""
 
 from __future__ import annotations
 

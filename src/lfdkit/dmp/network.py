@@ -1,4 +1,4 @@
-"""A one-hidden-layer feed-forward network with tanh units and its analytic Jacobian (§5.3).
+"""A one-hidden-layer feed-forward network with tanh units and its analytic Jacobian (METU 2010 §5.3).
 
 ``y = W2 tanh(W1 u + b1) + b2`` for inputs ``u`` (n, I), outputs ``y`` (n, O),
 H hidden units.  Parameters are packed in one vector
