@@ -88,7 +88,7 @@ def sample_search_space(
     space: SearchSpace,
     rng: Any = None,
     scale: float = 1.0,
-    clock=None,
+    clock: Any = None,
 ) -> np.ndarray:
     """Uniform samples of S around ``phi_prev``.
 

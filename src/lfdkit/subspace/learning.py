@@ -224,9 +224,9 @@ class PredictiveController:
 
 
 def run_episode(
-    sim,
+    sim: Any,
     gait: GaitModel,
-    controller,
+    controller: Any,
     scale: float,
     duration_s: float = 20.0,
     ramp_s: float = 2.0,
@@ -359,7 +359,7 @@ def default_space(
     gait: GaitModel,
     control_dt: float,
     n_samples: int = 64,
-    lambdas=(1.0, 1.0, 0.25),
+    lambdas: tuple[float, float, float] = (1.0, 1.0, 0.25),
     phase_step_range: tuple[float, float] = (0.5, 2.0),
     eps_r: float = 0.0,
     eps_h: float = 0.0,
@@ -384,7 +384,7 @@ def _scaled_g(embedding: CylindricalEmbedding, factor: float):
 
 
 def learn_gait(
-    sim,
+    sim: Any,
     gait: GaitModel,
     config: LearningConfig | None = None,
     rng: Any = None,

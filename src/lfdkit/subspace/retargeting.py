@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -78,7 +79,7 @@ _HUMAN_LEG_LENGTH = 0.85  # DeepMimic humanoid hip height (m)
 
 
 def retarget_deepmimic(
-    clip,
+    clip: Any,
     spec: HumanoidSpec | None = None,
     level_torso: bool = True,
     fold_pelvis_tilt: bool = True,

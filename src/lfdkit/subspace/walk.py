@@ -15,10 +15,11 @@ from __future__ import annotations
 import json
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
+from lfdkit.subspace.action_selection import SearchSpace
 from lfdkit.subspace.clock import PhaseClock
 from lfdkit.subspace.cylindrical import CylindricalEmbedding
 from lfdkit.subspace.eigenposes import Eigenposes
@@ -108,14 +109,14 @@ def _preset(retarget: str) -> GaitPreset:
     return PRESETS[retarget]
 
 
-def make_spec(retarget: str = DEFAULT_PRESET, **overrides):
+def make_spec(retarget: str = DEFAULT_PRESET, **overrides: Any) -> Any:
     """The :class:`~lfdkit.robots.humanoid.HumanoidSpec` of a preset (plus ``overrides``)."""
     from lfdkit.robots.humanoid import HumanoidSpec
 
     return HumanoidSpec(**{**_preset(retarget).spec, **overrides})
 
 
-def preset_space(gait: GaitModel, retarget: str = DEFAULT_PRESET, control_dt: float = 0.02, **kwargs):
+def preset_space(gait: GaitModel, retarget: str = DEFAULT_PRESET, control_dt: float = 0.02, **kwargs: Any) -> SearchSpace:
     """The default search space of a preset (:func:`lfdkit.subspace.learning.default_space` with its phase-step range)."""
     from lfdkit.subspace.learning import default_space
 
@@ -179,11 +180,11 @@ def prepare_gait(
     n_components: int | None = None,
     n_harmonics: int | None = None,
     reducer: str | Any = "pca",
-    spec=None,
+    spec: Any = None,
     retarget: str = DEFAULT_PRESET,
     phase_clock: bool | None = None,
     phase_plane: str | None = None,
-):
+) -> tuple[GaitModel, Any]:
     """Load, retarget and embed a clip: returns ``(GaitModel, RetargetedMotion)``.
 
     ``period_s`` defaults to the clip's own cycle duration.  ``retarget`` names a
@@ -219,9 +220,9 @@ def learn_walk(
     period_s: float | None = None,
     n_components: int | None = None,
     progress: bool = True,
-    spec=None,
+    spec: Any = None,
     control_dt: float = 0.02,
-    log=None,
+    log: Callable[[dict], None] | None = None,
     retarget: str = DEFAULT_PRESET,
     eps_r: float = 0.0,
     eps_h: float = 0.0,

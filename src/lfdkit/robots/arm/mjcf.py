@@ -223,7 +223,7 @@ def mjcf_from_chain(
     return "\n".join(out) + "\n"
 
 
-def build_model(chain: DHChain, **kwargs: Any):
+def build_model(chain: DHChain, **kwargs: Any) -> Any:
     """``mujoco.MjModel`` of :func:`mjcf_from_chain` (same keyword arguments)."""
     import mujoco
 

@@ -28,7 +28,7 @@ from lfdkit.stats.quaternion import quat_conjugate, quat_from_rotvec, quat_multi
 __all__ = ["DSPolicy", "AccelerationPolicy", "PosePolicy", "policy_for", "flow_derivatives_fd", "orientation_error_deg"]
 
 
-def flow_derivatives_fd(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray, order: int = 3, h: float = 1e-4):
+def flow_derivatives_fd(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray, order: int = 3, h: float = 1e-4) -> list[np.ndarray]:
     """Velocity, acceleration and jerk along the flow of ``xdot = f(x)`` by central differences.
 
     ``a = Df f`` and ``j = D(Df f) f``, each a directional difference along ``f``
@@ -111,7 +111,7 @@ class DSPolicy:
     def reset(self, x0: np.ndarray, xdot0: np.ndarray) -> None:
         pass
 
-    def step(self, x: np.ndarray, xdot: np.ndarray, t: float, dt: float, target: np.ndarray, order: int = 3):
+    def step(self, x: np.ndarray, xdot: np.ndarray | None, t: float, dt: float, target: np.ndarray, order: int = 3) -> list[np.ndarray]:
         """``[v, a, j][:order]`` at measured position ``x`` for the current ``target``."""
         if self._seds_terms is not None:
             out = self._flow((x - target + self._shift)[None, :], self._seds_terms, order)
@@ -163,7 +163,7 @@ class AccelerationPolicy:
         self._v = np.asarray(xdot0, dtype=float).copy()
         self._a = None
 
-    def step(self, x: np.ndarray, xdot: np.ndarray, t: float, dt: float, target: np.ndarray, order: int = 3):
+    def step(self, x: np.ndarray, xdot: np.ndarray | None, t: float, dt: float, target: np.ndarray, order: int = 3) -> list[np.ndarray]:
         c = self.c
         a = c * c * self._fn(x, self._v / c, target)
         j = np.zeros_like(a) if self._a is None else (a - self._a) / dt
@@ -262,7 +262,7 @@ class PosePolicy:
             out.append(np.zeros(3))
         return out
 
-    def step_pose(self, x: np.ndarray, quat: np.ndarray, t: float, dt: float, target: np.ndarray, order: int = 3):
+    def step_pose(self, x: np.ndarray, quat: np.ndarray, t: float, dt: float, target: np.ndarray, order: int = 3) -> list[np.ndarray]:
         """6-D ``[v; omega]``, ``[a; omega_dot]``, ``[j; omega_ddot]`` (first ``order``) at the measured pose."""
         lin = self.position.step(x, None, t, dt, target, order)
         rot = self.rotation_derivatives(quat, order)
