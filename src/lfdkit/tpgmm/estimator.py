@@ -151,7 +151,8 @@ class TPGMM(Estimator):
 
     # --- learning ------------------------------------------------------------------
     def _check_hyper(self) -> None:
-        if self.n_components != "bic" and (int(self.n_components) != self.n_components or self.n_components < 1):
+        k = self.n_components
+        if k != "bic" and (isinstance(k, bool) or not isinstance(k, (int, float, np.integer)) or int(k) != k or k < 1):
             raise ValueError(f"n_components must be an integer >= 1 or 'bic', got {self.n_components!r}")
         if self.n_components == "bic":
             m = self.max_components
