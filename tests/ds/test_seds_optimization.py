@@ -3,7 +3,9 @@
 import numpy as np
 import pytest
 
-from lfdkit.ds.seds import optimization as opt
+from lfdkit.ds.seds import gauss_newton as gn
+from lfdkit.ds.seds import parametrization as par
+from lfdkit.ds.seds import problem, solvers
 from lfdkit.ds.seds._kernels import mse_cost_grad, mse_cost_grad_numpy
 
 
@@ -17,7 +19,7 @@ def _theta(prob, rng):
     K, D = prob.K, prob.D
     covs = np.array([np.eye(D) * 0.05 + 0.01 * np.diag(rng.uniform(size=D)) for _ in range(K)])
     A = np.array([-np.eye(D) + 0.3 * rng.normal(size=(D, D)) for _ in range(K)])
-    th = opt.pack_theta(prob, rng.dirichlet(np.ones(K)), rng.uniform(-0.8, 0.8, (K, D)), covs, A,
+    th = par.pack_theta(prob, rng.dirichlet(np.ones(K)), rng.uniform(-0.8, 0.8, (K, D)), covs, A,
                         np.array([np.eye(D) * 0.1] * K))
     return th + 1e-2 * rng.normal(size=th.shape)
 
@@ -51,8 +53,8 @@ def test_kernel_matches_numpy_reference_and_finite_differences():
 def test_cost_gradient_against_finite_differences(objective):
     rng = np.random.default_rng(1)
     X, Y = _data(rng)
-    prob = opt.build_problem(3, 2, X.shape[0], objective, (None, None))
-    costs = opt.CostFunctions(prob, X, Y)
+    prob = problem.build_problem(3, 2, X.shape[0], objective, (None, None))
+    costs = problem.CostFunctions(prob, X, Y)
     th = _theta(prob, rng)
     f, g = costs.cost_grad(th)
     g = np.asarray(g).ravel()
@@ -66,7 +68,7 @@ def test_cost_gradient_against_finite_differences(objective):
 def test_constraint_jacobian_against_finite_differences():
     rng = np.random.default_rng(2)
     X, Y = _data(rng)
-    prob = opt.build_problem(2, 2, X.shape[0], "mse", (1e-3, 1e-1))
+    prob = problem.build_problem(2, 2, X.shape[0], "mse", (1e-3, 1e-1))
     th = _theta(prob, rng)
     J = np.asarray(prob.jac_g_fun(th))
     assert J.shape == (prob.n_g, prob.n_theta)
@@ -77,12 +79,12 @@ def test_constraint_jacobian_against_finite_differences():
 
 def test_pack_theta_is_feasible_and_stable():
     rng = np.random.default_rng(3)
-    prob = opt.build_problem(3, 3, 10, "mse", (1e-2, 1.0))
+    prob = problem.build_problem(3, 3, 10, "mse", (1e-2, 1.0))
     covs = np.array([np.diag([1e-4, 0.5, 5.0])] * 3)  # eigenvalues outside the bounds
     A = np.array([np.eye(3)] * 3)  # unstable
-    th = opt.pack_theta(prob, np.ones(3) / 3, rng.normal(size=(3, 3)), covs, A)
+    th = par.pack_theta(prob, np.ones(3) / 3, rng.normal(size=(3, 3)), covs, A)
     assert np.max(np.abs(np.asarray(prob.g_fun(th)))) < 1e-10  # slack constraints satisfied
-    p = opt.unpack_theta(prob, th)
+    p = par.unpack_theta(prob, th)
     for k in range(3):
         w = np.linalg.eigvalsh(p["covs"][k])
         assert w.min() >= 1e-2 and w.max() <= 1.0
@@ -91,32 +93,32 @@ def test_pack_theta_is_feasible_and_stable():
 
 
 def test_random_theta_always_gives_stable_A():
-    prob = opt.build_problem(4, 3, 10, "mse", (None, None))
+    prob = problem.build_problem(4, 3, 10, "mse", (None, None))
     rng = np.random.default_rng(4)
     for _ in range(20):
-        p = opt.unpack_theta(prob, rng.normal(size=prob.n_theta) * 3)
+        p = par.unpack_theta(prob, rng.normal(size=prob.n_theta) * 3)
         sym = p["A"] + p["A"].transpose(0, 2, 1)
-        assert np.linalg.eigvalsh(sym).max() <= -2 * opt.STABILITY_EPS * (1 - 1e-9)
+        assert np.linalg.eigvalsh(sym).max() <= -2 * par.STABILITY_EPS * (1 - 1e-9)
 
 
 @pytest.mark.parametrize("solver", ["ipopt", "trust-constr"])
 def test_solvers_decrease_cost_and_respect_bounds(solver):
     rng = np.random.default_rng(5)
     X, Y = _data(rng, 80)
-    prob = opt.build_problem(2, 2, X.shape[0], "mse", (1e-2, 0.5))
+    prob = problem.build_problem(2, 2, X.shape[0], "mse", (1e-2, 0.5))
     th0 = _theta(prob, rng)
-    th0 = opt.pack_theta(prob, **{k: v for k, v in opt.unpack_theta(prob, th0).items()})
-    c0 = float(opt.CostFunctions(prob, X, Y).cost(th0))
-    res = opt.solve(prob, X, Y, th0, solver=solver, solver_options={"max_iter": 60})
+    th0 = par.pack_theta(prob, **{k: v for k, v in par.unpack_theta(prob, th0).items()})
+    c0 = float(problem.CostFunctions(prob, X, Y).cost(th0))
+    res = solvers.solve(prob, X, Y, th0, solver=solver, max_iter=60)
     assert res.cost < c0
     assert res.constraint_violation < 1e-6
-    p = opt.unpack_theta(prob, res.theta)
+    p = par.unpack_theta(prob, res.theta)
     w = np.linalg.eigvalsh(p["covs"])
     assert w.min() > 1e-2 * (1 - 1e-5) and w.max() < 0.5 * (1 + 1e-5)
 
 
 def _residuals(prob, X, Y, th):
-    c, U, nu, A = opt.components_from_theta(prob, th)[:4]
+    c, U, nu, A = par.components_from_theta(prob, th)[:4]
     Z = np.einsum("kij,nj->nki", U, X) - nu
     L = c - 0.5 * np.sum(Z * Z, axis=-1)
     H = np.exp(L - L.max(axis=1, keepdims=True))
@@ -124,16 +126,16 @@ def _residuals(prob, X, Y, th):
     return (np.einsum("nk,nki->ni", H, np.einsum("kij,nj->nki", A, X)) - Y).ravel()
 
 
-@pytest.mark.parametrize("reg", [0.0, 1e-2])
-def test_direct_cost_gradient_and_gauss_newton_matrix(reg):
+@pytest.mark.parametrize("ridge", [0.0, 1e-2])
+def test_direct_cost_gradient_and_gauss_newton_matrix(ridge):
     rng = np.random.default_rng(6)
     X, Y = _data(rng, 50, 3)
-    prob = opt.build_problem(3, 3, X.shape[0], "mse", (None, None), 0.01, reg)
+    prob = problem.build_problem(3, 3, X.shape[0], "mse", (None, None), 0.01, ridge)
     th = 0.5 * rng.normal(size=prob.n_theta)
-    f_ca, g_ca = opt.CostFunctions(prob, X, Y).cost_grad(th)
-    f, g = opt.mse_value_and_grad(prob, X, Y, th)
+    f_ca, g_ca = problem.CostFunctions(prob, X, Y).cost_grad(th)
+    f, g = gn.mse_value_and_grad(prob, X, Y, th)
     assert abs(f - float(f_ca)) < 1e-13 and np.allclose(g, np.asarray(g_ca).ravel(), rtol=1e-10, atol=1e-14)
-    f2, g2, H = opt.mse_gauss_newton_theta(prob, X, Y, th)
+    f2, g2, H = gn.mse_gauss_newton_theta(prob, X, Y, th)
     assert abs(f2 - f) < 1e-13 and np.allclose(g2, g, rtol=1e-10, atol=1e-14)
     # oracle: (2/N) J^T J of the finite-difference residual Jacobian (+ the ridge's exact Hessian)
     J = np.empty((X.size, th.size))
@@ -142,57 +144,68 @@ def test_direct_cost_gradient_and_gauss_newton_matrix(reg):
         e[i] = 1e-6
         J[:, i] = (_residuals(prob, X, Y, th + e) - _residuals(prob, X, Y, th - e)) / 2e-6
     H_ref = 2.0 / X.shape[0] * J.T @ J
-    if reg:
-        Afun = lambda t: opt.components_from_theta(prob, t)[3].ravel()  # noqa: E731
+    if ridge:
+        Afun = lambda t: par.components_from_theta(prob, t)[3].ravel()  # noqa: E731
         JA = np.stack([(Afun(th + e) - Afun(th - e)) / 2e-6 for e in 1e-6 * np.eye(th.size)], axis=1)
-        H_ref += 2.0 * reg * JA.T @ JA
+        H_ref += 2.0 * ridge * JA.T @ JA
     assert np.allclose(H, H_ref, rtol=1e-6, atol=1e-8)
 
 
 def test_levenberg_marquardt_decreases_cost_and_rejects_bounds():
     rng = np.random.default_rng(7)
     X, Y = _data(rng, 150)
-    prob = opt.build_problem(3, 2, X.shape[0], "mse", (None, None), 0.01)
+    prob = problem.build_problem(3, 2, X.shape[0], "mse", (None, None), 0.01)
     th0 = _theta(prob, rng)
-    c0 = opt.mse_value_and_grad(prob, X, Y, th0)[0]
-    lm = opt.solve(prob, X, Y, th0, solver="lm", solver_options={"max_iter": 30})
+    c0 = gn.mse_value_and_grad(prob, X, Y, th0)[0]
+    lm = solvers.solve(prob, X, Y, th0, solver="lm", max_iter=30)
     assert lm.cost < 0.2 * c0 and lm.n_iter == 30 and lm.status == "Maximum_Iterations_Exceeded"
-    assert abs(lm.cost - opt.mse_value_and_grad(prob, X, Y, lm.theta)[0]) < 1e-14
-    bounded = opt.build_problem(2, 2, X.shape[0], "mse", (1e-2, 0.5))
+    assert abs(lm.cost - gn.mse_value_and_grad(prob, X, Y, lm.theta)[0]) < 1e-14
+    bounded = problem.build_problem(2, 2, X.shape[0], "mse", (1e-2, 0.5))
     with pytest.raises(ValueError, match="ipopt"):
-        opt.solve(bounded, X, Y, np.zeros(bounded.n_theta), solver="lm")
+        solvers.solve(bounded, X, Y, np.zeros(bounded.n_theta), solver="lm")
 
 
 def test_weighted_mse_kernels_match_references():
     rng = np.random.default_rng(8)
     X, Y = _data(rng, 40, 2)
     w = rng.uniform(0.1, 3.0, X.shape[0])
-    prob = opt.build_problem(2, 2, X.shape[0], "mse", (None, None), 0.01, 1e-3)
+    prob = problem.build_problem(2, 2, X.shape[0], "mse", (None, None), 0.01, 1e-3)
     th = 0.5 * rng.normal(size=prob.n_theta)
-    c, U, nu, A = opt.components_from_theta(prob, th)[:4]
+    c, U, nu, A = par.components_from_theta(prob, th)[:4]
     got = mse_cost_grad(X, Y, c, U, nu, A, True, w)
     ref = mse_cost_grad_numpy(X, Y, c, U, nu, A, w)
     for a, b in zip(got, ref):
         assert np.allclose(a, b, rtol=1e-10, atol=1e-13)
     # weighted cost = plain cost of the residuals scaled by sqrt(w)
     r = _residuals(prob, X, Y, th).reshape(X.shape)
-    ridge = opt.ridge_term(prob, A)[0]
-    f, g = opt.mse_value_and_grad(prob, X, Y, th, w)
+    ridge = gn.ridge_term(prob, A)[0]
+    f, g = gn.mse_value_and_grad(prob, X, Y, th, w)
     assert abs(f - (np.mean(w * np.sum(r * r, axis=1)) + ridge)) < 1e-12
-    fd = _fd_grad(lambda t: opt.mse_value_and_grad(prob, X, Y, t, w)[0], th)
+    fd = _fd_grad(lambda t: gn.mse_value_and_grad(prob, X, Y, t, w)[0], th)
     assert np.allclose(g, fd, rtol=1e-5, atol=1e-7)
-    f2, g2, H = opt.mse_gauss_newton_theta(prob, X, Y, th, w)
+    f2, g2, H = gn.mse_gauss_newton_theta(prob, X, Y, th, w)
     assert abs(f2 - f) < 1e-12 and np.allclose(g2, g, rtol=1e-10, atol=1e-13)
     J = np.stack([(_residuals(prob, X, Y, th + e) - _residuals(prob, X, Y, th - e)) / 2e-6
                   for e in 1e-6 * np.eye(th.size)], axis=1)
     Wr = np.repeat(w, X.shape[1])[:, None]
-    Afun = lambda t: opt.components_from_theta(prob, t)[3].ravel()  # noqa: E731
+    Afun = lambda t: par.components_from_theta(prob, t)[3].ravel()  # noqa: E731
     JA = np.stack([(Afun(th + e) - Afun(th - e)) / 2e-6 for e in 1e-6 * np.eye(th.size)], axis=1)
-    H_ref = 2.0 / X.shape[0] * J.T @ (Wr * J) + 2.0 * prob.reg * JA.T @ JA
+    H_ref = 2.0 / X.shape[0] * J.T @ (Wr * J) + 2.0 * prob.ridge * JA.T @ JA
     assert np.allclose(H, H_ref, rtol=1e-6, atol=1e-8)
-    lm = opt.solve(prob, X, Y, th, solver="lm", solver_options={"max_iter": 20}, weights=w)
-    assert lm.cost < f and abs(lm.cost - opt.mse_value_and_grad(prob, X, Y, lm.theta, w)[0]) < 1e-13
+    lm = solvers.solve(prob, X, Y, th, solver="lm", max_iter=20, weights=w)
+    assert lm.cost < f and abs(lm.cost - gn.mse_value_and_grad(prob, X, Y, lm.theta, w)[0]) < 1e-13
     with pytest.raises(ValueError, match="weights"):
-        opt.solve(prob, X, Y, th, solver="ipopt", weights=w)
+        solvers.solve(prob, X, Y, th, solver="ipopt", weights=w)
     with pytest.raises(ValueError, match="shape"):
         mse_cost_grad(X, Y, c, U, nu, A, False, w[:-1])
+
+
+def test_levenberg_marquardt_default_cap_is_not_the_stopping_rule():
+    rng = np.random.default_rng(9)
+    X, Y = _data(rng, 120)
+    prob = problem.build_problem(3, 2, X.shape[0], "mse", (None, None), 0.01, 1e-4)
+    res = solvers.solve(prob, X, Y, _theta(prob, rng), solver="lm")
+    assert res.success and res.status == "Solve_Succeeded"
+    assert res.n_iter < solvers.LM_DEFAULTS["max_iter"] == solvers.DEFAULT_MAX_ITER["lm"]
+    with pytest.raises(ValueError, match="max_iter"):
+        solvers.solve(prob, X, Y, _theta(prob, rng), solver="lm", solver_options={"max_iter": 5})

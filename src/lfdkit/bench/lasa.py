@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import time
-import warnings
 from collections.abc import Callable
 
 import numpy as np
@@ -31,27 +30,33 @@ PUBLISHED = {"seds": {"rmse_test": 6.34, "edot_test": 0.099, "dtwd_test": 3954.0
 """Means over 26 shapes x 10 repetitions from ds-opt's result files (the anchor)."""
 
 
-def _fit_seds(train, args: argparse.Namespace, seed: int):
-    from lfdkit.core.validation import ConvergenceWarning
-    from lfdkit.eval.lasa_protocol import evaluate_dsopt
-    from lfdkit.ds.seds import SEDS, bic_n_components
+_SEDS_OPTIONS = {"components": "n_components", "max_components": "max_components", "n_init": "n_init",
+                 "max_iter": "max_iter", "stability_rate": "stability_rate", "ridge": "ridge"}
+"""Bench option -> SEDS parameter; options left out keep the estimator's defaults."""
 
-    k = bic_n_components(train, args.max_components, rng=seed) if args.components == "bic" else int(args.components)
-    opts = {"max_iter": args.max_iter} if args.max_iter else None
-    margin = getattr(args, "stability_margin", None)
-    if margin is not None and margin != "auto":
-        margin = float(margin)
-    sw = str(getattr(args, "speed_weighting", "0"))
-    strengths = SPEED_WEIGHTING_CHOICES if sw == "select" else (float(sw),)
+
+def _seds_kwargs(args: argparse.Namespace) -> dict:
+    kwargs = {param: getattr(args, opt) for opt, param in _SEDS_OPTIONS.items() if getattr(args, opt, None) is not None}
+    if "n_components" in kwargs and kwargs["n_components"] != "bic":
+        kwargs["n_components"] = int(kwargs["n_components"])
+    if "stability_rate" in kwargs and kwargs["stability_rate"] != "auto":
+        kwargs["stability_rate"] = float(kwargs["stability_rate"])
+    sw = getattr(args, "speed_weighting", None)
+    if sw is not None and sw != "select":
+        kwargs["speed_weighting"] = float(sw)
+    return kwargs
+
+
+def _fit_seds(train, args: argparse.Namespace, seed: int):
+    from lfdkit.ds.seds import SEDS
+    from lfdkit.eval.lasa_protocol import evaluate_dsopt
+
+    kwargs = _seds_kwargs(args)
+    if getattr(args, "speed_weighting", None) != "select":
+        return SEDS(rng=seed, progress=False, **kwargs).fit(train)
     best, best_edot = None, np.inf
-    for strength in strengths:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", ConvergenceWarning)
-            model = SEDS(k, n_restarts=args.restarts, solver_options=opts, rng=seed, progress=False,
-                         stability_margin=margin, regularization=getattr(args, "regularization", None),
-                         speed_weighting=strength).fit(train)
-        if len(strengths) == 1:
-            return model
+    for strength in SPEED_WEIGHTING_CHOICES:
+        model = SEDS(rng=seed, progress=False, speed_weighting=strength, **kwargs).fit(train)
         # selection on the training demonstrations only (their e_dot)
         edot = float(evaluate_dsopt(model, train, train)["edot_train"])
         if edot < best_edot:
@@ -125,17 +130,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="method (default seds); 'all' runs every method and prints one table")
     parser.add_argument("--shapes", default=None, help="comma-separated LASA shape names (default: the 26 single-pattern shapes)")
     parser.add_argument("--repetitions", type=int, default=1, help="repetitions per shape, seeds 0..R-1 (default 1; the table uses 10)")
-    parser.add_argument("--components", default="bic", help="K, or 'bic' (default; K by BIC up to --max-components)")
-    parser.add_argument("--max-components", type=int, default=15)
-    parser.add_argument("--restarts", type=int, default=1, help="SEDS restarts per fit (default 1)")
-    parser.add_argument("--max-iter", type=int, default=None, help="optimiser iterations per restart (default: the solver's)")
-    parser.add_argument("--stability-margin", default="auto",
-                        help="SEDS stability margin eps (normalised units), or 'auto' (default)")
-    parser.add_argument("--regularization", type=float, default=1e-4,
+    parser.add_argument("--components", default=None,
+                        help="SEDS K, or 'bic' (default: the estimator's, bic up to --max-components)")
+    parser.add_argument("--max-components", type=int, default=None, help="SEDS largest K tried by BIC (default 15)")
+    parser.add_argument("--n-init", type=int, default=None, help="SEDS initialisations per fit (default 1)")
+    parser.add_argument("--max-iter", type=int, default=None, help="SEDS solver iterations (default: the solver's)")
+    parser.add_argument("--stability-rate", default=None,
+                        help="SEDS stability rate eps (normalised units), or 'auto' (the estimator's default)")
+    parser.add_argument("--ridge", type=float, default=None,
                         help="SEDS ridge weight on the A_k (normalised units; default 1e-4)")
-    parser.add_argument("--speed-weighting", default="0",
+    parser.add_argument("--speed-weighting", default=None,
                         help="SEDS speed_weighting in [0, 1] (default 0: plain MSE), or 'select' (fit 0 and 1, keep "
-                             "the lower training e_dot; on the 26 shapes this gave mean test e_dot 0.104 vs 0.100)")
+                             "the lower training e_dot)")
     parser.add_argument("--n-starts", type=int, default=1000, help="random starts of the convergence test (default 1000)")
     parser.add_argument("--jobs", type=int, default=1, help="shapes evaluated in parallel (default 1)")
 
@@ -165,10 +171,10 @@ def _one(job, args):
         scores = evaluate_dsopt(model, train, test)
         conv = converged_fraction(model, train, n_starts=args.n_starts, rng=rep, progress=False)
     rec = {k: float(scores[k]) for k in ("rmse_test", "edot_test", "dtwd_test", "rmse_train", "edot_train", "dtwd_train")}
-    rec.update(shape=shape, repetition=rep, K=int(getattr(model, "n_components", -1)), fit_s=fit_s,
+    rec.update(shape=shape, repetition=rep, K=int(getattr(model, "n_components_", getattr(model, "n_components", -1))), fit_s=fit_s,
                converged_fraction=float(conv))
-    if getattr(model, "stability_margin_", None) is not None:
-        rec["stability_margin"] = float(model.stability_margin_)
+    if getattr(model, "stability_rate_", None) is not None:
+        rec["stability_rate"] = float(model.stability_rate_)
     if getattr(model, "speed_weighting", None) is not None:
         rec["speed_weighting"] = float(model.speed_weighting)
     return rec

@@ -1,13 +1,14 @@
 """Benchmark: SEDS training time and evaluation speed.
 
-``lfdkit bench seds-speed [--data dsopt:PATH] [--components 35] [--restarts 1] [--json FILE]``
+``lfdkit bench seds-speed [--data dsopt:PATH] [--components 35] [--n-init 1] [--json FILE]``
 
 Training: K = 35 (``--components``) on the 3-D ``3D_Cshape_bottom`` demonstrations
 (15 demos, about 6,500 samples after :func:`~lfdkit.core.preprocessing.shift_to_origin`),
 the estimator's default solver (Levenberg-Marquardt for this unconstrained
-problem; ``--solver ipopt`` for IPOPT with the seed's settings, §5.1.4;
-``--max-iter`` overrides the iteration limit).  Seed 000 reports 57 min in
-MATLAB for K = 35.
+problem; ``--solver ipopt`` for IPOPT with the fmincon settings of the reference
+implementation; ``--max-iter`` overrides the iteration limit) and a fixed stability rate
+(:data:`~lfdkit.ds.seds.parametrization.STABILITY_EPS`).  The SEDS-on-neoDavid thesis
+reports 57 min in MATLAB for K = 35.
 
 Evaluation (K = 10 on the same data, 3-D): median time of one velocity query
 ``model.velocity(x)`` with ``x`` of shape (3,), of acceleration + jerk at one
@@ -34,8 +35,8 @@ DEFAULT_DATA = "dsopt:" + str(find_shared_dsopt("3D_Cshape_bottom.mat") or "../s
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--data", default=DEFAULT_DATA, help=f"DATA (default {DEFAULT_DATA})")
     parser.add_argument("--components", type=int, default=35, help="K of the training-time run (default 35)")
-    parser.add_argument("--restarts", type=int, default=1, help="restarts of the training run (default 1)")
-    parser.add_argument("--jobs", type=int, default=1, help="parallel restarts (default 1)")
+    parser.add_argument("--n-init", type=int, default=1, help="initialisations of the training run (default 1)")
+    parser.add_argument("--jobs", type=int, default=1, help="parallel initialisations (default 1)")
     parser.add_argument("--max-iter", type=int, default=None, help="solver iterations (default: the solver's)")
     parser.add_argument("--solver", default="auto", choices=("auto", "lm", "ipopt", "trust-constr"),
                         help="SEDS solver (default auto: LM without bounds, IPOPT with them)")
@@ -58,31 +59,34 @@ def run(args: argparse.Namespace) -> dict:
     from lfdkit.core.validation import ConvergenceWarning
     from lfdkit.datasets import load_dataset
     from lfdkit.ds.seds import SEDS
+    from lfdkit.ds.seds.parametrization import STABILITY_EPS
 
     demos = shift_to_origin(load_dataset(args.data))
     out: dict = {"data": args.data, "n_samples": demos.n_samples, "n_demos": len(demos)}
-    opts = {"max_iter": args.max_iter} if args.max_iter else None
     if not args.skip_training:
         bounds = None if args.eig_lower is None else (args.eig_lower, 100 * args.eig_lower)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ConvergenceWarning)
             t0 = time.perf_counter()
             c0 = time.process_time()
-            model = SEDS(args.components, eig_bounds=bounds, n_restarts=args.restarts, n_jobs=args.jobs,
-                         solver=args.solver, solver_options=opts, rng=0).fit(demos)
+            model = SEDS(n_components=args.components, eig_bounds=bounds, n_init=args.n_init, n_jobs=args.jobs,
+                         solver=args.solver, max_iter=args.max_iter, stability_rate=STABILITY_EPS,
+                         rng=0).fit(demos, attractor=np.zeros(demos.n_dims))
             train_s = time.perf_counter() - t0
             train_cpu = time.process_time() - c0
         stab = model.check_stability(100_000)
-        out["training"] = {"K": args.components, "restarts": args.restarts, "jobs": args.jobs, "seconds": train_s,
+        out["training"] = {"K": args.components, "n_init": args.n_init, "jobs": args.jobs, "seconds": train_s,
                            "cpu_seconds_this_process": train_cpu, "solver": args.solver,
-                           "stability_margin": model.stability_margin_,
+                           "stability_rate": model.stability_rate_,
                            "status": model.solver_status_, "iterations": model.n_iter_, "cost": model.cost_,
-                           "stability_violations": stab["n_violations"], "seed_matlab_seconds": 57 * 60}
-        print(f"training K={args.components} on {demos.n_samples} samples ({args.restarts} restart(s)): "
-              f"{train_s:.1f} s wall ({train_cpu:.1f} s CPU in this process), {model.n_iter_} iterations, {model.solver_status_}; seed (MATLAB): 57 min")
+                           "stability_violations": stab["n_violations"], "thesis_matlab_seconds": 57 * 60}
+        print(f"training K={args.components} on {demos.n_samples} samples ({args.n_init} initialisation(s)): "
+              f"{train_s:.1f} s wall ({train_cpu:.1f} s CPU in this process), {model.n_iter_} iterations, "
+              f"{model.solver_status_}; thesis (MATLAB): 57 min")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
-        m10 = SEDS(10, n_restarts=1, solver_options={"max_iter": 30}, rng=0, progress=False).fit(demos)
+        m10 = SEDS(n_components=10, max_iter=30, stability_rate=STABILITY_EPS, rng=0,
+                   progress=False).fit(demos, attractor=np.zeros(demos.n_dims))
     x = demos[0].x[len(demos[0]) // 2] - 0.0
     X = demos.stacked("x")
     Xb = X[np.random.default_rng(0).integers(0, len(X), 100_000)] + 1e-3

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import time
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -32,7 +31,6 @@ def _first_order_section(name: str, model, train, test, out: Path, fit_s: float)
 
 
 def run_demo(out: Path) -> int:
-    from lfdkit.core.validation import ConvergenceWarning
     from lfdkit.datasets import load_lasa
     from lfdkit.cli.demo_dmp import demo_cldmp_lasa
     from lfdkit.cli.tpgmm import demo_tpgmm
@@ -59,10 +57,7 @@ def run_demo(out: Path) -> int:
     model.save(out / "lpvds-model.npz")
 
     t0 = time.perf_counter()
-    with warnings.catch_warnings():  # the LM solver's iteration cap is its stopping rule here
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        model = SEDS(n_components=15, n_restarts=1, stability_margin="auto", regularization=1e-4,
-                     progress=False, rng=0).fit(train)  # the settings of `lfdkit bench lasa`
+    model = SEDS(progress=False, rng=0).fit(train)  # the defaults, as in `lfdkit bench lasa`
     rows.append(_first_order_section("SEDS", model, train, test, out, time.perf_counter() - t0))
     model.save(out / "seds-model.npz")
 

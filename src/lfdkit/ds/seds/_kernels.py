@@ -8,7 +8,7 @@ The cost is written in the *component* quantities
 * ``A_k`` (K, D, D),
 
 so that ``l_nk = c_k - |Binv_k xi_n - Bmu_k|^2 / 2``, ``h_n = softmax(l_n)``
-(eq. 4.5), ``f_n = sum_k h_nk A_k xi_n`` (eq. 4.4) and
+(the activations), ``f_n = sum_k h_nk A_k xi_n`` and
 ``J = (1/N) sum_n |f_n - xi_dot_n|^2``.  The gradient is obtained by hand
 (reverse-mode chain rule): with ``rho_n = 2 (f_n - xi_dot_n) / N``,
 ``beta_nk = rho_n . A_k xi_n`` and ``gamma_nk = h_nk (beta_nk - sum_j h_nj beta_nj)``,
@@ -186,7 +186,7 @@ def mse_cost_grad_numpy(X, Y, c, Binv, Bmu, A, weights=None):
 
 @njit(cache=True, fastmath=False)
 def flow_kernel(X, Linv, Lmu, log_w, A, b, order, out):  # pragma: no cover - compiled
-    """Velocity and time derivatives along the flow (eq. 4.4, 4.21, 4.25, 4.32) per state.
+    """Velocity and time derivatives along the flow per state.
 
     Same maths as :func:`lfdkit.ds.seds.model.seds_flow_derivatives` (the numpy
     reference), fused in one loop: ``out[o, n]`` receives the ``(o+1)``-th time
@@ -436,7 +436,7 @@ def mse_gauss_newton(X, Y, c, Binv, Bmu, A, weights=None):
 
 @njit(cache=True, fastmath=False)
 def velocity_kernel(X, Linv, Lmu, log_w, A, b, has_b, out):  # pragma: no cover - compiled
-    """Velocity ``out[n] = sum_k h_k(X[n]) (A_k X[n] + b_k)`` (eq. 4.4, 4.5) per state.
+    """Velocity ``out[n] = sum_k h_k(X[n]) (A_k X[n] + b_k)`` per state.
 
     The linear parts are evaluated only for components with ``h_k > 2e-22 h_max``
     (see :data:`SKIP_LOG`); the others change no bit of the result beyond rounding.

@@ -1,30 +1,29 @@
 """The SEDS vector field and its time derivatives along the flow (pure maths).
 
-Notation (seed 000 §4.1, §4.3), in the shifted frame ``xi = x - x*``:
+Notation (Khansari-Zadeh & Billard 2011), in the shifted frame ``xi = x - x*``:
 
 * ``K`` Gaussians over ``xi`` with priors ``pi_k``, means ``mu_k`` and
   covariances ``S_k = Sigma_k^{xi xi}``; one linear system ``A_k xi + b_k`` each.
-* activations ``h_k(xi) = pi_k N(xi | mu_k, S_k) / sum_i pi_i N(xi | mu_i, S_i)``
-  (eq. 4.5), written as a softmax of the log-activations
-  ``l_k(xi) = log pi_k + log N(xi | mu_k, S_k)``;
-* velocity ``xi_dot = f(xi) = sum_k h_k(xi) (A_k xi + b_k)`` (eq. 4.4).
+* activations ``h_k(xi) = pi_k N(xi | mu_k, S_k) / sum_i pi_i N(xi | mu_i, S_i)``,
+  written as a softmax of the log-activations ``l_k(xi) = log pi_k + log N(xi | mu_k, S_k)``;
+* velocity ``xi_dot = f(xi) = sum_k h_k(xi) (A_k xi + b_k)``.
 
 Higher derivatives of the reference signal follow from Leibniz's rule along the
-flow (eq. 4.20-4.32): with ``g_k = A_k xi + b_k`` and dots for time derivatives
-along a trajectory of the system,
+flow (as in the SEDS-on-neoDavid thesis): with ``g_k = A_k xi + b_k`` and dots for
+time derivatives along a trajectory of the system,
 
-* ``xi_ddot = sum_k h_k' g_k + h_k A_k xi_dot``                          (4.21)
-* ``xi^(3)  = sum_k h_k'' g_k + 2 h_k' A_k xi_dot + h_k A_k xi_ddot``     (4.25)
-* ``xi^(4)  = sum_k h_k''' g_k + 3 h_k'' A_k xi_dot + 3 h_k' A_k xi_ddot + h_k A_k xi^(3)``  (4.32)
+* ``xi_ddot = sum_k h_k' g_k + h_k A_k xi_dot``                          (acceleration)
+* ``xi^(3)  = sum_k h_k'' g_k + 2 h_k' A_k xi_dot + h_k A_k xi_ddot``     (jerk)
+* ``xi^(4)  = sum_k h_k''' g_k + 3 h_k'' A_k xi_dot + 3 h_k' A_k xi_ddot + h_k A_k xi^(3)``  (snap)
 
 where ``h_k' = grad h_k . xi_dot``, ``h_k'' = xi_dot^T H_k xi_dot + grad h_k . xi_ddot``
 and ``h_k''' = T_k[xi_dot, xi_dot, xi_dot] + 3 xi_dot^T H_k xi_ddot + grad h_k . xi^(3)``
-(gradient, Hessian and third-derivative tensor of ``h_k``, eq. 4.22, 4.26 and
-the third derivative the seed leaves out).  Because ``l_k`` is quadratic in
+(gradient, Hessian and third-derivative tensor of ``h_k``; the thesis stops at the
+Hessian, the third-derivative term is added here).  Because ``l_k`` is quadratic in
 ``xi`` (gradient ``-P_k (xi - mu_k)``, Hessian ``-P_k`` with ``P_k = S_k^-1``,
 third derivative 0), these directional derivatives are computed exactly and
 cheaply by differentiating the softmax along the flow; the full tensors are in
-:func:`activation_derivatives` (used by the tests as an oracle of eq. 4.26-4.27).
+:func:`activation_derivatives` (used by the tests as an oracle).
 """
 
 from __future__ import annotations
@@ -63,7 +62,7 @@ class SEDSParams:
     covs : ndarray, shape (K, D, D)
         ``Sigma_k^{xi xi}``, symmetric positive definite.
     A : ndarray, shape (K, D, D)
-        ``A_k = Sigma_k^{xi_dot xi} (Sigma_k^{xi xi})^-1`` (eq. 4.5).
+        ``A_k = Sigma_k^{xi_dot xi} (Sigma_k^{xi xi})^-1``.
     b : ndarray, shape (K, D)
         ``b_k = mu_k^{xi_dot} - A_k mu_k^xi``; zero for a SEDS model with its
         attractor at the origin (``b_k = -A_k xi*``).
@@ -163,13 +162,13 @@ def _whiten(X: np.ndarray, t: SEDSTerms) -> np.ndarray:
 
 
 def log_activations(X: np.ndarray, t: SEDSTerms) -> np.ndarray:
-    """``l_k(xi) = log pi_k + log N(xi | mu_k, S_k)``, shape (n, K) (numerators of eq. 4.5)."""
+    """``l_k(xi) = log pi_k + log N(xi | mu_k, S_k)``, shape (n, K) (the numerators of ``h_k``)."""
     Z = _whiten(X, t)
     return t.log_w - 0.5 * np.einsum("nkd,nkd->nk", Z, Z)
 
 
 def activations(X: np.ndarray, t: SEDSTerms) -> np.ndarray:
-    """``h_k(xi)`` of eq. (4.5), shape (n, K), rows summing to 1."""
+    """``h_k(xi)``, shape (n, K), rows summing to 1."""
     return _softmax_rows(log_activations(X, t))
 
 
@@ -197,7 +196,7 @@ def flow_derivatives_fast(X: np.ndarray, t: SEDSTerms, order: int = 1) -> list[n
 
 
 def seds_velocity(X: np.ndarray, t: SEDSTerms) -> np.ndarray:
-    """Velocity ``xi_dot = sum_k h_k(xi) (A_k xi + b_k)`` (eq. 4.4).
+    """Velocity ``xi_dot = sum_k h_k(xi) (A_k xi + b_k)``.
 
     Parameters
     ----------
@@ -214,7 +213,7 @@ def seds_velocity(X: np.ndarray, t: SEDSTerms) -> np.ndarray:
 
 
 def velocity_single(x: np.ndarray, t: SEDSTerms) -> np.ndarray:
-    """Velocity (eq. 4.4) at one state ``x`` (D,), a lean path for control loops.
+    """Velocity at one state ``x`` (D,), a lean path for control loops.
 
     Uses the expanded quadratic form ``l_k = c_k + (P_k mu_k) . x - x^T P_k x / 2``
     so that one query costs a handful of small matrix-vector products.
@@ -263,7 +262,7 @@ def _binom(n: int, k: int) -> float:
 
 
 def seds_flow_derivatives(X: np.ndarray, t: SEDSTerms, order: int = 3) -> list[np.ndarray]:
-    """Velocity and its time derivatives along the flow, exact (eq. 4.4, 4.21, 4.25, 4.32).
+    """Velocity and its time derivatives along the flow, exact.
 
     Parameters
     ----------
@@ -326,7 +325,7 @@ def seds_flow_derivatives(X: np.ndarray, t: SEDSTerms, order: int = 3) -> list[n
 def activation_derivatives(X: np.ndarray, t: SEDSTerms, order: int = 3) -> list[np.ndarray]:
     """``h_k`` and its gradient, Hessian and third-derivative tensor w.r.t. ``xi``.
 
-    Closed forms (eq. 4.22, 4.26-4.27 and the third derivative): with
+    Closed forms (gradient, Hessian and third derivative): with
     ``d_k = grad l_k - sum_i h_i grad l_i`` and ``Q_k = grad^2 l_k - C``,
     ``C = sum_i h_i (grad^2 l_i + d_i d_i^T)``,
 
@@ -379,12 +378,12 @@ def activation_derivatives(X: np.ndarray, t: SEDSTerms, order: int = 3) -> list[
 
 
 def lyapunov_derivative(X: np.ndarray, t: SEDSTerms) -> np.ndarray:
-    """``dV/dt = 2 xi^T f(xi)`` of the quadratic Lyapunov function ``V = xi^T xi`` (eq. 4.7), shape (n,)."""
+    """``dV/dt = 2 xi^T f(xi)`` of the quadratic Lyapunov function ``V = xi^T xi``, shape (n,)."""
     return 2.0 * np.einsum("nd,nd->n", X, seds_velocity(X, t))
 
 
 def velocity_fast(X: np.ndarray, t: SEDSTerms, out: np.ndarray | None = None) -> np.ndarray:
-    """Compiled (numba) velocity of eq. (4.4) at states ``X`` (n, D) in the shifted frame.
+    """Compiled (numba) velocity at states ``X`` (n, D) in the shifted frame.
 
     Same result as :func:`seds_velocity` to rounding; ``out`` (n, D), if given, receives it.
     """

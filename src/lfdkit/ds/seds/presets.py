@@ -1,4 +1,4 @@
-"""Ready pre-processing for SEDS (seed 000 §5.1.3)."""
+"""The SEDS pre-processing of Khansari-Zadeh & Billard 2011 as a ready pipeline."""
 
 from __future__ import annotations
 
@@ -7,10 +7,10 @@ from functools import partial
 
 from lfdkit.core import preprocessing as pp
 
-__all__ = ["seed_preprocessing"]
+__all__ = ["khansari2011_preprocessing"]
 
 
-def seed_preprocessing(
+def khansari2011_preprocessing(
     window_s: float = 0.15,
     start_speed: float = 0.1,
     end_speed: float = 0.01,
@@ -18,16 +18,17 @@ def seed_preprocessing(
     drop_radius: float | None = 0.1,
     drop_demos: Sequence[int] | None = None,
 ) -> pp.Pipeline:
-    """The pre-processing of seed 000 §5.1.3 as a :class:`~lfdkit.core.preprocessing.Pipeline`.
+    """The SEDS pre-processing (Khansari-Zadeh & Billard 2011) as a :class:`~lfdkit.core.preprocessing.Pipeline`.
 
-    Steps: shift every demonstration to end at the origin; centred moving
-    average of ``window_s`` (150 ms); numerical differentiation; truncation of
-    the motionless start (speed first above ``start_speed``, 0.1 m/s) and end
-    (below ``end_speed``, 0.01 m/s); down-sampling to about ``n_points`` (300)
-    per demonstration; and, for the demonstrations ``drop_demos`` (0-based;
-    ``None``: none), removal of the samples within ``drop_radius`` (10 cm) of
-    the attractor.  Speeds and radii are in the data's units (metres for the
-    seed's data).
+    Steps: shift every demonstration to end at the origin (``xi = x - x[-1]``, the
+    attractor's frame); centred moving average of ``window_s`` (150 ms); numerical
+    differentiation; truncation of the motionless start (speed first above
+    ``start_speed``, 0.1 m/s) and end (below ``end_speed``, 0.01 m/s); down-sampling to
+    about ``n_points`` (300) per demonstration; and, for the demonstrations ``drop_demos``
+    (0-based; ``None``: none), removal of the samples within ``drop_radius`` (10 cm) of
+    the attractor.  Speeds and radii are in the data's units (metres for robot data).
+    The shift is recorded in ``meta["origin_offsets"]``, so :meth:`SEDS.fit
+    <lfdkit.ds.seds.SEDS.fit>` expresses its model in the raw data's frame.
 
     Returns
     -------
