@@ -10,6 +10,7 @@ from lfdkit.ds.orientation import (
     desired_orientation,
     fit_sphere_gmm,
     generate_orientation_demos,
+    orientation_demoset,
     orientation_labels,
     prepare_orientation_demos,
     sphere_mixing,
@@ -25,7 +26,7 @@ def known():
     q_att = quat.random_quaternions(1, rng)[0]
     starts = quat.exp_coords(q_att, rng.uniform(-1, 1, (4, 3)) * 0.6)
     demos = generate_orientation_demos(A_TRUE, q_att, starts, 80)
-    model = QuaternionDS(n_components=2, eps=0.01, rng=0).fit(demos, dt=0.02)
+    model = QuaternionDS(n_components=2, stability_rate=0.01, rng=0).fit(orientation_demoset(demos, 0.02))
     return q_att, demos, model
 
 
@@ -58,8 +59,14 @@ def test_lyapunov_condition_on_1e5_samples_and_convergence_from_1000_orientation
     V0 = m.lyapunov_value(Q)
     V1 = m.lyapunov_value(m.desired_orientation(Q))
     assert np.all(V1 < V0)
-    traj = m.rollout(quat.random_quaternions(1000, rng), 400, tol_deg=0.5)
-    assert np.all(np.degrees(quat.rotation_angle(traj[:, -1], m.q_att_)) < 0.5)
+    res = m.rollout(quat.random_quaternions(1000, rng), 400, tol_deg=0.5)
+    assert np.all(np.degrees(quat.rotation_angle(res.final(), m.q_att_)) < 0.5)
+    assert res.converged.all() and res.x.shape[0] == 1000 and res.x.shape[2] == 4
+    # xdot is the step taken from each sample (explicit-Euler convention) in the orientation's units per second
+    i = 0
+    k = int(res.n_steps_taken[i]) - 1
+    assert np.allclose(res.x[i, k] + m.dt_ * res.xdot[i, k], res.x[i, k + 1])
+    assert np.allclose(res.t[1] - res.t[0], m.dt_)
 
 
 def test_algorithm1_angular_velocity_reaches_the_desired_orientation(known):
@@ -107,10 +114,10 @@ def test_real_mocap_orientations():
     from lfdkit.datasets.mocap_orientation import mocap_orientation_demos
 
     demos, dt = mocap_orientation_demos(("turn_right0", "turn_right1"), "pelvis")
-    m = QuaternionDS(n_components=2, eps=0.01, shift_to_attractor=True, rng=0).fit(demos, dt=dt)
+    m = QuaternionDS(n_components=2, stability_rate=0.01, shift_to_attractor=True, rng=0).fit(orientation_demoset(demos, dt))
     assert np.all(m.margins_ < 1.0)
     shifted, _ = prepare_orientation_demos(demos, shift_to_attractor=True)
-    traj = m.rollout(shifted[0][0], 1000, tol_deg=1.0)
+    traj = m.rollout(shifted[0][0], 1000, tol_deg=1.0).trajectories("x")[0]
     assert np.degrees(quat.rotation_angle(traj[-1], m.q_att_)) < 1.0
     # half-way, the rollout is within 15 % of the demonstrated rotation of the demonstration
     n = len(shifted[0]) // 2
@@ -132,20 +139,22 @@ def test_bad_input(known, monkeypatch):
     bad = [d.copy() for d in demos]
     bad[0][3] *= 1.1
     with pytest.raises(ValueError, match="unit quaternions"):
-        QuaternionDS().fit(bad, dt=0.02)
+        orientation_demoset(bad, 0.02)
     bad[0][3] = np.nan
     with pytest.raises(ValueError, match="finite"):
-        QuaternionDS().fit(bad, dt=0.02)
-    far = [demos[0], quat.quat_multiply(quat.quat_from_rotvec([0, 0, 1.0]), demos[1])]
+        orientation_demoset(bad, 0.02)
+    far = orientation_demoset([demos[0], quat.quat_multiply(quat.quat_from_rotvec([0, 0, 1.0]), demos[1])], 0.02)
     with pytest.raises(ValueError, match="one attractor orientation"):
-        QuaternionDS().fit(far, dt=0.02)
-    QuaternionDS(n_components=1, shift_to_attractor=True).fit(far, dt=0.02)  # shifting fixes it
-    with pytest.raises(ValueError, match="dt"):
+        QuaternionDS().fit(far)
+    QuaternionDS(n_components=1, shift_to_attractor=True).fit(far)  # shifting fixes it
+    with pytest.raises(ValueError, match="DemoSet"):
         QuaternionDS().fit(demos)
+    with pytest.raises(ValueError, match="stability_rate"):
+        QuaternionDS(stability_rate=1.0).fit(orientation_demoset(demos, 0.02))
     import cvxpy
 
     monkeypatch.setattr(cvxpy, "installed_solvers", lambda: [])
     m = QuaternionDS(n_components=1)
     with pytest.raises(SolverError, match="no conic solver"):
-        m.fit(demos, dt=0.02)
+        m.fit(orientation_demoset(demos, 0.02))
     assert not hasattr(m, "A_")

@@ -70,22 +70,25 @@ the model with the lowest e_dot on the *training* demonstrations is kept."""
 
 
 def _fit_lpvds(train, args: argparse.Namespace, seed: int):
-    from lfdkit.ds.lpvds import fit_lasa_lpvds
+    """The default of ``lfdkit fit lpvds``: :func:`lfdkit.ds.lpvds.select_stable_ds` (CLF-DM or LPV-DS,
+    chosen on the training demonstrations)."""
+    from lfdkit.ds.lpvds import select_stable_ds
 
-    return fit_lasa_lpvds(train, rng=seed)
+    return select_stable_ds(train, rng=seed)
 
 
 def _fit_dmp(train, args: argparse.Namespace, seed: int):
-    """Classic DMP, "optimization" baseline of seed 003 §5.5: the single-demo DMP that best reproduces
-    the training set (goal at the LASA attractor, the origin)."""
+    """Classic DMP (Ijspeert et al. 2013), the "optimization" baseline of the closed-loop DMP thesis (METU
+    2010): the single-demo DMP that best reproduces the training set (goal at the LASA attractor, the origin)."""
     from lfdkit.dmp import DMP
 
     return DMP(multi="optimization").fit(train, goals=np.zeros((len(train), train.n_dims)))
 
 
 def _fit_cldmp(train, args: argparse.Namespace, seed: int):
-    """Closed-loop DMP (seed 003 §3.3), Algorithm 2 on the reduced LASA grid, K = 10, weight decay 1e-2,
-    every candidate refined on its rollout error (:class:`~lfdkit.dmp.RolloutRefinement` defaults)."""
+    """Closed-loop DMP (the closed-loop DMP thesis, METU 2010), its Algorithm 2 on the reduced LASA grid,
+    K = 10, weight decay 1e-2, every candidate refined on its rollout error
+    (:class:`~lfdkit.dmp.RolloutRefinement` defaults)."""
     from types import SimpleNamespace
 
     from lfdkit.bench.dmp_common import fit_lasa_cldmp
@@ -95,6 +98,25 @@ def _fit_cldmp(train, args: argparse.Namespace, seed: int):
 
 METHODS: dict[str, Callable] = {"seds": _fit_seds, "lpvds": _fit_lpvds, "dmp": _fit_dmp, "cldmp": _fit_cldmp}
 """Method name -> ``fit(train, args, seed) -> model``."""
+
+DEFAULTS_ONLY = frozenset({"lpvds", "dmp", "cldmp"})
+"""Methods that take no command-line options: they always run with their library defaults (the
+others, SEDS, take every option that is not in :data:`PROTOCOL_OPTIONS`)."""
+
+PROTOCOL_OPTIONS = frozenset({"method", "shapes", "repetitions", "n_starts", "jobs"})
+"""Options of the evaluation protocol (they change no model)."""
+
+
+def non_default_options(args: argparse.Namespace, method: str) -> list[str]:
+    """The ``--flag value`` of each option that differs from its default and changes ``method``'s model."""
+    ref = argparse.ArgumentParser()
+    add_arguments(ref)
+    defaults = vars(ref.parse_args([]))
+    if method in DEFAULTS_ONLY:
+        return []
+    return [f"--{k.replace('_', '-')} {getattr(args, k)}" for k in sorted(defaults)
+            if k not in PROTOCOL_OPTIONS and hasattr(args, k) and getattr(args, k) != defaults[k]]
+
 
 SECOND_ORDER = frozenset({"dmp", "cldmp"})
 """Methods without a velocity field: scored by :func:`~lfdkit.eval.lasa_protocol.evaluate_dsopt_rollouts`
@@ -175,8 +197,12 @@ def _one(job, args):
                converged_fraction=float(conv))
     if getattr(model, "stability_rate_", None) is not None:
         rec["stability_rate"] = float(model.stability_rate_)
+    if getattr(model, "converged_", None) is not None:
+        rec["solver_converged"] = bool(model.converged_)
     if getattr(model, "speed_weighting", None) is not None:
         rec["speed_weighting"] = float(model.speed_weighting)
+    if getattr(model, "selected_", None) is not None:
+        rec["selected"] = str(model.selected_)
     return rec
 
 
@@ -190,8 +216,10 @@ def run(args: argparse.Namespace) -> dict:
     print(f"\n{'method':<8}{'rmse_te':>9}{'edot_te':>9}{'dtwd_te':>9}{'fit_s':>8}{'conv':>6}   (means over shapes)")
     for name, res in results.items():
         sm = res["summary"]
+        opts = res.get("non_default_options") or []
+        note = "   non-default: " + " ".join(opts) if opts else "   defaults"
         print(f"{name:<8}{sm['rmse_test']:>9.2f}{sm['edot_test']:>9.3f}{sm['dtwd_test']:>9.0f}{sm['fit_s']:>8.1f}"
-              f"{sm['converged_fraction']:>6.2f}")
+              f"{sm['converged_fraction']:>6.2f}{note}")
     for name, pub in PUBLISHED.items():
         print(f"{'pub ' + name:<8}{pub['rmse_test']:>9.2f}{pub['edot_test']:>9.3f}{pub['dtwd_test']:>9.0f}"
               "   (ds-opt result files, 26 shapes x 10 repetitions)")
@@ -232,5 +260,7 @@ def _run_method(args: argparse.Namespace) -> dict:
     if pub:
         print(f"{'published':<14}{'':>4}{pub['rmse_test']:>9.2f}{pub['edot_test']:>9.3f}{pub['dtwd_test']:>9.0f}"
               f"   (published {args.method}, 26 shapes x 10 repetitions)")
+    opts = non_default_options(args, args.method)
+    print(f"{args.method}: " + ("non-default options " + " ".join(opts) if opts else "library defaults"))
     return {"method": args.method, "protocol": "dsopt", "records": records, "summary": summary,
-            "published": pub, "runs": runs}
+            "published": pub, "non_default_options": opts, "runs": runs}

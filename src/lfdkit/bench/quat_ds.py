@@ -1,12 +1,12 @@
-"""Benchmark: the orientation DS on motion-capture orientation sets (seed 000 §4.5, §4.6.3).
+"""Benchmark: the orientation DS (:class:`~lfdkit.ds.orientation.QuaternionDS`) on motion-capture orientation sets.
 
-``lfdkit bench quat-ds [--sets turn_left_pelvis,...] [--components 3] [--n-starts 1000] [--json FILE]``
+``lfdkit bench quat-ds [--sets turn_left_pelvis,...] [--components 3] [--stability-rate 0.01] [--n-starts 1000] [--json FILE]``
 
 Sets (:data:`lfdkit.datasets.mocap_orientation.ORIENTATION_SETS`): the world orientation of a
 body segment over DeepMimic clips shipped by ``pybullet`` (pelvis in the
 turning clips, right forearm in the punch and right shin in the kick, from the
 start to the farthest orientation).  Demonstrations are shifted to a common
-attractor (seed §4.5.1).  Per set:
+attractor.  Per set:
 
 * ``fit_s``: wall time of :meth:`QuaternionDS.fit`;
 * ``dtw_geodesic``: DTW (sum of geodesic rotation angles in radians along the
@@ -33,7 +33,8 @@ HELP = "orientation DS (unit quaternions) on motion-capture sets: geodesic DTW, 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--sets", default=None, help="comma-separated set names (default: all)")
     parser.add_argument("--components", type=int, default=3, help="number of Gaussians K (default 3)")
-    parser.add_argument("--eps", type=float, default=0.01, help="required relative Lyapunov decrease per step (default 0.01)")
+    parser.add_argument("--stability-rate", type=float, default=0.01,
+                        help="required relative decrease r of V per step, V(q_next) <= (1 - r) V(q) (default 0.01)")
     parser.add_argument("--n-starts", type=int, default=1000, help="random orientations of the convergence test (default 1000)")
     parser.add_argument("--max-steps", type=int, default=5000, help="steps of the convergence test (default 5000)")
     parser.add_argument("--tol-deg", type=float, default=1.0, help="convergence tolerance in degrees (default 1)")
@@ -57,22 +58,23 @@ def geodesic_dtw(a: np.ndarray, b: np.ndarray) -> float:
 
 def evaluate_set(name: str, args: argparse.Namespace, rng: np.random.Generator) -> dict:
     from lfdkit.datasets.mocap_orientation import ORIENTATION_SETS, mocap_orientation_demos
-    from lfdkit.ds.orientation import QuaternionDS, prepare_orientation_demos
+    from lfdkit.ds.orientation import QuaternionDS, orientation_demoset, prepare_orientation_demos
     from lfdkit.stats import quaternion as quat
 
     clips, segment, stroke = ORIENTATION_SETS[name]
     demos, dt = mocap_orientation_demos(clips, segment, stroke)
     t0 = time.perf_counter()
-    model = QuaternionDS(n_components=args.components, eps=args.eps, shift_to_attractor=True, rng=0).fit(demos, dt=dt)
+    model = QuaternionDS(n_components=args.components, stability_rate=args.stability_rate, shift_to_attractor=True,
+                         rng=0).fit(orientation_demoset(demos, dt))
     fit_s = time.perf_counter() - t0
     shifted, _ = prepare_orientation_demos(demos, shift_to_attractor=True)
     dtws, finals = [], []
     for d in shifted:
-        traj = model.rollout(d[0], 2 * len(d))
+        traj = model.rollout(d[0], 2 * len(d)).x[0]
         dtws.append(geodesic_dtw(traj, quat.align_sign(d, model.q_att_)))
         finals.append(float(np.degrees(quat.rotation_angle(traj[-1], model.q_att_))))
     starts = quat.random_quaternions(args.n_starts, rng)
-    end = model.rollout(starts, args.max_steps, tol_deg=args.tol_deg)[:, -1]
+    end = model.rollout(starts, args.max_steps, tol_deg=args.tol_deg).final()
     conv = float(np.mean(np.degrees(quat.rotation_angle(end, model.q_att_)) < args.tol_deg))
     Q = quat.random_quaternions(100_000, rng)
     V0 = model.lyapunov_value(Q)

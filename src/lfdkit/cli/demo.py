@@ -35,7 +35,7 @@ def run_demo(out: Path) -> int:
     from lfdkit.cli.demo_dmp import demo_cldmp_lasa
     from lfdkit.cli.tpgmm import demo_tpgmm
     from lfdkit.ds import GMRDS
-    from lfdkit.ds.lpvds import fit_lasa_lpvds
+    from lfdkit.ds.lpvds import select_stable_ds
     from lfdkit.ds.seds import SEDS
     from lfdkit.eval.lasa_protocol import dsopt_split
 
@@ -52,7 +52,7 @@ def run_demo(out: Path) -> int:
     gmr.save(out / "gmr-model.npz")
 
     t0 = time.perf_counter()
-    model = fit_lasa_lpvds(train, rng=0)
+    model = select_stable_ds(train, rng=0)
     rows.append(_first_order_section("LPV-DS", model, train, test, out, time.perf_counter() - t0))
     model.save(out / "lpvds-model.npz")
 

@@ -61,6 +61,7 @@ BENCH_PLUGINS: dict[str, str] = {
     "tpgmm-speed": "lfdkit.bench.tpgmm_speed",
     "walk": "lfdkit.bench.walk",
     "quat-ds": "lfdkit.bench.quat_ds",
+    "dsopt": "lfdkit.bench.dsopt",
 }
 
 

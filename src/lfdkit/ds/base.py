@@ -12,15 +12,17 @@ from typing import Any
 
 import numpy as np
 
+from lfdkit.core.estimator import Estimator
 from lfdkit.core.validation import check_array, check_is_fitted
 
 __all__ = ["FirstOrderDS"]
 
 
-class FirstOrderDS:
+class FirstOrderDS(Estimator):
     """Base class of first-order dynamical systems ``xdot = f(x)``.
 
-    Subclasses set ``n_dims_`` and ``attractor_`` in ``fit`` and implement
+    An :class:`~lfdkit.core.estimator.Estimator`: subclasses take keyword-only
+    hyper-parameters, set ``n_dims_`` and ``attractor_`` in ``fit`` and implement
     :meth:`_velocity` on clean arrays of shape (n, D).
     """
 

@@ -25,10 +25,11 @@ stability of dynamical system-based robot reaching motions".  Notation: ``x~ = x
   integrated corrected field crawls or chatters short of the attractor), by
   L-BFGS with the analytic gradient (:func:`wsaqf_objective`).
 * Run-time correction (closed form, the minimal-norm ``u``): with
-  ``c = grad V . f + rho(x) V``, ``xdot = f - max(0, c) grad V / |grad V|^2``,
-  so ``dV/dt <= -rho(x) V`` everywhere: ``x*`` is globally asymptotically stable
-  by construction.  ``rho(x) = rho + (rho_far - rho)(1 - w(x)) + rho_att exp(-|y|^2 / (2 r_a^2))``,
-  ``w`` the closeness to the nearest GMR component (1 on the data, 0 far away).
+  ``c = grad V . f + r(x) V``, ``xdot = f - max(0, c) grad V / |grad V|^2``,
+  so ``dV/dt <= -r(x) V`` everywhere: ``x*`` is globally asymptotically stable
+  by construction.  ``r(x) = r + (r_far - r)(1 - w(x)) + r_att exp(-|y|^2 / (2 r_a^2))``
+  (``stability_rate``, ``stability_rate_far``, ``stability_rate_attractor``),
+  ``w = exp(-m^2 / 50)``, ``m`` the Mahalanobis distance to the nearest GMR component.
 """
 
 from __future__ import annotations
@@ -277,8 +278,12 @@ class CLFDM(FirstOrderDS):
         GMR components of the (x, xdot) mixture.
     n_terms : int, default 4
         Asymmetric terms L of the WSAQF.
-    rho, rho_far, rho_att : float
-        Decrease rate of V (1/s) on the data, far from it, and the extra rate near the attractor.
+    stability_rate : float, default 0.05
+        Guaranteed exponential decay rate of V on the data (1/s).
+    stability_rate_far : float, default 0.5
+        Decay rate far from the data (1/s).
+    stability_rate_attractor : float, default 3
+        Extra decay rate near the attractor (1/s, within about ``att_radius``).
     att_radius : float, default 0.1
         ``r_a`` (in units of ``s``) of the attractor rate.
     blend_radius : float, default 0.02
@@ -314,11 +319,12 @@ class CLFDM(FirstOrderDS):
 
     def __init__(
         self,
+        *,
         n_components: int = 10,
         n_terms: int = 4,
-        rho: float = 0.05,
-        rho_far: float = 0.5,
-        rho_att: float = 3.0,
+        stability_rate: float = 0.05,
+        stability_rate_far: float = 0.5,
+        stability_rate_attractor: float = 3.0,
         att_radius: float = 0.1,
         blend_radius: float = 0.02,
         blend_gain: float = 1.0,
@@ -330,20 +336,20 @@ class CLFDM(FirstOrderDS):
         extrap_clip: float | None = None,
         rng: Any = None,
     ) -> None:
-        self.extrap_clip = extrap_clip
-        self.max_iter = max_iter
-        self.shape_penalty = shape_penalty
-        self.min_cos = min_cos
         self.n_components = n_components
         self.n_terms = n_terms
-        self.rho = rho
-        self.rho_far = rho_far
-        self.rho_att = rho_att
+        self.stability_rate = stability_rate
+        self.stability_rate_far = stability_rate_far
+        self.stability_rate_attractor = stability_rate_attractor
         self.att_radius = att_radius
         self.blend_radius = blend_radius
         self.blend_gain = blend_gain
         self.reg_covar = reg_covar
         self.n_init = n_init
+        self.shape_penalty = shape_penalty
+        self.min_cos = min_cos
+        self.max_iter = max_iter
+        self.extrap_clip = extrap_clip
         self.rng = rng
 
     def _check_params(self) -> None:
@@ -351,9 +357,9 @@ class CLFDM(FirstOrderDS):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
                 raise ValueError(f"{name} must be an integer >= {low}, got {v!r}")
-        for name in ("rho", "att_radius", "blend_radius"):
+        for name in ("stability_rate", "att_radius", "blend_radius"):
             check_positive(getattr(self, name), name)
-        for name in ("rho_far", "rho_att", "blend_gain", "reg_covar", "shape_penalty", "min_cos"):
+        for name in ("stability_rate_far", "stability_rate_attractor", "blend_gain", "reg_covar", "shape_penalty", "min_cos"):
             check_positive(getattr(self, name), name, strict=False)
         if self.extrap_clip is not None:
             check_positive(self.extrap_clip, "extrap_clip")
@@ -416,13 +422,19 @@ class CLFDM(FirstOrderDS):
         phi = np.exp(-np.sum(Xt**2, axis=1) / (2.0 * r0**2))[:, None]
         return (1.0 - phi) * (g - phi * self._g0) - phi * float(self.blend_gain) * Xt, m2
 
+    def decay_rate(self, X: Any) -> np.ndarray:
+        """Decay rate ``r(x)`` of V that the correction enforces (module docstring), shape (n,)."""
+        check_is_fitted(self, "n_dims_")
+        return self._rate(check_array(X, "X", shape=(None, self.n_dims_)))
+
     def _rate(self, X: np.ndarray, m2: np.ndarray | None = None) -> np.ndarray:
         if m2 is None:
             m2 = self._gmr(X)[1]
         w = np.exp(-m2 / 50.0)
         y2 = np.sum((X - self.attractor_) ** 2, axis=1) / self.lyapunov_.scale**2
-        return (float(self.rho) + (float(self.rho_far) - float(self.rho)) * (1.0 - w)
-                + float(self.rho_att) * np.exp(-y2 / (2.0 * float(self.att_radius) ** 2)))
+        r = float(self.stability_rate)
+        return (r + (float(self.stability_rate_far) - r) * (1.0 - w)
+                + float(self.stability_rate_attractor) * np.exp(-y2 / (2.0 * float(self.att_radius) ** 2)))
 
     def _velocity(self, X: np.ndarray) -> np.ndarray:
         F, m2 = self._base(X)
@@ -444,7 +456,8 @@ class CLFDM(FirstOrderDS):
         check_is_fitted(self, "n_dims_")
         params = {name: (int(getattr(self, name)) if name in ("n_components", "n_terms", "n_init", "max_iter")
                          else float(getattr(self, name)))
-                  for name in ("n_components", "n_terms", "rho", "rho_far", "rho_att", "att_radius", "blend_radius",
+                  for name in ("n_components", "n_terms", "stability_rate", "stability_rate_far",
+                               "stability_rate_attractor", "att_radius", "blend_radius",
                                "blend_gain", "reg_covar", "n_init", "shape_penalty", "min_cos", "max_iter")}
         params["extrap_clip"] = None if self.extrap_clip is None else float(self.extrap_clip)
         params["n_dims"] = int(self.n_dims_)

@@ -1,5 +1,14 @@
-"""GMR dynamical system: a GMM over (x, xdot) conditioned on x (seed 002 eq. 3).
+"""GMR dynamical system: a GMM over (x, xdot) conditioned on x.
 
+Gaussian mixture regression (Calinon et al. 2007): with the joint GMM
+``p(x, xdot) = sum_k pi_k N([x; xdot] | mu_k, Sigma_k)``,
+
+``xdot(x) = sum_k h_k(x) m_k(x)``, ``m_k(x) = mu_k^O + Sigma_k^OI (Sigma_k^I)^-1 (x - mu_k^I)``,
+``h_k(x) = pi_k N(x | mu_k^I, Sigma_k^I) / sum_j pi_j N(x | mu_j^I, Sigma_j^I)``,
+
+(``I`` the position block, ``O`` the velocity block) and the conditional covariance
+``sum_k h_k [Sigma_k^O - Sigma_k^OI (Sigma_k^I)^-1 Sigma_k^IO + (m_k - xdot)(m_k - xdot)^T]``
+(:func:`lfdkit.stats.gmr.gmr`).
 No stability guarantee: this is the unconstrained baseline that SEDS
 (:mod:`lfdkit.ds.seds`) constrains.
 """
@@ -46,6 +55,7 @@ class GMRDS(FirstOrderDS):
 
     def __init__(
         self,
+        *,
         n_components: int | str = 8,
         max_components: int = 15,
         reg_covar: float = 1e-6,
@@ -94,7 +104,7 @@ class GMRDS(FirstOrderDS):
         return gmr_mean_precomputed(self._pre, X)
 
     def velocity_covariance(self, X: Any) -> np.ndarray:
-        """Conditional covariance of the velocity, shape (n, D, D) (seed 002 eq. 3)."""
+        """Conditional covariance of the velocity given the position (GMR, module docstring), shape (n, D, D)."""
         from lfdkit.stats.gmr import gmr
 
         check_is_fitted(self, "n_dims_")

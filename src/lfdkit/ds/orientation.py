@@ -1,4 +1,7 @@
-"""Orientation DS on unit quaternions: seed 000 §4.5 (eq. 4.38-4.43, Algorithms 1-2).
+"""Orientation DS on unit quaternions: the LPV-DS of Figueroa & Billard (2018) in the tangent space of the attractor.
+
+The formulation of the SEDS-on-neoDavid thesis (its Sec. 4.5: eq. 4.38-4.43, Algorithms 1-2): a
+discrete linear-parameter-varying system on the log coordinates of the orientation.
 
 Notation: ``q_att`` the attractor orientation; ``x = log_{q_att}(q)`` in 3-D
 tangent coordinates at ``q_att`` (:func:`lfdkit.stats.quaternion.log_coords`,
@@ -22,9 +25,10 @@ half the rotation vector of ``q_att* q``); ``K`` components.
   discrete LPV system with ``A(q) = sum_k gamma_k A_k``.  With the transition
   matrices ``Abar_k = I + A_k`` and the Lyapunov function ``V(x) = x^T P x``, the
   constraint ``sum_j sum_k gamma_j gamma_k Abar_j^T P Abar_k - P < 0`` (4.43, here
-  written for ``V = x^T P x``; the seed's form uses ``P^{-1}``) follows, by
+  written for ``V = x^T P x``; the thesis writes it with ``P^{-1}``) follows, by
   matrix convexity of ``A -> A^T P A``, from the K LMIs
-  ``[[ (1 - eps) P, Abar_k^T P ], [ P Abar_k, P ]] >= 0`` (Schur complement),
+  ``[[ (1 - r) P, Abar_k^T P ], [ P Abar_k, P ]] >= 0`` (Schur complement, ``r`` the
+  ``stability_rate``: ``V(x_next) <= (1 - r) V(x)``),
   which are linear in ``A_k`` for fixed ``P`` and linear in ``P`` for fixed ``A_k``.
 
 The joint problem in ``(A_k, P)`` is non-convex (bilinear).  We alternate
@@ -45,6 +49,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
+from lfdkit.core.estimator import Estimator
 from lfdkit.core.serialization import register_model
 from lfdkit.core.validation import check_array, check_is_fitted, check_positive, check_quaternions, check_rng
 from lfdkit.stats import quaternion as quat
@@ -54,6 +59,7 @@ from lfdkit.ds.lpvds.optimization import SolverError, _solve
 __all__ = [
     "SphereGMMParams",
     "QuaternionDS",
+    "orientation_demoset",
     "orientation_labels",
     "fit_sphere_gmm",
     "sphere_mixing",
@@ -92,8 +98,8 @@ def prepare_orientation_demos(
         Unit quaternions (w, x, y, z).
     shift_to_attractor : bool, default False
         Rotate each demonstration (left multiplication ``q_att e_j^* q``, ``e_j``
-        its end) so that all end at the Frechet mean of the end points (seed
-        §4.5.1: "all trajectories are shifted to end at the same attractor").
+        its end) so that all end at the Frechet mean of the end points (all
+        trajectories are shifted to end at the same attractor).
     end_tol_deg : float, default 5
         Without shifting, the largest accepted rotation angle between an end
         point and the attractor.
@@ -131,7 +137,7 @@ def prepare_orientation_demos(
 
 
 def orientation_labels(demos: list[np.ndarray], q_att: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Inputs ``x_i = log_{q_att} q_i`` and labels ``y_i`` of Algorithm 2 (seed 000).
+    """Inputs ``x_i = log_{q_att} q_i`` and labels ``y_i`` of Algorithm 2 (module docstring).
 
     Parameters
     ----------
@@ -162,9 +168,12 @@ def orientation_labels(demos: list[np.ndarray], q_att: np.ndarray) -> tuple[np.n
 
 # ----------------------------------------------------------------------------- GMM on the sphere
 def fit_sphere_gmm(
-    Q: np.ndarray, q_att: np.ndarray, n_components: int, rng: Any = None, reg: float = 1e-4, n_init: int = 3
+    Q: np.ndarray, q_att: np.ndarray, n_components: int, rng: Any = None, reg_covar: float = 1e-4, n_init: int = 3
 ) -> SphereGMMParams:
-    """GMM on S^3 by EM in ``T_{q_att}`` and projection back (seed 000 §4.5.1, eq. 4.39-4.40).
+    """GMM on S^3 by EM in ``T_{q_att}`` and projection back (eq. 4.39-4.40).
+
+    Per component: the Frechet mean ``mu_k = argmin_mu sum_i d(mu, q_i)^2`` of its members (4.39)
+    and the covariance ``S_k = sum_i log_{mu_k}(q_i) log_{mu_k}(q_i)^T / (n_k - 1) + reg_covar I`` (4.40).
 
     Parameters
     ----------
@@ -173,7 +182,7 @@ def fit_sphere_gmm(
     q_att : ndarray, shape (4,)
     n_components : int
     rng : None, int or Generator
-    reg : float, default 1e-4
+    reg_covar : float, default 1e-4
         Added to the covariances' diagonal (rad^2).
     n_init : int
         EM restarts.
@@ -186,7 +195,7 @@ def fit_sphere_gmm(
 
     X = quat.log_coords(q_att, Q)
     k = int(n_components)
-    gmm = GMM(n_components=k, reg_covar=reg, n_init=n_init, rng=check_rng(rng)).fit(X)
+    gmm = GMM(n_components=k, reg_covar=reg_covar, n_init=n_init, rng=check_rng(rng)).fit(X)
     labels = gmm.predict(X)
     used = np.unique(labels)
     priors, means, covs = [], [], []
@@ -195,7 +204,7 @@ def fit_sphere_gmm(
         mu = quat.frechet_mean(Qj)  # (4.39)
         L = quat.log_coords(mu, Qj)
         denom = max(len(Qj) - 1, 1)
-        S = L.T @ L / denom + reg * np.eye(3)  # (4.40)
+        S = L.T @ L / denom + reg_covar * np.eye(3)  # (4.40)
         priors.append(len(Qj) / len(Q))
         means.append(mu)
         covs.append(S)
@@ -221,7 +230,7 @@ def quat_ds_output(Q: np.ndarray, params: SphereGMMParams, A: np.ndarray, q_att:
 def desired_orientation(Q: np.ndarray, Y: np.ndarray, q_att: np.ndarray, method: str = "attractor") -> np.ndarray:
     """Next (desired) orientation ``q_des`` from the model output ``y`` (coordinates at ``q_att``), shape (n, 4).
 
-    * ``method="transport"``: Algorithm 1 of seed 000 literally,
+    * ``method="transport"``: Algorithm 1 literally,
       ``q_des = exp_q(Gamma_{q_att -> q}(y))``;
     * ``method="attractor"`` (default): ``q_des = exp_{q_att}(x + y)`` with
       ``x = log_{q_att} q``, the state update ``x -> (I + A(q)) x`` that the
@@ -244,7 +253,7 @@ def desired_orientation(Q: np.ndarray, Y: np.ndarray, q_att: np.ndarray, method:
 def desired_angular_velocity(
     Q: np.ndarray, Y: np.ndarray, q_att: np.ndarray, dt: float, method: str = "attractor"
 ) -> np.ndarray:
-    """Algorithm 1 of seed 000: body-frame ``omega_des = quat2rotvec(q* (x) q_des) / dt``, shape (n, 3).
+    """Algorithm 1: body-frame ``omega_des = quat2rotvec(q* (x) q_des) / dt``, shape (n, 3).
 
     ``q_des`` from :func:`desired_orientation` (``method`` as there).  Integrating
     ``q <- q (x) exp(omega dt)`` for one step lands exactly on ``q_des``.
@@ -255,10 +264,10 @@ def desired_angular_velocity(
 
 
 # ----------------------------------------------------------------------------- optimisation
-def _ls_factor(Z: np.ndarray, Y: np.ndarray, reg: float) -> tuple[np.ndarray, np.ndarray]:
+def _ls_factor(Z: np.ndarray, Y: np.ndarray, ridge: float) -> tuple[np.ndarray, np.ndarray]:
     n = Z.shape[0]
     M = Z.T @ Z / n
-    M = 0.5 * (M + M.T) + (reg + 1e-12) * max(np.trace(M), 1e-300) / M.shape[0] * np.eye(M.shape[0])
+    M = 0.5 * (M + M.T) + (ridge + 1e-12) * max(np.trace(M), 1e-300) / M.shape[0] * np.eye(M.shape[0])
     L = scipy.linalg.cholesky(M, lower=True)
     R = scipy.linalg.solve_triangular(L, Z.T @ Y / n, lower=True)
     return L, R
@@ -274,7 +283,8 @@ def _unstack(Th: np.ndarray, k: int, d: int) -> np.ndarray:
 
 
 def solve_orientation_matrices(
-    X: np.ndarray, Y: np.ndarray, gamma: np.ndarray, P: np.ndarray, eps: float = 1e-3, reg: float = 1e-6
+    X: np.ndarray, Y: np.ndarray, gamma: np.ndarray, P: np.ndarray, stability_rate: float = 1e-3,
+    ridge: float = 1e-6,
 ) -> np.ndarray:
     """``A_k`` minimising ``sum_i |y_i - sum_k gamma_ik A_k x_i|^2`` under the LMIs of (4.43) for fixed P.
 
@@ -285,9 +295,9 @@ def solve_orientation_matrices(
     gamma : ndarray, shape (n, K)
     P : ndarray, shape (3, 3)
         Lyapunov matrix of ``V(x) = x^T P x``.
-    eps : float
-        Required relative decrease of V per step.
-    reg : float
+    stability_rate : float
+        Required relative decrease ``r`` of V per step: ``V(x_next) <= (1 - r) V(x)``.
+    ridge : float
         Relative ridge weight.
 
     Returns
@@ -296,9 +306,10 @@ def solve_orientation_matrices(
     """
     import cvxpy as cp
 
+    eps = float(stability_rate)
     n, d = X.shape
     k = gamma.shape[1]
-    L, R = _ls_factor(_design(X, gamma), Y, reg)
+    L, R = _ls_factor(_design(X, gamma), Y, ridge)
     s = float(np.sqrt(np.mean(R**2))) or 1.0
     Th = cp.Variable((k * d, d))
     Pn = P / np.linalg.norm(P, 2)
@@ -312,7 +323,7 @@ def solve_orientation_matrices(
     prob = cp.Problem(cp.Minimize(cp.sum_squares(L.T @ Th / s - R / s)), cons)
     _solve(prob, "orientation DS matrices A_k")
     A = _unstack(Th.value, k, d)
-    # the solver's residual: scale I + A_k so that (I + A_k)^T P (I + A_k) <= (1 - eps) P holds exactly
+    # the solver's residual: scale I + A_k so that (I + A_k)^T P (I + A_k) <= (1 - r) P holds exactly
     lam = discrete_margins(A, P)
     for j in np.flatnonzero(lam > 1.0 - eps):
         A[j] = np.sqrt((1.0 - eps) / lam[j]) * (1 - 1e-12) * (np.eye(d) + A[j]) - np.eye(d)
@@ -367,17 +378,49 @@ def discrete_margins(A: np.ndarray, P: np.ndarray) -> np.ndarray:
 
 
 # ----------------------------------------------------------------------------- estimator
+def orientation_demoset(quaternions: Any, dt: float, positions: Any = None, name: str = "") -> Any:
+    """A :class:`~lfdkit.core.demonstration.DemoSet` of orientation demonstrations.
+
+    Parameters
+    ----------
+    quaternions : list of array_like, each shape (N_j, 4)
+        Unit quaternions (w, x, y, z), one array per demonstration.
+    dt : float
+        Sampling period (s).
+    positions : list of array_like, each shape (N_j, D), optional
+        Positions recorded with the orientations; default the origin of 3-D space
+        at every sample (an orientation-only recording).
+    name : str
+
+    Returns
+    -------
+    DemoSet
+    """
+    from lfdkit.core.demonstration import Demonstration, DemoSet
+
+    dt = check_positive(dt, "dt")
+    if isinstance(quaternions, np.ndarray) and quaternions.ndim == 2:
+        quaternions = [quaternions]
+    demos = []
+    for j, q in enumerate(quaternions):
+        q = check_quaternions(q, f"quaternions[{j}]")
+        x = np.zeros((len(q), 3)) if positions is None else positions[j]
+        demos.append(Demonstration(t=np.arange(len(q)) * float(dt), x=x, q=q))
+    return DemoSet(tuple(demos), name=name, dt=float(dt))
+
+
 @register_model("QuaternionDS")
-class QuaternionDS:
-    """Stable orientation DS on unit quaternions (seed 000 §4.5).
+class QuaternionDS(Estimator):
+    """Stable orientation DS on unit quaternions (module docstring).
 
     Parameters
     ----------
     n_components : int, default 3
-    eps : float, default 1e-3
-        Required relative decrease of the Lyapunov function per step (4.43).
-    reg : float, default 1e-6
-        Relative ridge weight on the ``A_k``.
+    stability_rate : float, default 0.01
+        Required relative decrease ``r`` of the Lyapunov function per step (4.43):
+        ``V(x_next) <= (1 - r) V(x)``, in (0, 1).
+    ridge : float, default 1e-6
+        Ridge weight on the ``A_k``, relative to the mean diagonal of the least-squares Gram matrix.
     reg_covar : float, default 1e-4
         Added to the sphere-GMM covariances (rad^2).
     shift_to_attractor : bool, default False
@@ -394,7 +437,7 @@ class QuaternionDS:
     A_ : ndarray, shape (K, 3, 3)
     P_ : ndarray, shape (3, 3)
     dt_ : float
-        Sampling period of the demonstrations (Algorithm 1 divides by it).
+        Sampling period of the demonstrations (Algorithm 1 divides by it; one rollout step).
     margins_ : ndarray, shape (K,)
         :func:`discrete_margins` (all < 1).
     fit_time_ : float
@@ -402,9 +445,10 @@ class QuaternionDS:
 
     def __init__(
         self,
+        *,
         n_components: int = 3,
-        eps: float = 1e-3,
-        reg: float = 1e-6,
+        stability_rate: float = 0.01,
+        ridge: float = 1e-6,
         reg_covar: float = 1e-4,
         shift_to_attractor: bool = False,
         end_tol_deg: float = 5.0,
@@ -412,22 +456,22 @@ class QuaternionDS:
         rng: Any = None,
     ) -> None:
         self.n_components = n_components
-        self.eps = eps
-        self.reg = reg
+        self.stability_rate = stability_rate
+        self.ridge = ridge
         self.reg_covar = reg_covar
         self.shift_to_attractor = shift_to_attractor
         self.end_tol_deg = end_tol_deg
         self.cond_max = cond_max
         self.rng = rng
 
-    def fit(self, demos: Any, dt: float | None = None) -> QuaternionDS:
+    def fit(self, demos: Any) -> QuaternionDS:
         """Learn from orientation demonstrations.
 
         Parameters
         ----------
-        demos : DemoSet with ``q`` on every demonstration, or list of (N_j, 4) arrays
-        dt : float, optional
-            Sampling period; default the DemoSet's ``dt`` (required for arrays).
+        demos : DemoSet
+            Every demonstration carries ``q`` (:func:`orientation_demoset` builds one from
+            quaternion arrays); the sampling period is the set's ``dt``.
 
         Returns
         -------
@@ -438,37 +482,34 @@ class QuaternionDS:
         t0 = time.perf_counter()
         if isinstance(self.n_components, bool) or int(self.n_components) != self.n_components or self.n_components < 1:
             raise ValueError(f"n_components must be an integer >= 1, got {self.n_components!r}")
-        eps = check_positive(self.eps, "eps")
+        eps = check_positive(self.stability_rate, "stability_rate")
         if eps >= 1:
-            raise ValueError(f"eps must be in (0, 1), got {self.eps!r}")
-        if isinstance(demos, DemoSet):
-            missing = [i for i, d in enumerate(demos) if d.q is None]
-            if missing:
-                raise ValueError(f"an orientation DS needs quaternions: demos {missing} have no q")
-            dt = float(demos.dt) if dt is None else dt
-            demos = [d.q for d in demos]
-        if dt is None:
-            raise ValueError("dt (the demonstrations' sampling period) is required when demos are arrays")
-        dt = check_positive(dt, "dt")
-        clean, q_att = prepare_orientation_demos(demos, self.shift_to_attractor, self.end_tol_deg)
+            raise ValueError(f"stability_rate must be in (0, 1), got {self.stability_rate!r}")
+        if not isinstance(demos, DemoSet):
+            raise ValueError(f"demos must be a DemoSet (see orientation_demoset), got {type(demos).__name__}")
+        missing = [i for i, d in enumerate(demos) if d.q is None]
+        if missing:
+            raise ValueError(f"an orientation DS needs quaternions: demos {missing} have no q")
+        dt = check_positive(demos.dt, "dt")
+        clean, q_att = prepare_orientation_demos([d.q for d in demos], self.shift_to_attractor, self.end_tol_deg)
         X, Y, Q = orientation_labels(clean, q_att)
         k = int(self.n_components)
         if len(X) < 2 * k:
             raise ValueError(f"{k} components need at least {2 * k} samples, got {len(X)}")
-        gmm = fit_sphere_gmm(Q, q_att, k, rng=self.rng, reg=self.reg_covar)
+        gmm = fit_sphere_gmm(Q, q_att, k, rng=self.rng, reg_covar=self.reg_covar)
         gamma = sphere_mixing(gmm, Q)
 
         def err(A):
             return float(np.mean(np.sum((np.einsum("nk,kij,nj->ni", gamma, A, X) - Y) ** 2, axis=1)))
 
         P1 = estimate_orientation_lyapunov(X, Y, self.cond_max)
-        A1 = solve_orientation_matrices(X, Y, gamma, P1, eps, self.reg)
+        A1 = solve_orientation_matrices(X, Y, gamma, P1, eps, self.ridge)
         best = (err(A1), A1, P1)
-        L, R = _ls_factor(_design(X, gamma), Y, self.reg)
+        L, R = _ls_factor(_design(X, gamma), Y, self.ridge)
         A_free = _unstack(scipy.linalg.solve_triangular(L.T, R, lower=False), gamma.shape[1], 3)
         try:
             P2 = _refine_orientation_lyapunov(A_free, self.cond_max)
-            A2 = solve_orientation_matrices(X, Y, gamma, P2, eps, self.reg)
+            A2 = solve_orientation_matrices(X, Y, gamma, P2, eps, self.ridge)
             if err(A2) < best[0]:
                 best = (err(A2), A2, P2)
         except SolverError:
@@ -517,38 +558,61 @@ class QuaternionDS:
         v = np.einsum("ni,ij,nj->n", X, self.P_, X)
         return float(v[0]) if s else v
 
-    def rollout(self, q0: Any, n_steps: int, tol_deg: float | None = None) -> np.ndarray:
-        """Iterate ``q <- q_des(q)`` (seed 000 §4.6.3) from ``q0`` (n, 4) for ``n_steps`` steps.
+    def rollout(self, q0: Any, n_steps: int = 3000, tol_deg: float | None = None):
+        """Iterate ``q <- q_des(q)`` (Algorithm 1, one step per ``dt_``) from ``q0``.
 
         Parameters
         ----------
-        q0 : array_like, shape (n, 4) or (4,)
-        n_steps : int
+        q0 : array_like, shape (n_starts, 4) or (4,)
+        n_steps : int, default 3000
         tol_deg : float, optional
-            Stop early once every orientation is within this angle of ``q_att``.
+            A start stops (and counts as converged) once it is within this angle of ``q_att_``.
 
         Returns
         -------
-        traj : ndarray, shape (n, T, 4) (T <= n_steps + 1), or (T, 4) for a single start.
+        RolloutResult
+            ``t = k dt_``; ``x`` the orientations, shape (n_starts, T, 4), on ``q_att_``'s
+            hemisphere; ``xdot[:, k] = (q_{k+1} - q_k) / dt_`` (the step taken from sample
+            ``k``, the explicit-Euler convention; zero at the last sample and once a start has stopped).
         """
-        Q, s = self._check_q(q0)
+        from lfdkit.core.rollout import RolloutResult
+
+        Q, _ = self._check_q(q0)
         if isinstance(n_steps, bool) or int(n_steps) != n_steps or n_steps < 0:
             raise ValueError(f"n_steps must be an integer >= 0, got {n_steps!r}")
-        traj = [quat.align_sign(Q, self.q_att_)]
+        if tol_deg is not None:
+            tol_deg = check_positive(tol_deg, "tol_deg")
+        n = len(Q)
+        q = quat.align_sign(Q, self.q_att_)
+        done = np.zeros(n, dtype=bool)
+        if tol_deg is not None:
+            done = np.degrees(quat.rotation_angle(q, self.q_att_)) < tol_deg
+        taken = np.zeros(n, dtype=int)
+        traj, steps = [q], []
         for _ in range(int(n_steps)):
-            q = traj[-1]
-            traj.append(quat.align_sign(desired_orientation(q, quat_ds_output(q, self.gmm_, self.A_, self.q_att_),
-                                                            self.q_att_), self.q_att_))
-            if tol_deg is not None and np.all(np.degrees(quat.rotation_angle(traj[-1], self.q_att_)) < tol_deg):
+            if done.all():
                 break
-        out = np.stack(traj, axis=1)
-        return out[0] if s else out
+            nxt = quat.align_sign(desired_orientation(q, quat_ds_output(q, self.gmm_, self.A_, self.q_att_),
+                                                      self.q_att_), self.q_att_)
+            nxt = np.where(done[:, None], q, nxt)
+            steps.append((nxt - q) / self.dt_)
+            taken += ~done
+            q = nxt
+            traj.append(q)
+            if tol_deg is not None:
+                done = done | (np.degrees(quat.rotation_angle(q, self.q_att_)) < tol_deg)
+        steps.append(np.zeros_like(q))
+        x = np.stack(traj, axis=1)
+        converged = done if tol_deg is not None else np.zeros(n, dtype=bool)
+        return RolloutResult(t=np.arange(x.shape[1]) * self.dt_, x=x, xdot=np.stack(steps, axis=1), xddot=None,
+                             n_steps_taken=taken, converged=converged, diverged=np.zeros(n, dtype=bool))
 
     # ---------------------------------------------------------------- serialization
     def to_dict(self) -> tuple[dict, dict[str, np.ndarray]]:
         check_is_fitted(self, "A_")
         params = {
-            "n_components": int(self.n_components), "eps": float(self.eps), "reg": float(self.reg),
+            "n_components": int(self.n_components), "stability_rate": float(self.stability_rate),
+            "ridge": float(self.ridge),
             "reg_covar": float(self.reg_covar), "shift_to_attractor": bool(self.shift_to_attractor),
             "end_tol_deg": float(self.end_tol_deg), "cond_max": float(self.cond_max), "dt": float(self.dt_),
         }

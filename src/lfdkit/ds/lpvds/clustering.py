@@ -126,10 +126,10 @@ def cluster_demonstrations(
     return labels
 
 
-def gmm_from_labels(X: np.ndarray, labels: np.ndarray, reg: float = 1e-3) -> GMMParams:
-    """Position Gaussians of hard clusters: priors = shares, means, covariances + ``reg s^2 I``.
+def gmm_from_labels(X: np.ndarray, labels: np.ndarray, reg_covar: float = 1e-3) -> GMMParams:
+    """Position Gaussians of hard clusters: priors = shares, means, covariances + ``reg_covar s^2 I``.
 
-    ``s`` is the RMS spread of all positions, so ``reg`` is unit-free; clusters
+    ``s`` is the RMS spread of all positions, so ``reg_covar`` is unit-free; clusters
     of fewer than D + 1 samples get an isotropic covariance of that size times 10.
 
     Returns
@@ -146,7 +146,7 @@ def gmm_from_labels(X: np.ndarray, labels: np.ndarray, reg: float = 1e-3) -> GMM
         means[j] = Xj.mean(axis=0)
         if len(Xj) > d:
             C = np.cov(Xj.T, bias=True).reshape(d, d)
-            covs[j] = C + reg * s2 * np.eye(d)
+            covs[j] = C + reg_covar * s2 * np.eye(d)
         else:
-            covs[j] = 10 * reg * s2 * np.eye(d)
+            covs[j] = 10 * reg_covar * s2 * np.eye(d)
     return GMMParams(priors, means, covs)

@@ -1,16 +1,20 @@
 """LPV-DS for positions: ``xdot = sum_k gamma_k(x) (A_k x + b_k)`` with a Lyapunov guarantee.
 
-Figueroa & Billard (CoRL 2018), the position model that seed 000 §4.5 builds
-its orientation DS on.  ``b_k = -A_k x*`` so every local system has the
-attractor ``x*`` as equilibrium, and
+Figueroa & Billard (2018), "A physically-consistent Bayesian non-parametric
+mixture model for dynamical system learning" (CoRL).  ``b_k = -A_k x*`` so every
+local system has the attractor ``x*`` as equilibrium, and with ``r`` the
+``stability_rate``:
 
-* ``lyapunov="qlf"``: ``A_k^T + A_k <= -2 eps I`` (``V = |x - x*|^2``);
-* ``lyapunov="pqlf"``: ``A_k^T P + P A_k <= -2 eps P`` with P estimated from the
+* ``lyapunov="qlf"``: ``A_k^T + A_k <= -r I`` (``V = |x - x*|^2``);
+* ``lyapunov="pqlf"``: ``A_k^T P + P A_k <= -r P`` with P estimated from the
   data first (:func:`~lfdkit.ds.lpvds.optimization.estimate_lyapunov_matrix`),
   ``V = (x - x*)^T P (x - x*)``.
 
-Either way ``dV/dt <= -2 eps V`` everywhere for any mixing weights, so ``x*``
-is globally exponentially stable.
+Either way ``dV/dt <= -r V`` everywhere for any mixing weights, so ``x*`` is
+globally exponentially stable.  ``stability_rate="auto"`` takes
+``r = AUTO_RATE_FACTOR / T``, ``T`` the demonstrations' mean duration: a rate
+that scales with the data, so the guaranteed decay brings every start to the
+attractor within a few demonstration durations whatever the units of time.
 
 * ``lyapunov="poly"`` (an extension, not in the LPV-DS paper): a quadratic V
   cannot certify motions that first move *away* from the attractor (LASA's
@@ -18,13 +22,15 @@ is globally exponentially stable.
   ``z(x)^T Q z(x)`` learned from the data
   (:func:`~lfdkit.ds.lpvds.optimization.estimate_polynomial_lyapunov`, an SDP
   whose LMIs exclude critical points other than ``x*``); the ``A_k`` are
-  fitted by least squares under ``dV/dt <= -rho V`` at the samples and a grid
+  fitted by least squares under ``dV/dt <= -r V`` at the samples and a grid
   (a QP), and the evaluated field is projected at run time,
-  ``f <- f - max(0, grad V . f + rho V) grad V / |grad V|^2`` (the
+  ``f <- f - max(0, grad V . f + r(x) V) grad V / |grad V|^2`` (the
   control-Lyapunov correction of CLF-DM, Khansari-Zadeh & Billard 2014), so
-  ``dV/dt <= -rho V`` holds everywhere and ``x*`` is globally exponentially
-  stable by construction.  The mixing weights come from a
-directionality-aware clustering (:mod:`lfdkit.ds.lpvds.clustering`).
+  ``dV/dt <= -r(x) V`` holds everywhere and ``x*`` is globally exponentially
+  stable by construction.
+
+The mixing weights ``gamma_k`` come from a directionality-aware clustering
+(:mod:`lfdkit.ds.lpvds.clustering`).
 """
 
 from __future__ import annotations
@@ -50,9 +56,29 @@ from lfdkit.ds.lpvds.optimization import (
     solve_local_matrices_sampled,
 )
 
-__all__ = ["LPVDS", "lpvds_velocity"]
+__all__ = ["LPVDS", "lpvds_velocity", "auto_stability_rate", "AUTO_RATE_FACTOR"]
 
 LYAPUNOV = ("qlf", "pqlf", "poly")
+
+AUTO_RATE_FACTOR = 2.0
+"""``stability_rate="auto"``: ``r = AUTO_RATE_FACTOR / T`` (1/s), ``T`` the mean demonstration duration."""
+
+
+def auto_stability_rate(demos: DemoSet, factor: float | None = None) -> float:
+    """The data-scaled guaranteed decay rate ``factor / T`` of ``V`` (1/s), ``T`` the mean duration of ``demos``.
+
+    Parameters
+    ----------
+    demos : DemoSet
+    factor : float, optional
+        Default :data:`AUTO_RATE_FACTOR`.
+
+    Returns
+    -------
+    float
+    """
+    factor = AUTO_RATE_FACTOR if factor is None else factor
+    return float(factor) / float(np.mean([d.duration for d in demos]))
 
 
 def lpvds_velocity(X: np.ndarray, gmm: GMMParams, A: np.ndarray, attractor: np.ndarray) -> np.ndarray:
@@ -79,19 +105,23 @@ class LPVDS(FirstOrderDS):
     ----------
     n_components : int, default 12
         Number of local linear systems K.
-    lyapunov : {"pqlf", "qlf"}, default "pqlf"
+    lyapunov : {"pqlf", "qlf", "poly"}, default "pqlf"
+        Quadratic (``P = I``), parametric quadratic or polynomial Lyapunov function (module docstring).
     clustering : {"phase", "directional", "em"}, default "phase"
         How the samples are clustered for the mixing weights (see :mod:`lfdkit.ds.lpvds.clustering`).
     beta, alpha : float
         Weights of the heading and arc-length-phase features of the clustering.
-    eps : float, default 1e-3
-        Guaranteed exponential rate of ``V`` (1/s).
-    reg : float, default 1e-6
-        Relative ridge weight on the ``A_k``.
+    stability_rate : float or "auto", default "auto"
+        Guaranteed exponential decay rate ``r`` of ``V`` (1/s): ``dV/dt <= -r V``
+        (near the data for ``lyapunov="poly"``).  ``"auto"``: ``AUTO_RATE_FACTOR / T``
+        with ``T`` the mean demonstration duration (:func:`auto_stability_rate`).
+    stability_rate_far : float, default 0.5
+        ``lyapunov="poly"`` only: the decay rate of V far (beyond ~5 sigma) from every
+        cluster, so that starts away from the demonstrations converge quickly (1/s).
+    ridge : float, default 1e-6
+        Ridge weight on the ``A_k``, relative to the mean diagonal of the least-squares Gram matrix.
     reg_covar : float, default 1e-3
-        Relative regularisation of the cluster covariances.
-    lyapunov_margin : float, default 0.0
-        Normalised decrease asked of the data when P is estimated.
+        Regularisation of the cluster covariances, relative to the positions' variance.
     cond_max : float, default 100
         Largest condition number of P.
     refine_p : bool, default False
@@ -99,11 +129,6 @@ class LPVDS(FirstOrderDS):
         matrices violate least, then re-solve the A_k (convex steps).
     poly_degree : int, default 2
         Largest monomial degree of the polynomial Lyapunov function (``lyapunov="poly"``).
-    rho : float, default 0.05
-        Decrease rate of the polynomial V (1/s) near the data.
-    rho_far : float, default 0.5
-        Decrease rate far (beyond ~5 sigma) from every cluster, so that starts away
-        from the demonstrations converge quickly.
     poly_grid : int, default 20
         Grid points per axis (over the data's box enlarged by 50 %) where the
         decrease is imposed on the ``A_k``; 0 = only the run-time projection.
@@ -122,45 +147,46 @@ class LPVDS(FirstOrderDS):
         Lyapunov matrix (identity for QLF).
     attractor_ : ndarray, shape (D,)
         Mean end point of the demonstrations.
+    stability_rate_ : float
+        The rate ``r`` in force (``stability_rate`` resolved).
+    lyapunov_margins_ : ndarray, shape (K,)
+        Largest eigenvalue of ``A_k^T P + P A_k`` (at most ``-r`` times that of P).
     fit_time_ : float
         Seconds spent in :meth:`fit`.
     """
 
     def __init__(
         self,
+        *,
         n_components: int = 12,
         lyapunov: str = "pqlf",
         clustering: str = "phase",
         beta: float = 1.0,
         alpha: float = 2.0,
-        eps: float = 1e-3,
-        reg: float = 1e-6,
+        stability_rate: float | str = "auto",
+        stability_rate_far: float = 0.5,
+        ridge: float = 1e-6,
         reg_covar: float = 1e-3,
-        lyapunov_margin: float = 0.0,
         cond_max: float = 100.0,
         refine_p: bool = False,
         poly_degree: int = 2,
-        rho: float = 0.05,
-        rho_far: float = 0.5,
         poly_grid: int = 20,
         n_init: int = 5,
         rng: Any = None,
     ) -> None:
-        self.poly_degree = poly_degree
-        self.rho = rho
-        self.rho_far = rho_far
-        self.poly_grid = poly_grid
         self.n_components = n_components
         self.lyapunov = lyapunov
         self.clustering = clustering
         self.beta = beta
         self.alpha = alpha
-        self.eps = eps
-        self.reg = reg
+        self.stability_rate = stability_rate
+        self.stability_rate_far = stability_rate_far
+        self.ridge = ridge
         self.reg_covar = reg_covar
-        self.lyapunov_margin = lyapunov_margin
         self.cond_max = cond_max
         self.refine_p = refine_p
+        self.poly_degree = poly_degree
+        self.poly_grid = poly_grid
         self.n_init = n_init
         self.rng = rng
 
@@ -171,9 +197,12 @@ class LPVDS(FirstOrderDS):
             raise ValueError(f"lyapunov must be one of {LYAPUNOV}, got {self.lyapunov!r}")
         if self.clustering not in CLUSTERINGS:
             raise ValueError(f"clustering must be one of {CLUSTERINGS}, got {self.clustering!r}")
-        for name in ("beta", "alpha", "reg", "reg_covar", "lyapunov_margin"):
+        for name in ("beta", "alpha", "ridge", "reg_covar", "stability_rate_far"):
             check_positive(getattr(self, name), name, strict=False)
-        check_positive(self.eps, "eps")
+        if not (isinstance(self.stability_rate, str) and self.stability_rate == "auto"):
+            if isinstance(self.stability_rate, str):
+                raise ValueError(f"stability_rate must be a positive number or 'auto', got {self.stability_rate!r}")
+            check_positive(self.stability_rate, "stability_rate")
         if check_positive(self.cond_max, "cond_max") < 1:
             raise ValueError(f"cond_max must be >= 1, got {self.cond_max!r}")
 
@@ -202,24 +231,26 @@ class LPVDS(FirstOrderDS):
         xs, vs = [d.x for d in demos], [d.xdot for d in demos]
         X, V = np.vstack(xs), np.vstack(vs)
         attractor = demos.attractor()
+        rate = (auto_stability_rate(demos) if isinstance(self.stability_rate, str)
+                else float(self.stability_rate))
         labels = cluster_demonstrations(xs, vs, k, rng, method=self.clustering, beta=self.beta,
                                         alpha=self.alpha, n_init=self.n_init)
-        gmm = gmm_from_labels(X, labels, reg=self.reg_covar)
+        gmm = gmm_from_labels(X, labels, reg_covar=self.reg_covar)
         gamma = mixing_weights(gmm, X)
         d = X.shape[1]
         poly = None
         if self.lyapunov == "qlf" or self.lyapunov == "poly":
             P = np.eye(d)
         else:
-            P = estimate_lyapunov_matrix(X, V, attractor, margin=self.lyapunov_margin, cond_max=self.cond_max)
+            P = estimate_lyapunov_matrix(X, V, attractor, cond_max=self.cond_max)
         if self.lyapunov == "poly":
-            A, poly = self._fit_poly(X, V, gamma, gmm, attractor)
+            A, poly = self._fit_poly(X, V, gamma, gmm, attractor, rate)
         else:
-            A = solve_local_matrices(X, V, gamma, attractor, P, eps=self.eps, reg=self.reg)
+            A = solve_local_matrices(X, V, gamma, attractor, P, stability_rate=rate, ridge=self.ridge)
         if self.refine_p and self.lyapunov == "pqlf":
-            A_free = _unconstrained_local_matrices(X, V, gamma, attractor, self.reg)
+            A_free = _unconstrained_local_matrices(X, V, gamma, attractor, self.ridge)
             P2 = refine_lyapunov_matrix(A_free, cond_max=self.cond_max)
-            A2 = solve_local_matrices(X, V, gamma, attractor, P2, eps=self.eps, reg=self.reg)
+            A2 = solve_local_matrices(X, V, gamma, attractor, P2, stability_rate=rate, ridge=self.ridge)
             if _fit_error(X, V, gamma, attractor, A2) < _fit_error(X, V, gamma, attractor, A):
                 P, A = P2, A2
         margins = lyapunov_margins(A, P)
@@ -229,17 +260,17 @@ class LPVDS(FirstOrderDS):
         self.b_ = -np.einsum("kde,e->kd", A, attractor)
         self.P_ = P
         self.attractor_ = attractor
+        self.stability_rate_ = rate
         self.labels_ = labels
         self.lyapunov_margins_ = margins
         self.n_dims_ = d
         self.fit_time_ = time.perf_counter() - t0
         return self
 
-    def _fit_poly(self, X, V, gamma, gmm, attractor) -> np.ndarray:
+    def _fit_poly(self, X, V, gamma, gmm, attractor, rate: float) -> tuple[np.ndarray, tuple]:
         Q, E, scale = estimate_polynomial_lyapunov(X, V, attractor, degree=int(self.poly_degree))
-        rho = check_positive(self.rho, "rho")
         if int(self.poly_grid) <= 0:
-            return _unconstrained_local_matrices(X, V, gamma, attractor, self.reg), (Q, E, scale)
+            return _unconstrained_local_matrices(X, V, gamma, attractor, self.ridge), (Q, E, scale)
         d = X.shape[1]
         lo, hi = X.min(axis=0), X.max(axis=0)
         mg = 0.25 * (hi - lo)
@@ -247,23 +278,27 @@ class LPVDS(FirstOrderDS):
         grid = np.stack(np.meshgrid(*axes), axis=-1).reshape(-1, d)
         C = np.vstack([X, grid])
         A = solve_local_matrices_sampled(X, V, gamma, attractor, C, mixing_weights(gmm, C),
-                                         polynomial_lyapunov(C, Q, E, scale, attractor), rho, self.reg)
+                                         polynomial_lyapunov(C, Q, E, scale, attractor), rate, self.ridge)
         return A, (Q, E, scale)
 
-    def _rate(self, X: np.ndarray) -> np.ndarray:
-        """Decrease rate of the polynomial V: ``rho`` near the data, up to ``rho_far`` away from it.
+    def decay_rate(self, X: Any) -> np.ndarray:
+        """Decay rate ``r(x)`` of the polynomial V that the run-time projection enforces, shape (n,).
 
-        ``rho(x) = rho + (rho_far - rho) (1 - w(x))`` with ``w = max_k exp(-m_k(x)^2 / 50)``,
+        ``r(x) = r + (r_far - r) (1 - w(x))`` (``r = stability_rate_``, ``r_far = stability_rate_far``) with ``w = max_k exp(-m_k(x)^2 / 50)``,
         ``m_k`` the Mahalanobis distance to cluster k (w > 0.6 within 5 sigma of a cluster).
         """
+        from lfdkit.core.validation import check_array
         from lfdkit.stats.gaussian import component_logpdf
 
+        check_is_fitted(self, "n_dims_")
+        X = check_array(X, "X", shape=(None, self.n_dims_))
         d = X.shape[1]
         logdet = np.linalg.slogdet(self.gmm_.covs)[1]
         lp = component_logpdf(X, self.gmm_.means, self.gmm_.covs)
         maha2 = -2.0 * lp - d * np.log(2 * np.pi) - logdet[None, :]
         w = np.exp(-np.maximum(maha2.min(axis=1), 0.0) / 50.0)
-        return float(self.rho) + (float(self.rho_far) - float(self.rho)) * (1.0 - w)
+        r = float(self.stability_rate_)
+        return r + (float(self.stability_rate_far) - r) * (1.0 - w)
 
     def _velocity(self, X: np.ndarray) -> np.ndarray:
         F = lpvds_velocity(X, self.gmm_, self.A_, self.attractor_)
@@ -271,7 +306,7 @@ class LPVDS(FirstOrderDS):
             return F
         Q, E, scale = self.poly_
         Vv, G = polynomial_lyapunov(X, Q, E, scale, self.attractor_)
-        viol = np.einsum("nd,nd->n", G, F) + self._rate(X) * Vv
+        viol = np.einsum("nd,nd->n", G, F) + self.decay_rate(X) * Vv
         corr = np.maximum(viol, 0.0) / np.maximum(np.einsum("nd,nd->n", G, G), 1e-300)
         return F - corr[:, None] * G
 
@@ -303,18 +338,18 @@ class LPVDS(FirstOrderDS):
             "clustering": self.clustering,
             "beta": float(self.beta),
             "alpha": float(self.alpha),
-            "eps": float(self.eps),
-            "reg": float(self.reg),
+            "stability_rate": (self.stability_rate if isinstance(self.stability_rate, str)
+                               else float(self.stability_rate)),
+            "stability_rate_far": float(self.stability_rate_far),
+            "ridge": float(self.ridge),
             "reg_covar": float(self.reg_covar),
-            "lyapunov_margin": float(self.lyapunov_margin),
             "cond_max": float(self.cond_max),
             "refine_p": bool(self.refine_p),
             "poly_degree": int(self.poly_degree),
-            "rho": float(self.rho),
-            "rho_far": float(self.rho_far),
             "poly_grid": int(self.poly_grid),
             "n_init": int(self.n_init),
             "n_dims": int(self.n_dims_),
+            "stability_rate_in_force": float(self.stability_rate_),
         }
         arrays = {
             "priors": self.gmm_.priors,
@@ -331,7 +366,7 @@ class LPVDS(FirstOrderDS):
 
     @classmethod
     def from_dict(cls, params: dict, arrays: dict[str, np.ndarray]) -> LPVDS:
-        model = cls(**{k: v for k, v in params.items() if k != "n_dims"})
+        model = cls(**{k: v for k, v in params.items() if k not in ("n_dims", "stability_rate_in_force")})
         d = int(params["n_dims"])
         gmm = GMMParams(arrays["priors"], arrays["means"], arrays["covs"])
         A = np.asarray(arrays["A"], dtype=float)
@@ -342,6 +377,7 @@ class LPVDS(FirstOrderDS):
         model.P_ = np.asarray(arrays["P"], dtype=float)
         model.attractor_ = np.asarray(arrays["attractor"], dtype=float)
         model.b_ = -np.einsum("kde,e->kd", A, model.attractor_)
+        model.stability_rate_ = float(params["stability_rate_in_force"])
         model.poly_ = None
         if "poly_Q" in arrays:
             model.poly_ = (np.asarray(arrays["poly_Q"], float), np.asarray(arrays["poly_E"]).astype(int),
@@ -351,12 +387,12 @@ class LPVDS(FirstOrderDS):
         return model
 
 
-def _unconstrained_local_matrices(X, V, gamma, attractor, reg) -> np.ndarray:
+def _unconstrained_local_matrices(X, V, gamma, attractor, ridge) -> np.ndarray:
     n, d = X.shape
     k = gamma.shape[1]
     Z = (gamma[:, :, None] * (X - attractor)[:, None, :]).reshape(n, k * d)
     M = Z.T @ Z
-    M += (reg + 1e-9) * np.trace(M) / (k * d) * np.eye(k * d)
+    M += (ridge + 1e-9) * np.trace(M) / (k * d) * np.eye(k * d)
     Th = np.linalg.solve(M, Z.T @ V)
     return np.stack([Th[j * d : (j + 1) * d, :].T for j in range(k)])
 

@@ -12,8 +12,8 @@ two convex steps (the "O2" variant of Figueroa & Billard 2018):
    ``xdot_i^T P x~_i / (|xdot_i| |x~_i|)`` over the samples (an SDP in P);
 2. :func:`solve_local_matrices`: with P fixed, the weighted least-squares fit
    of the velocities, ``sum_i w_i |xdot_i - sum_k gamma_ik A_k x~_i|^2 +
-   lam sum_k |A_k|_F^2``, under the LMIs ``A_k^T P + P A_k <= -2 eps P``
-   (an SDP in the A_k).  With ``P = I`` this is the QLF variant.
+   lam sum_k |A_k|_F^2``, under the LMIs ``A_k^T P + P A_k <= -r P``
+   (an SDP in the A_k, ``r`` the stability rate).  With ``P = I`` this is the QLF variant.
 
 Optionally the two steps alternate (:func:`refine_lyapunov_matrix` picks the P
 that the unconstrained fit's matrices violate least, then step 2 runs again);
@@ -70,13 +70,13 @@ def estimate_lyapunov_matrix(
     X: np.ndarray,
     V: np.ndarray,
     attractor: np.ndarray,
-    margin: float = 0.0,
+    min_cos: float = 0.0,
     cond_max: float = 100.0,
     weights: np.ndarray | None = None,
 ) -> np.ndarray:
     """Lyapunov matrix P of a P-QLF estimated from demonstrations (convex step 1).
 
-    Solves ``min_P sum_i w_i max(0, xdot_i^T P x~_i / (|xdot_i| |x~_i|) + margin)``
+    Solves ``min_P sum_i w_i max(0, xdot_i^T P x~_i / (|xdot_i| |x~_i|) + min_cos)``
     subject to ``I <= P <= cond_max I`` (the scale of P is irrelevant, the lower
     bound fixes it and the upper one bounds its condition number).
 
@@ -85,7 +85,7 @@ def estimate_lyapunov_matrix(
     X, V : ndarray, shape (n, D)
         Positions and velocities.
     attractor : ndarray, shape (D,)
-    margin : float, default 0
+    min_cos : float, default 0
         Required normalised decrease (a cosine) before a sample stops counting.
     cond_max : float, default 100
     weights : ndarray, shape (n,), optional
@@ -108,7 +108,7 @@ def estimate_lyapunov_matrix(
     Sf = S.reshape(len(Xt), d * d)
     P = cp.Variable((d, d), symmetric=True)
     lin = Sf @ cp.vec(P, order="C")
-    objective = cp.Minimize(w @ cp.pos(lin + margin) / max(w.sum(), 1e-300))
+    objective = cp.Minimize(w @ cp.pos(lin + float(min_cos)) / max(w.sum(), 1e-300))
     cons = [P >> np.eye(d), P << float(cond_max) * np.eye(d)]
     prob = cp.Problem(objective, cons)
     _solve(prob, "Lyapunov matrix estimation")
@@ -152,17 +152,17 @@ def solve_local_matrices(
     gamma: np.ndarray,
     attractor: np.ndarray,
     P: np.ndarray,
-    eps: float = 1e-3,
-    reg: float = 1e-6,
+    stability_rate: float = 2e-3,
+    ridge: float = 1e-6,
     weights: np.ndarray | None = None,
 ) -> np.ndarray:
     """Local matrices ``A_k`` of LPV-DS under the P-QLF constraints (convex step 2).
 
-    ``min_A sum_i w_i |xdot_i - sum_k gamma_ik A_k x~_i|^2 / sum w + reg * m sum_k |A_k|_F^2``
-    subject to ``A_k^T P + P A_k <= -2 eps P`` for every k (then
-    ``dV/dt <= -2 eps V`` for ``V = x~^T P x~``: global exponential stability
+    ``min_A sum_i w_i |xdot_i - sum_k gamma_ik A_k x~_i|^2 / sum w + ridge * m sum_k |A_k|_F^2``
+    subject to ``A_k^T P + P A_k <= -r P`` for every k, ``r = stability_rate`` (then
+    ``dV/dt <= -r V`` for ``V = x~^T P x~``: global exponential stability
     of ``x*`` for any mixing weights that sum to one).  ``m`` is the mean
-    diagonal entry of the Gram matrix below (makes ``reg`` unit-free).
+    diagonal entry of the Gram matrix below (makes ``ridge`` unit-free).
 
     The objective is rewritten exactly as a small least-squares problem: with
     ``Z[i, (k, e)] = gamma_ik x~_ie`` and row ``d`` of every ``A_k`` stacked
@@ -177,9 +177,9 @@ def solve_local_matrices(
     gamma : ndarray, shape (n, K)
     attractor : ndarray, shape (D,)
     P : ndarray, shape (D, D), symmetric positive definite
-    eps : float, default 1e-3
-        Exponential rate bound (1/s).
-    reg : float, default 1e-6
+    stability_rate : float, default 2e-3
+        Guaranteed exponential decay rate ``r`` of V (1/s).
+    ridge : float, default 1e-6
         Ridge weight (relative).
     weights : ndarray, shape (n,), optional
 
@@ -196,7 +196,7 @@ def solve_local_matrices(
     w = w / w.sum()
     Z = (gamma[:, :, None] * Xt[:, None, :]).reshape(n, k * d)
     M = Z.T @ (w[:, None] * Z)
-    M = 0.5 * (M + M.T) + (reg + 1e-12) * np.trace(M) / (k * d) * np.eye(k * d)
+    M = 0.5 * (M + M.T) + (ridge + 1e-12) * np.trace(M) / (k * d) * np.eye(k * d)
     H = Z.T @ (w[:, None] * V)  # (K D, D)
     L = scipy.linalg.cholesky(M, lower=True)
     R = scipy.linalg.solve_triangular(L, H, lower=True)  # objective = |L^T Theta - R|^2 + const
@@ -209,21 +209,21 @@ def solve_local_matrices(
     for j in range(k):
         Aj = Theta[j * d : (j + 1) * d, :].T
         Mj = Aj.T @ Pn + Pn @ Aj
-        cons.append(0.5 * (Mj + Mj.T) << -2.0 * eps * Pn)
+        cons.append(0.5 * (Mj + Mj.T) << -float(stability_rate) * Pn)
     prob = cp.Problem(objective, cons)
     _solve(prob, "LPV-DS local matrices")
     Th = Theta.value
     A = np.stack([Th[j * d : (j + 1) * d, :].T for j in range(k)])
-    return _enforce_continuous_lmis(A, P, eps)
+    return _enforce_continuous_lmis(A, P, float(stability_rate))
 
 
-def _enforce_continuous_lmis(A: np.ndarray, P: np.ndarray, eps: float) -> np.ndarray:
-    """Shift ``A_k <- A_k - delta_k I`` by the solver's residual so ``A_k^T P + P A_k <= -2 eps P`` holds exactly."""
+def _enforce_continuous_lmis(A: np.ndarray, P: np.ndarray, rate: float) -> np.ndarray:
+    """Shift ``A_k <- A_k - delta_k I`` by the solver's residual so ``A_k^T P + P A_k <= -rate P`` holds exactly."""
     w, U = np.linalg.eigh(P)
     Pmh = U @ np.diag(w**-0.5) @ U.T
     out = A.copy()
     for j, Aj in enumerate(A):
-        M = Pmh @ (Aj.T @ P + P @ Aj + 2.0 * eps * P) @ Pmh
+        M = Pmh @ (Aj.T @ P + P @ Aj + rate * P) @ Pmh
         lam = np.linalg.eigvalsh(0.5 * (M + M.T))[-1]
         if lam > 0:
             out[j] = Aj - (0.5 * lam * (1 + 1e-9) + 1e-15) * np.eye(A.shape[1])
@@ -327,10 +327,10 @@ def solve_local_matrices_sampled(
     C: np.ndarray,
     gamma_c: np.ndarray,
     lyap_c: tuple[np.ndarray, np.ndarray],
-    rho: float,
-    reg: float = 1e-6,
+    stability_rate: float,
+    ridge: float = 1e-6,
 ) -> np.ndarray:
-    """``A_k`` by least squares with ``grad V(c) . f(c) <= -rho V(c)`` imposed at sample points ``c``.
+    """``A_k`` by least squares with ``grad V(c) . f(c) <= -r V(c)`` imposed at sample points ``c``.
 
     A convex QP (linear constraints in the A_k); the guarantee everywhere else
     comes from the run-time projection of :class:`~lfdkit.ds.lpvds.model.LPVDS`.
@@ -344,8 +344,10 @@ def solve_local_matrices_sampled(
         Mixing weights at ``C``.
     lyap_c : (ndarray (m,), ndarray (m, D))
         V and grad V at ``C``.
-    rho : float
-        Decrease rate (1/s).
+    stability_rate : float
+        Decay rate ``r`` of V (1/s).
+    ridge : float, default 1e-6
+        Ridge weight (relative).
 
     Returns
     -------
@@ -358,7 +360,7 @@ def solve_local_matrices_sampled(
     Xt = X - attractor
     Z = (gamma[:, :, None] * Xt[:, None, :]).reshape(n, k * d)
     M = Z.T @ Z / n
-    M = 0.5 * (M + M.T) + (reg + 1e-12) * np.trace(M) / (k * d) * np.eye(k * d)
+    M = 0.5 * (M + M.T) + (ridge + 1e-12) * np.trace(M) / (k * d) * np.eye(k * d)
     L = scipy.linalg.cholesky(M, lower=True)
     R = scipy.linalg.solve_triangular(L, Z.T @ V / n, lower=True)
     Vc, Gc = lyap_c
@@ -369,7 +371,7 @@ def solve_local_matrices_sampled(
     nr = np.linalg.norm(Gc, axis=1) * np.linalg.norm(Ct, axis=1)
     s = float(np.sqrt(np.mean(R**2))) or 1.0
     Th = cp.Variable((k * d, d))
-    cons = [(row / nr[:, None]) @ cp.vec(Th, order="C") <= -rho * Vc / nr]
+    cons = [(row / nr[:, None]) @ cp.vec(Th, order="C") <= -float(stability_rate) * Vc / nr]
     _solve(cp.Problem(cp.Minimize(cp.sum_squares(L.T @ Th / s - R / s)), cons), "LPV-DS local matrices (sampled)")
     T = Th.value
     return np.stack([T[j * d : (j + 1) * d, :].T for j in range(k)])
