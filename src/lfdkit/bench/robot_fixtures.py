@@ -33,10 +33,14 @@ CSHAPE_PATH = str(_find_dsopt("3D_Cshape_bottom.mat") or "../shared/data/dsopt/3
 """The real C-shape recordings beside the checkout (tests and benchmarks only; the library never needs them)."""
 
 
-def cshape_seds(path: str = CSHAPE_PATH, n_components: int = 4, max_iter: int = 300, n_points: int = 100, rng: Any = 0):
+def cshape_seds(path: str = CSHAPE_PATH, n_components: int = 4, max_iter: int = 300, n_points: int = 100, rng: Any = 0,
+                stability_rate: float | str = 0.05):
     """SEDS on the C-shape demonstrations (pre-processing of the SEDS-on-neoDavid thesis); returns ``(model, demos)``.
 
-    ``demos`` are the pre-processed demonstrations (ending at the origin).
+    ``demos`` are the pre-processed demonstrations (ending at the origin).  The
+    fixed ``stability_rate`` (``A_k + A_k^T <= -2 eps I``, ``eps = 0.05``) makes the
+    field pull firmly into the attractor, so the 4 s simulated reaches settle
+    (``"auto"`` picks the smallest rate that reaches the attractor, 0.001 here).
     """
     import warnings
 
@@ -48,7 +52,8 @@ def cshape_seds(path: str = CSHAPE_PATH, n_components: int = 4, max_iter: int = 
     demos = khansari2011_preprocessing(n_points=n_points)(load_dataset(f"dsopt:{path}"))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # max_iter-limited fits warn; the model is still stable by construction
-        model = SEDS(n_components=n_components, n_init=1, max_iter=int(max_iter), rng=rng, progress=False).fit(demos)
+        model = SEDS(n_components=n_components, n_init=1, max_iter=int(max_iter), stability_rate=stability_rate, rng=rng,
+                     progress=False).fit(demos)
     return model, demos
 
 

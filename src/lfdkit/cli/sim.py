@@ -106,7 +106,7 @@ def cmd_sim_pose(args: argparse.Namespace) -> int:
     """``sim reach --pose``: SEDS / LPV-DS positions + QuaternionDS orientations on the 7-DOF WAM."""
     import lfdkit
     from lfdkit.robots.arm import (
-        WAM_TARGET, ArmSimulation, PosePolicy, arm_setup, inverse_kinematics, pose_inverse_kinematics, run_reach, settle_time,
+        ArmSimulation, PosePolicy, arm_setup, default_target, inverse_kinematics, pose_inverse_kinematics, run_reach, settle_time,
     )
     from lfdkit.viz.robots import plot_pose_reach
 
@@ -120,7 +120,7 @@ def cmd_sim_pose(args: argparse.Namespace) -> int:
     setup = arm_setup(robot)
     goal = _unit_quat(args.goal_orientation, "--goal-orientation") if args.goal_orientation else None
     policy = PosePolicy(pos, ori, scale=args.scale, orientation_scale=args.orientation_scale, goal_orientation=goal)
-    target = _vec(args.target, "--target") if args.target else WAM_TARGET.copy()
+    target = _vec(args.target, "--target") if args.target else default_target(robot)
     q_goal, _ = inverse_kinematics(setup.reduced("position"), target, setup.q_home)
     x0 = _vec(args.start, "--start") if args.start else setup.reduced("position").kinematics(setup.q_home).position
     quat0 = _unit_quat(args.start_orientation, "--start-orientation") if args.start_orientation else policy.goal
