@@ -1,5 +1,6 @@
 """Tests of lfdkit.datasets: LASA, ds-opt reader, CSV/NPZ recordings, load_dataset."""
 
+import hashlib
 from pathlib import Path
 
 import numpy as np
@@ -203,9 +204,12 @@ def test_csv_layout_is_the_documented_one(tmp_path):
                  name="n", units="mm", dt=0.1)
     path = save_csv(ds, tmp_path / "a.csv")
     lines = path.read_text().splitlines()
-    assert lines[:3] == ["# name: n", "# units: mm", "# dt: 0.1"]
-    assert lines[3] == "demo,t,x1,x2,xdot1,xdot2"
-    assert lines[4] == "0,0.0,1.0,2.0,5.0,6.0"
+    assert lines[0].startswith("# lfdkit-csv 1 ")  # marks a file whose last line must be the trailer
+    assert lines[1:4] == ["# name: n", "# units: mm", "# dt: 0.1"]
+    assert lines[4] == "demo,t,x1,x2,xdot1,xdot2"
+    assert lines[5] == "0,0.0,1.0,2.0,5.0,6.0"
+    digest = hashlib.sha256("".join(line + "\n" for line in lines[:-1]).encode("utf-8")).hexdigest()
+    assert lines[-1] == f"# lfdkit rows=2 sha256={digest}"
 
 
 def test_handwritten_csv_groups_rows_by_demo_label(tmp_path):

@@ -28,13 +28,17 @@ import numpy as np
 from lfdkit.core.demonstration import Demonstration, DemoSet
 from lfdkit.core.validation import check_positive
 
-__all__ = ["load_dsopt", "DSOPT_DEFAULT_DT"]
+__all__ = ["load_dsopt", "DSOPT_DEFAULT_DT", "DSOPT_MAX_BYTES"]
 
 DSOPT_DEFAULT_DT = 0.01
 """Sampling period assumed when a ds-opt file has no ``dt`` (seconds)."""
 
 
-def load_dsopt(path: str | Path, dt: float | None = None) -> DemoSet:
+DSOPT_MAX_BYTES = 2**28
+"""Default cap (256 MiB) on the size of a ds-opt file, checked before it is read."""
+
+
+def load_dsopt(path: str | Path, dt: float | None = None, *, max_bytes: int = DSOPT_MAX_BYTES) -> DemoSet:
     """Load a ds-opt demonstration file.
 
     Parameters
@@ -44,6 +48,9 @@ def load_dsopt(path: str | Path, dt: float | None = None) -> DemoSet:
     dt : float, optional
         Sampling period in seconds; overrides the file's ``dt``.  Without
         either, :data:`DSOPT_DEFAULT_DT` is used.
+    max_bytes : int, default :data:`DSOPT_MAX_BYTES`
+        Refuse files larger than this before reading them (an uncompressed ``.mat`` file holds its
+        arrays at 8 bytes per number, so the file size is the estimate of their memory).
 
     Returns
     -------
@@ -58,7 +65,7 @@ def load_dsopt(path: str | Path, dt: float | None = None) -> DemoSet:
         When ``path`` does not exist.
     ValueError
         When the file is not a readable ``.mat`` file or its content does not
-        follow the format above.
+        follow the format above, or is larger than ``max_bytes``.
     """
     from scipy.io import loadmat
 
@@ -67,6 +74,12 @@ def load_dsopt(path: str | Path, dt: float | None = None) -> DemoSet:
     p = Path(path)
     if not p.is_file():
         raise FileNotFoundError(f"ds-opt file not found: {p}")
+    size = p.stat().st_size
+    if size > max_bytes:
+        raise ValueError(
+            f"{p}: {size:,} bytes, over the limit of {max_bytes:,} bytes for a ds-opt file; "
+            "pass max_bytes= to load it anyway"
+        )
     try:
         mat = loadmat(str(p), squeeze_me=True)
     except Exception as exc:  # scipy raises several types for non-MATLAB content

@@ -17,14 +17,16 @@ from pathlib import Path
 from lfdkit.core.demonstration import DemoSet
 from lfdkit.datasets.dsopt import DSOPT_DEFAULT_DT, load_dsopt
 from lfdkit.datasets.lasa import LASA_MULTI_MODELS, lasa_names, load_lasa
-from lfdkit.datasets.recordings import load_recording
+from lfdkit.datasets.recordings import DATA_MAX_BYTES, load_recording
 
 __all__ = ["load_dataset", "load_demos", "list_datasets"]
 
 _FORMS = "'lasa:NAME', 'dsopt:PATH.mat', 'reaching:R|D|L[:train|test]', or a path ending in .csv or .npz"
 
 
-def load_dataset(spec: str | Path) -> DemoSet:
+def load_dataset(
+    spec: str | Path, *, normalize_quaternions: bool = False, max_bytes: int = DATA_MAX_BYTES
+) -> DemoSet:
     """Load a dataset from its ``DATA`` specification.
 
     Parameters
@@ -32,6 +34,11 @@ def load_dataset(spec: str | Path) -> DemoSet:
     spec : str or Path
         ``"lasa:NAME"``, ``"dsopt:PATH"``, ``"reaching:ACTION[:train|test]"`` or a
         path ending in ``.csv`` / ``.npz``.
+    normalize_quaternions : bool, default False
+        For recordings: normalise near-unit quaternions (e.g. written to 4 decimals) instead of
+        refusing them (:func:`lfdkit.datasets.recordings.load_recording`).
+    max_bytes : int, default :data:`lfdkit.datasets.recordings.DATA_MAX_BYTES`
+        For files (recordings, ds-opt): refuse data whose estimated size exceeds this.
 
     Returns
     -------
@@ -56,15 +63,22 @@ def load_dataset(spec: str | Path) -> DemoSet:
     if sep and prefix.lower() == "dsopt":
         if not rest:
             raise ValueError("'dsopt:' needs a path to a ds-opt .mat file, e.g. dsopt:data/3D_Cshape_bottom.mat")
-        return load_dsopt(rest)
+        return load_dsopt(rest, max_bytes=max_bytes)
     if sep and prefix.lower() == "reaching":
         return _load_reaching(rest)
     if spec.lower().endswith((".csv", ".npz")):
-        return load_recording(spec)
+        return load_recording(spec, normalize_quaternions=normalize_quaternions, max_bytes=max_bytes)
     raise ValueError(f"cannot read dataset {spec!r}: expected {_FORMS}")
 
 
-def load_demos(spec: str | Path, demos: str | None = None, subsample: int = 1) -> DemoSet:
+def load_demos(
+    spec: str | Path,
+    demos: str | None = None,
+    subsample: int = 1,
+    *,
+    normalize_quaternions: bool = False,
+    max_bytes: int = DATA_MAX_BYTES,
+) -> DemoSet:
     """Load ``DATA`` and keep the chosen demonstrations and samples.
 
     Parameters
@@ -75,23 +89,41 @@ def load_demos(spec: str | Path, demos: str | None = None, subsample: int = 1) -
         1-based demonstration indices, comma-separated (``"1,2,3,4"``); all when None.
     subsample : int, default 1
         Keep every ``subsample``-th sample.
+    normalize_quaternions, max_bytes
+        Passed to :func:`load_dataset`.
 
     Returns
     -------
     DemoSet
+
+    Raises
+    ------
+    ValueError
+        When ``demos`` has an empty entry, a non-integer or an index outside ``1..n``; the message
+        gives the range and the entries in the 1-based numbering of ``demos``.
     """
-    ds = load_dataset(spec)
-    if demos:
-        try:
-            idx = [int(s) - 1 for s in demos.split(",") if s.strip()]
-        except ValueError:
-            raise ValueError(f"--demos must be comma-separated 1-based integers, got {demos!r}") from None
-        if any(i < 0 or i >= len(ds) for i in idx):
-            raise ValueError(f"--demos indices must be in 1..{len(ds)} for {spec}, got {demos!r}")
-        ds = ds.select(idx)
+    ds = load_dataset(spec, normalize_quaternions=normalize_quaternions, max_bytes=max_bytes)
+    if demos is not None:
+        ds = ds.select(_demo_indices(demos, len(ds), spec))
     if subsample != 1:
         ds = ds.subsample(subsample)
     return ds
+
+
+def _demo_indices(demos: str, n: int, spec: str | Path) -> list[int]:
+    """0-based indices from the 1-based, comma-separated ``demos``; messages stay 1-based."""
+    allowed = f"1-based indices in 1..{n} for {spec}, comma-separated (e.g. '1,2')"
+    entries = [s.strip() for s in str(demos).split(",")]
+    if not any(entries) or not all(entries):
+        raise ValueError(f"--demos has an empty entry in {demos!r}; give {allowed}")
+    try:
+        idx = [int(s) for s in entries]
+    except ValueError:
+        raise ValueError(f"--demos must be {allowed}, got {demos!r}") from None
+    bad = [i for i in idx if not 1 <= i <= n]
+    if bad:
+        raise ValueError(f"--demos {', '.join(map(str, bad))} out of range: give {allowed}, got {demos!r}")
+    return [i - 1 for i in idx]
 
 
 def _load_reaching(rest: str) -> DemoSet:

@@ -24,6 +24,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Ellipse
 
 from lfdkit.core.demonstration import DemoSet
+from lfdkit.core.files import atomic_write
 from lfdkit.core.validation import check_array
 
 __all__ = [
@@ -508,15 +509,22 @@ def plot_ds_summary(
 def save_figure(fig: Figure, path: str | Path, dpi: int = 120) -> Path:
     """Write ``fig`` to ``path`` (PNG when the name has no suffix) and close it.
 
-    Parent folders are created.  Returns the written path.
+    Parent folders are created.  The file is written through :func:`lfdkit.core.files.atomic_write`
+    (a temporary file beside ``path``, then ``os.replace``), so a save that fails part-way leaves the
+    previous file as it was.  Returns the written path.
     """
     if not isinstance(fig, Figure):
         raise ValueError(f"save_figure needs a matplotlib Figure, got {type(fig).__name__}")
     path = Path(path)
     if not path.suffix:
         path = path.with_name(path.name + ".png")
+    fmt = path.suffix[1:].lower()
+    supported = fig.canvas.get_supported_filetypes()
+    if fmt not in supported:
+        raise ValueError(f"cannot save a figure as {path.suffix!r}; use one of {sorted(supported)}")
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi, bbox_inches="tight")
+    with atomic_write(path) as fh:
+        fig.savefig(fh, format=fmt, dpi=dpi, bbox_inches="tight")
     if "matplotlib.pyplot" in sys.modules:
         sys.modules["matplotlib.pyplot"].close(fig)
     return path
