@@ -360,3 +360,128 @@ def test_pickle_file_is_never_unpickled(tmp_path):
     with pytest.raises(ModelFileError, match="not a readable lfdkit model file"):
         load_model(path)
     assert UNPICKLED == []
+
+
+# --- header and archive safety -----------------------------------------------------------------
+def _npy_member(shape, descr="<f8", data=b"") -> bytes:
+    """An .npy file whose header claims ``shape`` and whose data is ``data`` (possibly short)."""
+    import io
+
+    buf = io.BytesIO()
+    np.lib.format.write_array_header_1_0(buf, {"descr": descr, "fortran_order": False, "shape": shape})
+    return buf.getvalue() + data
+
+
+def _zip(path: Path, members: dict[str, bytes]) -> Path:
+    with zipfile.ZipFile(path, "w") as zf:
+        for name, data in members.items():
+            zf.writestr(name, data)
+    return path
+
+
+def test_json_nested_100000_deep_is_refused_without_recursing(saved):
+    path, _ = saved
+    _, arrays = _read(path)
+    _write(path, None, arrays, raw_meta=b"[" * 100_000 + b"]" * 100_000)
+    with pytest.raises(ModelFileError, match=r"nested 100000 deep, over the limit of 64"):
+        load_model(path)
+
+
+def test_brackets_inside_strings_do_not_count_as_nesting(tmp_path):
+    model = _model(np.random.default_rng(5))
+    model.label = "[[[[{{{{" * 50
+    back = load_model(model.save(tmp_path / "m.npz"))
+    assert back.label == model.label
+
+
+def test_oversized_json_header_is_refused(saved):
+    path, _ = saved
+    meta, arrays = _read(path)
+    meta["params"]["padding"] = "x" * (2**20)
+    _write(path, meta, arrays)
+    with pytest.raises(ModelFileError, match=r"JSON header has 1,048,\d{3} bytes, over the limit of 1,048,576"):
+        load_model(path)
+
+
+@pytest.mark.parametrize(
+    "key, value, message",
+    [
+        ("version", True, "format version True is not supported"),
+        ("version", 1.0, "format version 1.0 is not supported"),
+        ("version", "1", "format version '1' is not supported"),
+        ("class", ["x"], r"unknown model class \['x'\] \('class' must be a string, got list\)"),
+        ("params", "x", "'params' must be a JSON object, got str"),
+        ("arrays", ["weights", "weights", "counts"], "'arrays' must be a list of names, each once"),
+        ("arrays", {"weights": 1}, "'arrays' must be a list of names"),
+        ("checksum", 5, "'checksum' must be a string"),
+        ("training_data", [1], "'training_data' must be a JSON object or null"),
+    ],
+)
+def test_header_member_types_are_checked(saved, key, value, message):
+    path, _ = saved
+    meta, arrays = _read(path)
+    meta[key] = value
+    _write(path, meta, arrays, rechecksum=key != "checksum")
+    with pytest.raises(ModelFileError, match=message):
+        load_model(path)
+
+
+def test_raw_zip_member_meta_is_refused(tmp_path):
+    for name in ("__meta__", "__meta__.npy"):
+        path = _zip(tmp_path / "raw.npz", {name: json.dumps({"format": FORMAT_NAME}).encode()})
+        with pytest.raises(ModelFileError, match=f"raw.npz is not a readable lfdkit model file .member '{name}' is not"):
+            load_model(path)
+
+
+def test_meta_of_the_wrong_dtype_is_refused(tmp_path):
+    path = tmp_path / "m.npz"
+    np.savez(path, __meta__=np.arange(3.0))
+    with pytest.raises(ModelFileError, match=r"'__meta__' must be a 1-D uint8 array of UTF-8 JSON, got float64"):
+        load_model(path)
+
+
+@pytest.mark.parametrize("shape", [(100_000_000_000, 2), (2**62, 2**62)])
+def test_huge_array_claimed_by_a_header_is_refused_before_allocation(saved, shape):
+    path, _ = saved
+    with zipfile.ZipFile(path, "a") as zf:
+        zf.writestr("huge.npy", _npy_member(shape))
+    with pytest.raises(ModelFileError, match=r"array 'huge' of shape .* over the limit of 1,073,741,824 bytes"):
+        load_model(path)
+
+
+def test_max_bytes_is_overridable(saved):
+    path, model = saved
+    with pytest.raises(ModelFileError, match="over the limit of 100 bytes"):
+        load_model(path, max_bytes=100)
+    assert load_model(path, max_bytes=10_000).label == model.label
+
+
+def test_header_that_disagrees_with_the_member_size_is_refused(saved):
+    path, _ = saved
+    with zipfile.ZipFile(path, "a") as zf:
+        zf.writestr("short.npy", _npy_member((10,), data=b"\x00" * 16))
+    with pytest.raises(ModelFileError, match=r"member 'short.npy' holds 16 data bytes, its header claims 80"):
+        load_model(path)
+
+
+def test_structured_dtype_is_refused(saved):
+    path, _ = saved
+    meta, arrays = _read(path)
+    arrays["weights"] = np.zeros(2, dtype=[("a", "<f8"), ("b", "<i4")])
+    _write(path, meta, arrays)
+    with pytest.raises(ModelFileError, match=r"array 'weights' has dtype .* which only a pickle could hold"):
+        load_model(path)
+
+
+def test_arrays_not_listed_in_the_header_are_refused(saved):
+    path, _ = saved
+    meta, arrays = _read(path)
+    _write(path, meta, dict(arrays, stowaway=np.ones(2)))
+    with pytest.raises(ModelFileError, match=r"arrays \['stowaway'\] are in the file but not listed"):
+        load_model(path)
+
+
+def test_save_is_atomic_and_keeps_no_temporary(tmp_path):
+    path = _model(np.random.default_rng(6)).save(tmp_path / "m.npz")
+    _model(np.random.default_rng(7)).save(path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.npz"]
