@@ -254,7 +254,7 @@ def load_csv(
     labels = data[:, 0]
     if not np.all(np.isfinite(labels)) or np.any(labels != np.round(labels)):
         i = int(np.argmax(~np.isfinite(labels) | (labels != np.round(labels))))
-        raise ValueError(f"{p}: the demo column must hold integer labels, got {labels[i]!r}")
+        raise ValueError(f"{p}: the demo column must hold integer labels, got {float(labels[i])!r}")
     _, first = np.unique(labels, return_index=True)
     order = labels[np.sort(first)]
     demos = []
