@@ -485,3 +485,12 @@ def test_save_is_atomic_and_keeps_no_temporary(tmp_path):
     path = _model(np.random.default_rng(6)).save(tmp_path / "m.npz")
     _model(np.random.default_rng(7)).save(path)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["m.npz"]
+
+
+def test_a_pipe_is_refused_without_blocking(tmp_path):
+    import os
+
+    fifo = tmp_path / "pipe.npz"
+    os.mkfifo(fifo)
+    with pytest.raises(ModelFileError, match="not a regular file"):
+        load_model(fifo)

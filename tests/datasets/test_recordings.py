@@ -195,3 +195,13 @@ def test_saves_keep_no_temporary_files(tmp_path: Path):
     save_csv(_set(2), tmp_path / "a.csv")
     save_npz(_set(), tmp_path / "a.npz")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.csv", "a.npz"]
+
+
+def test_a_folder_or_pipe_is_not_a_recording(tmp_path):
+    import os
+
+    os.mkfifo(tmp_path / "pipe.csv")
+    (tmp_path / "dir.npz").mkdir()
+    for name in ("pipe.csv", "dir.npz"):
+        with pytest.raises(ValueError, match="is not a regular file"):
+            load_recording(tmp_path / name)

@@ -227,6 +227,8 @@ def load_model(path: str | Path, *, max_bytes: int = MAX_MODEL_BYTES) -> Any:
         raise ModelFileError(f"model file {str(path)!r} does not exist")
     if path.is_dir():
         raise ModelFileError(f"{path} is not a readable lfdkit model file (it is a folder)")
+    if not path.is_file():
+        raise ModelFileError(f"{path} is not a readable lfdkit model file (not a regular file: a device or a pipe)")
     try:
         members = read_npz(path, max_bytes=max_bytes)
     except ArchiveError as exc:

@@ -410,6 +410,8 @@ def load_npz(
 # ---- shared helpers ------------------------------------------------------------------------
 def _existing(path: str | Path) -> Path:
     p = Path(path)
+    if p.exists() and not p.is_file():
+        raise ValueError(f"{p} is not a regular file (a folder, a device or a pipe); give a recording file")
     if not p.is_file():
         raise FileNotFoundError(f"recording not found: {p}")
     return p
