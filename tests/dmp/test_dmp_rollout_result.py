@@ -87,3 +87,18 @@ def test_constructors_only_store_and_params_round_trip():
         cl.fit(_demos())
     with pytest.raises(TypeError):
         DMP(30)  # keyword-only
+
+
+def test_objects_set_the_goal_offset_of_both_kinds():
+    demos = _demos()
+    objects = np.array([[0.05, 0.0]] * len(demos))  # the goal (origin) lies 5 cm left of each object
+    dmp = DMP(n_basis=15, stiffness=25.0).fit(demos, objects=objects)
+    cl = ClosedLoopDMP(n_hidden=5, stiffness=25.0, cutoff_hz=None, max_iter=5, rng=0).fit(demos, objects=objects)
+    np.testing.assert_allclose(dmp.goal_offset_, [-0.05, 0.0], atol=1e-12)
+    np.testing.assert_allclose(cl.goal_for(np.array([1.0, 1.0])), [0.95, 1.0], atol=1e-12)
+    # only the closed-loop DMP runs as a closed-loop robot policy; a phase-driven DMP is refused
+    from lfdkit.robots.arm import policy_for
+
+    with pytest.raises(ValueError, match="not a policy lfdkit can run"):
+        policy_for(dmp)
+    assert policy_for(cl) is not None

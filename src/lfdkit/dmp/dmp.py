@@ -185,7 +185,10 @@ class DMP(Estimator):
     x0_, goal_ : ndarray, shape (D,)
         Start and goal of the (combined) demonstration.
     goal_offset_ : ndarray, shape (D,)
-        Mean of goal - object over the training set (0 without ``objects``); :meth:`goal_for`.
+        Mean of goal - object over the training set (0 without ``objects``): the goal for an
+        object at ``p`` is ``p + goal_offset_``.  (A DMP has no ``goal_for``: that method marks
+        the closed-loop models that :func:`lfdkit.robots.arm.policy_for` runs on a robot, and a
+        phase-driven DMP is not one.)
     tau_ : float
         Demonstration duration (s).
     dt_ : float
@@ -245,7 +248,7 @@ class DMP(Estimator):
         goals : array_like, shape (n_demos, D), optional
             Goal of each demonstration; default its last position.
         objects : array_like, shape (n_demos, D), optional
-            Object position of each demonstration; sets ``goal_offset_`` (:meth:`goal_for`).
+            Object position of each demonstration; sets ``goal_offset_``.
 
         Returns
         -------
@@ -316,11 +319,6 @@ class DMP(Estimator):
         return self
 
     # ------------------------------------------------------------ evaluation
-    def goal_for(self, objects: Any) -> np.ndarray:
-        """Goal for object position(s): ``object + goal_offset_``."""
-        check_is_fitted(self, "weights_")
-        return np.asarray(objects, dtype=float) + self.goal_offset_
-
     def forcing(self, s: Any) -> np.ndarray:
         """Learned ``f(s)`` (eq. 2.11), shape (N, D) for phases ``s`` of shape (N,)."""
         check_is_fitted(self, "weights_")
