@@ -143,7 +143,7 @@ def test_bad_input_is_rejected(cldmp):
 
 
 def test_shaping_removes_the_rest_equilibria_and_matches_the_rollout_kernel():
-    from lfdkit.dmp.closed_loop import shape_forcing
+    from lfdkit.dmp.shaping import shape_forcing
 
     rng = np.random.default_rng(3)
     E, F = rng.normal(size=(50, 2)), 3.0 * rng.normal(size=(50, 2))

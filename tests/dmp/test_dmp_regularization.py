@@ -6,7 +6,7 @@ import pytest
 import lfdkit
 from lfdkit.core.demonstration import Demonstration, DemoSet
 from lfdkit.dmp import ClosedLoopDMP, levenberg_marquardt
-from lfdkit.dmp.closed_loop import envelope_factor
+from lfdkit.dmp.shaping import envelope_factor
 
 
 def _linear_problem(seed=0):

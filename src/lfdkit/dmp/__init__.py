@@ -33,7 +33,8 @@ Both models are registered for ``model.save`` / ``lfdkit.load`` ("DMP", "ClosedL
 
 from lfdkit.dmp.basis import basis_centers_widths, forcing_features, gaussian_basis
 from lfdkit.dmp.canonical import phase, phase_alpha
-from lfdkit.dmp.closed_loop import ClosedLoopDMP, envelope_factor, training_pairs
+from lfdkit.dmp._rollout import CONVERGENCE_TOL
+from lfdkit.dmp.closed_loop import ClosedLoopDMP, training_pairs
 from lfdkit.dmp.correspondence import scale_to_robot
 from lfdkit.dmp.dmp import DMP, FORMULATIONS, MULTI_DEMO, fit_forcing_weights, least_squares_weights
 from lfdkit.dmp.forcing import Kinematics, demo_kinematics, forcing_targets
@@ -43,15 +44,16 @@ from lfdkit.dmp.multi_demo import dmp_set_errors, fit_dmp_per_demo
 from lfdkit.dmp.network import MLPParams, mlp_forward, mlp_init, mlp_pack, mlp_residuals_jacobian, mlp_unpack
 from lfdkit.dmp.refinement import RolloutRefinement, ShootingSegments, refine_network, shooting_segments
 from lfdkit.dmp.selection import NetworkSelection, select_network
+from lfdkit.dmp.shaping import envelope_factor, shape_forcing
 from lfdkit.dmp.stiffness import StiffnessSelection, select_stiffness
 
 __all__ = [
-    "DMP", "FORMULATIONS", "MULTI_DEMO", "ClosedLoopDMP",
+    "DMP", "FORMULATIONS", "MULTI_DEMO", "CONVERGENCE_TOL", "ClosedLoopDMP",
     "fit_dmp_per_demo", "dmp_set_errors",
     "select_stiffness", "StiffnessSelection", "select_network", "NetworkSelection",
     "levenberg_marquardt", "LMResult", "MLPParams", "mlp_init", "mlp_forward", "mlp_pack", "mlp_unpack",
     "mlp_residuals_jacobian", "phase", "phase_alpha", "basis_centers_widths", "gaussian_basis",
     "forcing_features", "least_squares_weights", "fit_forcing_weights", "forcing_targets",
     "demo_kinematics", "Kinematics", "training_pairs", "RolloutRefinement", "ShootingSegments", "refine_network",
-    "shooting_segments", "envelope_factor", "mean_path_error", "final_distance", "scale_to_robot",
+    "shooting_segments", "envelope_factor", "shape_forcing", "mean_path_error", "final_distance", "scale_to_robot",
 ]

@@ -184,7 +184,7 @@ def integrate_network_dmp(
     the standardised z outside the box ``[env_lo, env_hi]`` (:func:`envelope_factor`).
     With ``fade_r2 > 0`` the forcing term is multiplied by the goal fade
     ``1 - exp(-|g - x|^2 / fade_r2)``; with ``clamp_alpha >= 0`` its component against
-    the spring is clamped at rest (:func:`lfdkit.dmp.closed_loop.shape_forcing`).
+    the spring is clamped at rest (:func:`lfdkit.dmp.shaping.shape_forcing`).
     Other arguments as in :func:`integrate_phase_dmp`.
     """
     n, d = x0.shape

@@ -11,7 +11,10 @@ from lfdkit.core.perturbations import ForcePush, Hold, MoveGoal, Push
 from lfdkit.core.rollout import RolloutResult
 from lfdkit.core.validation import check_array, check_positive
 
-__all__ = ["check_starts", "schedule", "check_obstacles", "check_n_steps", "dmp_result"]
+__all__ = ["CONVERGENCE_TOL", "check_starts", "schedule", "check_obstacles", "check_n_steps", "dmp_result"]
+
+CONVERGENCE_TOL = 0.01
+"""Default ``goal_tol`` of both DMP kinds' rollouts, as a fraction of the motion's extent ``extent_``."""
 
 _TIME_EPS = 1e-12  # slack (seconds) when mapping event times to samples
 

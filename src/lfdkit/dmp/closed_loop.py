@@ -10,15 +10,7 @@ Inputs and targets are standardised (mean 0, std 1) with the statistics of the f
 set.  The forcing term can be switched off within ``dead_zone`` of the goal (§5.4).  The system
 has no phase: it is autonomous, so a rollout can start from any state.
 
-Goal-side shaping (:func:`shape_forcing`, on by default; not part of eq. 3.1): the network
-alone can cancel the spring at rest, ``f([e, 0]) = -e``, an equilibrium short of the goal, and
-``f(0, 0) != 0`` makes the goal itself no equilibrium.  The forcing term is therefore
-(1) faded smoothly to 0 at the goal, ``f <- f (1 - exp(-|e|^2 / r^2))`` with ``r =
-goal_fade x`` the motion's extent (a smooth dead zone relative to the data scale), and (2) at
-rest its component against the spring is clamped, ``f <- f + w(xdot) relu(-<f, e_hat> -
-rest_clamp |e|) e_hat``, ``w = exp(-|xdot|^2 / (rest_speed s)^2)``, s the mean demonstration
-speed, so that at zero velocity the acceleration has a component ``>= (1 - rest_clamp) K |e|``
-toward the goal: the goal is the only equilibrium.
+The forcing term is shaped near the goal and far from the data (:mod:`lfdkit.dmp.shaping`).
 """
 
 from __future__ import annotations
@@ -36,18 +28,16 @@ from lfdkit.core.serialization import register_model
 from lfdkit.core.validation import check_array, check_is_fitted, check_positive, check_rng
 
 from lfdkit.dmp import _kernels
-from lfdkit.dmp._rollout import check_n_steps, check_obstacles, check_starts, dmp_result, schedule
+from lfdkit.dmp._rollout import CONVERGENCE_TOL, check_n_steps, check_obstacles, check_starts, dmp_result, schedule
 from lfdkit.dmp.forcing import Kinematics, forcing_targets, kinematics_of
 from lfdkit.dmp.lm import levenberg_marquardt
 from lfdkit.dmp.metrics import final_distance, mean_path_error
 from lfdkit.dmp.network import MLPParams, mlp_forward, mlp_init, mlp_pack, mlp_residuals_jacobian, mlp_unpack, n_params
 from lfdkit.dmp.refinement import RolloutRefinement, refine_network, shooting_segments
+from lfdkit.dmp.shaping import envelope_factor, shape_forcing
 from lfdkit.dmp.stiffness import select_stiffness
 
-__all__ = ["ClosedLoopDMP", "CONVERGENCE_TOL", "training_pairs", "envelope_factor", "shape_forcing"]
-
-CONVERGENCE_TOL = 0.01
-"""Default ``goal_tol`` of the rollouts, as a fraction of the motion's extent ``extent_``."""
+__all__ = ["ClosedLoopDMP", "training_pairs"]
 FORMAT_VERSION = 4
 _READABLE_VERSIONS = (1, 2, 3, 4)
 
@@ -76,54 +66,6 @@ def training_pairs(kins: Sequence[Kinematics], stiffness: np.ndarray, damping: n
     if not np.all(np.isfinite(F)):
         raise ValueError("forcing targets (eq. 2.16) contain NaN/inf after filtering; check the demonstrations")
     return Z, F
-
-
-def envelope_factor(U: np.ndarray, lo: np.ndarray, hi: np.ndarray, width: float) -> np.ndarray:
-    """Safety envelope ``exp(-d^2 / (2 width^2))``, d the distance of each row of U outside the box [lo, hi].
-
-    Parameters
-    ----------
-    U : (n, I) standardised inputs; lo, hi : (I,) box; width : float > 0.
-
-    Returns
-    -------
-    ndarray (n,), 1 inside the box, decaying smoothly to 0 away from it.
-    """
-    out = np.maximum(U - hi, 0.0) + np.maximum(lo - U, 0.0)
-    return np.exp(-0.5 * np.sum(out * out, axis=1) / (width * width))
-
-
-def shape_forcing(F: np.ndarray, E: np.ndarray, V: np.ndarray, fade_radius: float | None,
-                  clamp_alpha: float | None, rest_speed: float) -> np.ndarray:
-    """Goal fade and rest clamp of the forcing term (module docstring; not part of eq. 3.1).
-
-    Parameters
-    ----------
-    F : (n, D) forcing values; E : (n, D) ``g - x``; V : (n, D) velocities.
-    fade_radius : float or None
-        ``r`` of the fade ``1 - exp(-|e|^2 / r^2)`` (position units); None: no fade.
-    clamp_alpha : float in [0, 1) or None
-        Largest component of f against the spring at rest, as a fraction of ``|e|``; None: no clamp.
-    rest_speed : float > 0
-        Width of the rest gate ``exp(-|v|^2 / rest_speed^2)`` (velocity units).
-
-    Returns
-    -------
-    ndarray (n, D), the shaped forcing term.
-    """
-    F = np.array(F, dtype=float)
-    r2 = np.sum(E * E, axis=1)
-    if fade_radius is not None:
-        F *= (1.0 - np.exp(-r2 / float(fade_radius) ** 2))[:, None]
-    if clamp_alpha is not None:
-        en = np.sqrt(r2)
-        ok = en > 0
-        e_hat = np.zeros_like(E)
-        e_hat[ok] = E[ok] / en[ok, None]
-        excess = np.maximum(-np.sum(F * e_hat, axis=1) - float(clamp_alpha) * en, 0.0)
-        w = np.exp(-np.sum(V * V, axis=1) / float(rest_speed) ** 2)
-        F += (w * excess)[:, None] * e_hat
-    return F
 
 
 def _with_one_thread(fn, *args, **kwargs):
@@ -187,10 +129,10 @@ class ClosedLoopDMP(Estimator):
         not guaranteed).  None disables it.
     goal_fade : float or None, default 0.1
         Radius of the smooth goal fade of the forcing term as a fraction of the motion's
-        extent ``extent_`` (module docstring).  None disables it.
+        extent ``extent_`` (:mod:`lfdkit.dmp.shaping`).  None disables it.
     rest_clamp : float in [0, 1) or None, default 0.9
         At rest, the forcing term may cancel at most this fraction of the spring
-        ``K (g - x)`` (module docstring); None disables it (plain eq. 3.1).
+        ``K (g - x)`` (:mod:`lfdkit.dmp.shaping`); None disables it (plain eq. 3.1).
     rest_speed : float, default 0.1
         Width of the rest gate as a fraction of the mean demonstration speed ``speed_scale_``.
     refine : RolloutRefinement or None, default None

@@ -43,21 +43,19 @@ from lfdkit.core.serialization import register_model
 from lfdkit.core.validation import check_array, check_is_fitted, check_positive
 
 from lfdkit.dmp import _kernels
-from lfdkit.dmp._rollout import check_n_steps, check_obstacles, check_starts, dmp_result, schedule
+from lfdkit.dmp._rollout import CONVERGENCE_TOL, check_n_steps, check_obstacles, check_starts, dmp_result, schedule
 from lfdkit.dmp.basis import basis_centers_widths, forcing_features
 from lfdkit.dmp.canonical import phase, phase_alpha
 from lfdkit.dmp.forcing import Kinematics, forcing_targets, kinematics_of
 from lfdkit.dmp.metrics import mean_path_error
 from lfdkit.dmp.stiffness import select_stiffness
 
-__all__ = ["DMP", "FORMULATIONS", "MULTI_DEMO", "CONVERGENCE_TOL", "fit_forcing_weights", "least_squares_weights"]
+__all__ = ["DMP", "FORMULATIONS", "MULTI_DEMO", "fit_forcing_weights", "least_squares_weights"]
 
 FORMULATIONS = ("metu2010", "ijspeert2013")
 """Forcing-term scalings: ``K f(s)`` (METU 2010 eq. 2.10) and ``(g - x0) f(s)`` (Ijspeert et al. 2013)."""
 MULTI_DEMO = ("averaging", "optimization")
 """How :meth:`DMP.fit` combines several demonstrations (METU 2010 §5.5)."""
-CONVERGENCE_TOL = 0.01
-"""Default ``goal_tol`` of the rollouts, as a fraction of the motion's extent ``extent_``."""
 FORMAT_VERSION = 2
 _READABLE_VERSIONS = (1, 2)
 _OLD_FORMULATIONS = {"seed": "metu2010"}  # version-1 files
