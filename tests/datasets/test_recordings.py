@@ -147,10 +147,10 @@ def test_quaternions_far_from_unit_are_refused_even_with_the_option(tmp_path):
 
 # --- memory caps --------------------------------------------------------------------------------
 def test_csv_memory_is_estimated_before_parsing(tmp_path):
-    path = save_csv(_set(4, 50), tmp_path / "rec.csv")  # 200 rows x 4 columns
-    with pytest.raises(ValueError, match=r"rec\.csv: 200 rows x 4 columns x 8 bytes = 6,400 bytes, over the limit of 6,000"):
+    path = save_csv(_set(4, 50), tmp_path / "rec.csv")  # 200 rows + 6 other lines, 4 columns
+    with pytest.raises(ValueError, match=r"rec\.csv: about 206 lines x 4 columns x 8 bytes = 6,592 bytes, over the limit of 6,000"):
         load_csv(path, max_bytes=6000)
-    assert len(load_csv(path, max_bytes=6400)) == 4
+    assert len(load_csv(path, max_bytes=6592)) == 4
     assert DATA_MAX_BYTES == 2**28
 
 
@@ -163,6 +163,14 @@ def test_npz_memory_is_checked_from_the_headers_before_allocation(tmp_path):
     with zipfile.ZipFile(path, "a") as zf:
         zf.writestr("demo_9_x.npy", buf.getvalue())
     with pytest.raises(ValueError, match=r"array 'demo_9_x' of shape \(100000000000, 2\) .* over the limit"):
+        load_npz(path)
+
+
+def test_a_bare_npy_renamed_npz_is_a_value_error(tmp_path):
+    path = tmp_path / "array.npz"
+    with open(path, "wb") as fh:
+        np.save(fh, np.arange(6.0))
+    with pytest.raises(ValueError, match=r"array\.npz holds a single array, not an \.npz archive"):
         load_npz(path)
 
 

@@ -2,7 +2,8 @@
 work, and ``.npz`` archives read with their sizes checked before anything is allocated.
 
 :func:`atomic_write` writes to a temporary file in the target's folder, flushes and ``fsync``s it,
-then ``os.replace``s it onto the target: a reader sees either the old file or the complete new one,
+then ``os.replace``s it onto the target (and ``fsync``s the folder, so that the rename survives a
+crash): a reader sees either the old file or the complete new one,
 a write that fails part-way (a full disk, a size limit, Ctrl-C) leaves the old file as it was, and of
 two concurrent writers one complete file wins.
 
@@ -84,10 +85,25 @@ def atomic_write(path: str | Path, mode: str = "wb", encoding: str | None = None
         except OSError:
             pass
         os.replace(tmp, path)
+        _fsync_folder(folder)
     except BaseException:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
+
+
+def _fsync_folder(folder: Path) -> None:
+    """Make the rename itself durable (where the platform allows opening a folder)."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
 
 
 def check_output_path(path: str | Path, inputs: Iterable[str | Path] = (), suffix: str | None = None) -> Path:

@@ -195,6 +195,13 @@ def load_csv(
     against its last line (row count and SHA-256): a cut or edited file raises ``ValueError``.
     """
     p = _existing(path)
+    n_lines, n_cols = _csv_extent(p)
+    estimate = n_lines * n_cols * 8
+    if estimate > max_bytes:
+        raise ValueError(
+            f"{p}: about {n_lines:,} lines x {n_cols} columns x 8 bytes = {estimate:,} bytes, over the limit of "
+            f"{max_bytes:,} bytes; pass max_bytes= to load it anyway"
+        )
     raw = p.read_bytes()
     try:
         text = raw.decode("utf-8-sig")
@@ -225,12 +232,6 @@ def load_csv(
     header = [h.strip() for h in _split_row(lines[start], p, start + 1)]
     d, groups = _parse_header(header, p)
     body = [(n, line) for n, line in enumerate(lines[start + 1 :], start=start + 2) if line.strip()]
-    estimate = len(body) * len(header) * 8
-    if estimate > max_bytes:
-        raise ValueError(
-            f"{p}: {len(body):,} rows x {len(header)} columns x 8 bytes = {estimate:,} bytes, over the limit of "
-            f"{max_bytes:,} bytes; pass max_bytes= to load it anyway"
-        )
     if not body:
         raise ValueError(f"{p}: the file has a header but no data rows")
     data = np.empty((len(body), len(header)))
@@ -268,6 +269,29 @@ def load_csv(
             col += width
         demos.append(_demonstration(fields, f"{p}, demo {int(label)}", normalize_quaternions))
     return _make_set(demos, meta, p)
+
+
+def _csv_extent(path: Path) -> tuple[int, int]:
+    """Lines and header columns of a CSV, read in 1 MiB chunks (the memory estimate before parsing)."""
+    n_newlines = n_returns = 0
+    last = b""
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            n_newlines += chunk.count(b"\n")
+            n_returns += chunk.count(b"\r")
+            last = chunk[-1:]
+        fh.seek(0)
+        n_cols = 1
+        for _ in range(10_000):  # the header follows a few metadata lines
+            line = fh.readline(1 << 20)
+            if not line:
+                break
+            stripped = line.lstrip(b"\xef\xbb\xbf").strip()
+            if stripped and not stripped.startswith(b"#"):
+                n_cols = stripped.count(b",") + 1
+                break
+    n_lines = (n_newlines or n_returns) + (1 if last not in (b"", b"\n", b"\r") else 0)
+    return n_lines, n_cols
 
 
 def _check_trailer(lines: list[str], path: Path) -> list[str]:
