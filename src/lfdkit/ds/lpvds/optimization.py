@@ -27,6 +27,8 @@ with the solver's status.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import scipy.linalg
 
@@ -56,7 +58,10 @@ def _solve(problem, what: str) -> None:
         if solver not in cp.installed_solvers():
             continue
         try:
-            problem.solve(solver=solver)
+            with warnings.catch_warnings():
+                # "optimal_inaccurate" is accepted below: the callers restore their constraints exactly
+                warnings.filterwarnings("ignore", message="Solution may be inaccurate")
+                problem.solve(solver=solver)
         except cp.error.SolverError as exc:  # the solver crashed
             errors.append(f"{solver}: {exc}")
             continue
