@@ -7,6 +7,7 @@ suite stays fast and gives the same result on every machine.
 
 from __future__ import annotations
 
+import json
 import string
 import tempfile
 from pathlib import Path
@@ -19,7 +20,11 @@ from hypothesis.extra import numpy as hnp
 
 from lfdkit.core import Demonstration, DemoSet
 from lfdkit.datasets import load_dataset, load_demos, load_dsopt, load_lasa
+from lfdkit.datasets.mocap import load_deepmimic_clip
 from lfdkit.datasets.recordings import load_csv, load_npz, save_csv, save_npz
+
+# extreme values overflow in norms and differences on their way to being refused: expected here
+pytestmark = pytest.mark.filterwarnings("ignore::RuntimeWarning", "ignore::UserWarning")
 
 FUZZ = settings(
     max_examples=60,
@@ -196,3 +201,45 @@ def test_dataset_specifications_and_demo_lists(spec, demos):
         except ValueError:
             continue
         _check_finite(result)
+
+
+@FUZZ
+@given(
+    text=st.one_of(
+        st.text(max_size=60),
+        st.builds(json.dumps, st.recursive(st.one_of(st.none(), st.floats(), st.integers(), st.text(max_size=4)),
+                                           lambda inner: st.one_of(st.lists(inner, max_size=4),
+                                                                   st.dictionaries(st.sampled_from(["Frames", "Loop", "x"]), inner, max_size=3)),
+                                           max_leaves=30)),
+        st.builds(lambda rows, loop: json.dumps({"Loop": loop, "Frames": rows}),
+                  st.lists(st.lists(FLOATS, min_size=44, max_size=44), max_size=4), st.sampled_from(["wrap", "none", 3])),
+        st.just("[" * 50_000),
+    )
+)
+def test_motion_clip_files(folder, text):
+    path = folder / "clip.txt"
+    path.write_text(text, encoding="utf-8", errors="surrogatepass")
+    try:
+        clip = load_deepmimic_clip(str(path))
+    except ValueError:
+        return
+    assert np.all(np.isfinite(clip.root_pos)) and clip.frame_dt > 0
+
+
+@FUZZ
+@given(cells=st.lists(_arrays(st.sampled_from(["<f8", "<i8", "|b1", "<c16"])), max_size=3), dt=st.one_of(st.none(), FLOATS))
+def test_dsopt_files_of_random_cells(folder, cells, dt):
+    from scipy.io import savemat
+
+    data = np.empty(len(cells), dtype=object)
+    for i, c in enumerate(cells):
+        data[i] = c
+    content = {"data": data} if cells else {"other": np.zeros(2)}
+    if dt is not None:
+        content["dt"] = dt
+    path = folder / "cells.mat"
+    try:
+        savemat(path, content)
+    except (ValueError, TypeError):  # scipy cannot write some of these; nothing to load then
+        return
+    _load_or_value_error(load_dsopt, path)

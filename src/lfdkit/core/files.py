@@ -22,6 +22,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+import re
 import stat
 import struct
 import tempfile
@@ -33,12 +34,21 @@ from typing import IO
 
 import numpy as np
 
-__all__ = ["atomic_write", "check_output_path", "OutputPathError", "read_npz", "ArchiveError", "NPY_MAGIC"]
+__all__ = [
+    "atomic_write",
+    "check_output_path",
+    "OutputPathError",
+    "read_npz",
+    "ArchiveError",
+    "NPY_MAGIC",
+    "json_nesting_depth",
+]
 
 NPY_MAGIC = b"\x93NUMPY"
 """The first six bytes of a ``.npy`` file."""
 
 _PLAIN_DTYPE_KINDS = "biufcUS"  # bool, integers, floats, complex, str, bytes: no objects, no records
+_JSON_STRING = re.compile(r'"(?:[^"\\]|\\.)*"', re.DOTALL)
 
 
 class OutputPathError(ValueError):
@@ -294,3 +304,26 @@ def _read_member(zf: zipfile.ZipFile, info: zipfile.ZipInfo, shape, fortran, dty
         return np.zeros(shape, dtype=dtype)
     flat = np.frombuffer(buf, dtype=dtype)
     return flat.reshape(shape[::-1]).transpose() if fortran else flat.reshape(shape)
+
+
+def json_nesting_depth(text: str) -> int:
+    """Deepest nesting of ``[`` / ``{`` in a JSON text, counted without recursing.
+
+    String literals are skipped, so brackets inside strings do not count.  Check this against a
+    limit before ``json.loads``, whose parser recurses once per level (a text nested 100 000 deep
+    raises ``RecursionError``).
+
+    Parameters
+    ----------
+    text : str
+        The JSON text (it need not be valid).
+
+    Returns
+    -------
+    int
+        The largest number of brackets open at once (0 for a scalar).
+    """
+    bare = _JSON_STRING.sub('""', text).encode("utf-8", "replace")
+    codes = np.frombuffer(bare, dtype=np.uint8)
+    step = np.isin(codes, (91, 123)).astype(np.int64) - np.isin(codes, (93, 125)).astype(np.int64)
+    return int(np.cumsum(step).max(initial=0))

@@ -32,14 +32,13 @@ from __future__ import annotations
 
 import hashlib
 import json
-import re
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from lfdkit.core.files import ArchiveError, atomic_write, read_npz
+from lfdkit.core.files import ArchiveError, atomic_write, json_nesting_depth, read_npz
 
 __all__ = [
     "MODEL_REGISTRY",
@@ -64,7 +63,6 @@ MAX_HEADER_BYTES = 2**20
 MAX_HEADER_DEPTH = 64
 """Cap on the nesting depth of ``[`` / ``{`` in a model file's JSON header (checked without recursing)."""
 
-_JSON_STRING = re.compile(r'"(?:[^"\\]|\\.)*"', re.DOTALL)
 
 
 class ModelFileError(ValueError):
@@ -137,7 +135,7 @@ def save_model(model: Any, path: str | Path) -> Path:
     if path.suffix != ".npz":
         path = path.with_name(path.name + ".npz")
     meta_text = json.dumps(meta).encode("utf-8")
-    if len(meta_text) > MAX_HEADER_BYTES or _json_depth(meta_text.decode("utf-8")) > MAX_HEADER_DEPTH:
+    if len(meta_text) > MAX_HEADER_BYTES or json_nesting_depth(meta_text.decode("utf-8")) > MAX_HEADER_DEPTH:
         raise ValueError(
             f"the JSON header of {name} exceeds {MAX_HEADER_BYTES:,} bytes or {MAX_HEADER_DEPTH} levels of nesting "
             "and could not be loaded back"
@@ -146,14 +144,6 @@ def save_model(model: Any, path: str | Path) -> Path:
     with atomic_write(path) as fh:  # a temporary file beside path, fsynced, then os.replace'd
         np.savez(fh, __meta__=np.frombuffer(meta_text, dtype=np.uint8), **arrays)
     return path
-
-
-def _json_depth(text: str) -> int:
-    """Deepest nesting of ``[`` / ``{`` in a JSON text, found without recursing (strings skipped)."""
-    bare = _JSON_STRING.sub('""', text).encode("utf-8")
-    codes = np.frombuffer(bare, dtype=np.uint8)
-    step = np.isin(codes, (91, 123)).astype(np.int64) - np.isin(codes, (93, 125)).astype(np.int64)
-    return int(np.cumsum(step).max(initial=0))
 
 
 def _read_meta(path: Path, raw: np.ndarray) -> dict:
@@ -166,7 +156,7 @@ def _read_meta(path: Path, raw: np.ndarray) -> dict:
         text = raw.tobytes().decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ModelFileError(f"{path} is not a readable lfdkit model file (header is not UTF-8: {exc})") from None
-    depth = _json_depth(text)
+    depth = json_nesting_depth(text)
     if depth > MAX_HEADER_DEPTH:
         raise ModelFileError(f"{path}: the JSON header is nested {depth} deep, over the limit of {MAX_HEADER_DEPTH}")
     try:

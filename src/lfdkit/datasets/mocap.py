@@ -28,6 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
+from lfdkit.core.files import json_nesting_depth
+
 __all__ = [
     "MocapClip",
     "DEEPMIMIC_JOINTS",
@@ -35,6 +37,7 @@ __all__ = [
     "deepmimic_clip_names",
     "deepmimic_clip_path",
     "load_deepmimic_clip",
+    "MOCAP_MAX_BYTES",
     "parse_deepmimic_frames",
     "resample_clip",
     "DEEPMIMIC_LEG_SEGMENTS",
@@ -211,7 +214,11 @@ def _clean_quats(q: np.ndarray) -> np.ndarray:
     return q
 
 
-def load_deepmimic_clip(name: str, drop_wrap_frame: bool = True) -> MocapClip:
+MOCAP_MAX_BYTES = 2**26
+"""Default cap (64 MiB) on the size of a DeepMimic motion file, checked before it is read."""
+
+
+def load_deepmimic_clip(name: str, drop_wrap_frame: bool = True, *, max_bytes: int = MOCAP_MAX_BYTES) -> MocapClip:
     """Load a DeepMimic clip.
 
     Parameters
@@ -222,20 +229,44 @@ def load_deepmimic_clip(name: str, drop_wrap_frame: bool = True) -> MocapClip:
     drop_wrap_frame : bool, default True
         For looping clips whose last frame has duration 0 (it repeats the first
         pose, shifted), drop that frame so the clip is one exact cycle.
+    max_bytes : int, default :data:`MOCAP_MAX_BYTES`
+        Refuse files larger than this before reading them.
 
     Returns
     -------
     MocapClip
+
+    Raises
+    ------
+    ValueError
+        For an unknown name, a file over ``max_bytes``, or content that is not a DeepMimic clip
+        (the message names the file).
     """
     path = deepmimic_clip_path(name)
+    size = path.stat().st_size
+    if size > max_bytes:
+        raise ValueError(f"{path}: {size:,} bytes, over the limit of {max_bytes:,} bytes for a motion clip (max_bytes)")
     try:
-        data = json.loads(path.read_text())
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path} is not a DeepMimic JSON motion file (not UTF-8 text: {exc})") from None
+    depth = json_nesting_depth(text)
+    if depth > 8:  # a clip is an object holding a list of frame lists
+        raise ValueError(f"{path} is not a DeepMimic JSON motion file (JSON nested {depth} deep)")
+    try:
+        data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise ValueError(f"{path} is not a DeepMimic JSON motion file: {exc}") from None
     if not isinstance(data, dict) or "Frames" not in data:
-        raise ValueError(f"{path} must hold a JSON object with a 'Frames' list, got keys {list(data)[:5]}")
-    frames = np.asarray(data["Frames"], dtype=np.float64)
+        got = f"keys {list(data)[:5]}" if isinstance(data, dict) else f"a JSON {type(data).__name__}"
+        raise ValueError(f"{path} must hold a JSON object with a 'Frames' list, got {got}")
+    try:
+        frames = np.asarray(data["Frames"], dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{path}: 'Frames' must be a list of equally long lists of numbers") from None
     loop = str(data.get("Loop", "none")).lower() == "wrap"
+    if frames.ndim != 2 or frames.shape[1] != _FRAME_WIDTH:
+        raise ValueError(f"{path}: 'Frames' must have shape (T, {_FRAME_WIDTH}), got shape {frames.shape}")
     if drop_wrap_frame and loop and frames.shape[0] > 2 and frames[-1, 0] == 0.0:
         frames = frames[:-1]
     return parse_deepmimic_frames(frames, name=Path(name).stem if name.endswith(".txt") else name, loop=loop)
