@@ -58,7 +58,8 @@ def geodesic_dtw(a: np.ndarray, b: np.ndarray) -> float:
 
 def evaluate_set(name: str, args: argparse.Namespace, rng: np.random.Generator) -> dict:
     from lfdkit.datasets.mocap_orientation import ORIENTATION_SETS, mocap_orientation_demos
-    from lfdkit.ds.orientation import QuaternionDS, orientation_demoset, prepare_orientation_demos
+    from lfdkit.ds.orientation import QuaternionDS
+    from lfdkit.ds.orientation_demos import orientation_demoset, prepare_orientation_demos
     from lfdkit.stats import quaternion as quat
 
     clips, segment, stroke = ORIENTATION_SETS[name]
