@@ -226,3 +226,21 @@ def test_concurrent_saves_leave_one_complete_file_and_readers_never_fail(tmp_pat
     assert loads.value > 0
     assert failures.value == 0, f"{failures.value} of {loads.value} concurrent loads failed"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["shared.npz"]
+
+
+def test_save_figure_refuses_an_unknown_format_before_touching_the_file(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    from lfdkit.viz.figures import save_figure
+
+    target = tmp_path / "fig.xyz"
+    target.write_bytes(b"keep me")
+    with pytest.raises(ValueError, match=r"cannot save a figure as '\.xyz'; use one of .*'png'"):
+        save_figure(Figure(), target)
+    assert target.read_bytes() == b"keep me"
+    out = save_figure(Figure(), tmp_path / "fig")
+    assert out.name == "fig.png" and out.read_bytes()[:4] == b"\x89PNG"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fig.png", "fig.xyz"]

@@ -86,3 +86,31 @@ def test_human_leg_kinematics_and_lateral_sway():
     assert u.shape == (38,) and np.all(np.abs(u) < 1.0)
     # the pelvis leans towards the stance foot: u < 0 on the right foot, u > 0 on the left, on average
     assert u[~left_stance].mean() < -0.2 and u[left_stance].mean() > 0.2
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("[" * 100_000, "JSON nested 100000 deep"),
+        ("42", "a JSON object with a 'Frames' list, got a JSON int"),
+        ('{"Frames": [[1, 2], [3]]}', "'Frames' must be a list of equally long lists of numbers"),
+        ('{"Frames": [1, 2, 3], "Loop": "wrap"}', r"'Frames' must have shape \(T, 44\), got shape \(3,\)"),
+        ('{"Frames": [{"a": 1}]}', "'Frames' must be a list of equally long lists of numbers"),
+    ],
+)
+def test_malformed_motion_files_are_value_errors_naming_the_file(tmp_path, text, match):
+    path = tmp_path / "clip.txt"
+    path.write_text(text)
+    with pytest.raises(ValueError, match=match) as info:
+        load_deepmimic_clip(str(path))
+    assert "clip.txt" in str(info.value)
+
+
+def test_motion_files_are_size_capped_and_decode_errors_name_the_file(tmp_path):
+    path = tmp_path / "clip.txt"
+    path.write_text(json.dumps({"Frames": [[0.1] * 44] * 3}))
+    with pytest.raises(ValueError, match=r"clip\.txt: .* bytes, over the limit of 100 bytes"):
+        load_deepmimic_clip(str(path), max_bytes=100)
+    path.write_bytes(b'{"Frames": "\xff"}')
+    with pytest.raises(ValueError, match=r"clip\.txt is not a DeepMimic JSON motion file \(not UTF-8"):
+        load_deepmimic_clip(str(path))
