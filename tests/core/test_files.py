@@ -244,3 +244,29 @@ def test_save_figure_refuses_an_unknown_format_before_touching_the_file(tmp_path
     out = save_figure(Figure(), tmp_path / "fig")
     assert out.name == "fig.png" and out.read_bytes()[:4] == b"\x89PNG"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fig.png", "fig.xyz"]
+
+
+def test_every_writer_checks_its_output_path_first(tmp_path):
+    from matplotlib.figure import Figure
+
+    from lfdkit.core.demonstration import Demonstration, DemoSet
+    from lfdkit.core.files import OutputPathError
+    from lfdkit.datasets.recordings import save_csv, save_npz
+    from lfdkit.viz.figures import save_figure
+
+    folder = tmp_path / "out"
+    folder.mkdir()
+    demos = DemoSet((Demonstration(t=[0.0, 1.0], x=[[0.0], [1.0]]),))
+    model = FilesModel("x", np.zeros(2))
+    with pytest.raises(OutputPathError, match="is a folder"):
+        save_model(model, folder)  # it used to write out.npz beside the folder
+    with pytest.raises(OutputPathError, match="not a regular file"):
+        save_model(model, "/dev/null")  # it used to write /dev/null.npz
+    for save, obj in ((save_csv, demos), (save_npz, demos), (save_figure, Figure())):
+        with pytest.raises(OutputPathError, match="is a folder"):
+            save(obj, folder)
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    with pytest.raises(OutputPathError, match="is a file, not a folder"):
+        save_csv(demos, blocker / "sub" / "rec.csv")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file", "out"] and not list(folder.iterdir())

@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from lfdkit.core.files import ArchiveError, atomic_write, json_nesting_depth, read_npz
+from lfdkit.core.files import ArchiveError, atomic_write, check_output_path, json_nesting_depth, read_npz
 
 __all__ = [
     "MODEL_REGISTRY",
@@ -105,9 +105,11 @@ def _checksum(arrays: dict[str, np.ndarray], header: dict) -> str:
 def save_model(model: Any, path: str | Path) -> Path:
     """Write ``model`` (a registered class) to ``path``; ``.npz`` is appended when missing.
 
-    The file is written through :func:`lfdkit.core.files.atomic_write`: a save that fails part-way
-    (a full disk, a size limit, Ctrl-C) leaves the previous file as it was, and of concurrent saves
-    to one path one complete file wins.
+    The path is checked first (:func:`lfdkit.core.files.check_output_path`: a folder, a device or an
+    unwritable folder raises :class:`~lfdkit.core.files.OutputPathError`, a ``ValueError``), then the
+    file is written through :func:`lfdkit.core.files.atomic_write`: a save that fails part-way (a
+    full disk, a size limit, Ctrl-C) leaves the previous file as it was, and of concurrent saves to
+    one path one complete file wins.
     """
     name = getattr(type(model), "_registry_name", None)
     if name is None:
@@ -131,9 +133,7 @@ def save_model(model: Any, path: str | Path) -> Path:
         "arrays": sorted(arrays),
         "checksum": _checksum(arrays, header),
     }
-    path = Path(path)
-    if path.suffix != ".npz":
-        path = path.with_name(path.name + ".npz")
+    path = check_output_path(path, suffix=".npz")  # not a folder, not a device, a writable folder
     meta_text = json.dumps(meta).encode("utf-8")
     if len(meta_text) > MAX_HEADER_BYTES or json_nesting_depth(meta_text.decode("utf-8")) > MAX_HEADER_DEPTH:
         raise ValueError(

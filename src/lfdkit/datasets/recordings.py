@@ -45,9 +45,10 @@ cut or damaged file raises ``ValueError``.
 Both formats
 ------------
 Task frames (``Demonstration.frames``) are stored by neither format; saving a
-set that has frames raises ``ValueError``.  Saving writes through
-:func:`lfdkit.core.files.atomic_write`: a save that fails part-way leaves the
-previous file as it was.
+set that has frames raises ``ValueError``.  Saving checks the path first
+(:func:`lfdkit.core.files.check_output_path`: not a folder, not a device, in a
+writable folder) and writes through :func:`lfdkit.core.files.atomic_write`: a
+save that fails part-way leaves the previous file as it was.
 
 Loading estimates the memory of the numeric data before parsing it (rows x
 columns x 8 bytes, from the CSV's line count and header, or from the NPZ's
@@ -68,7 +69,7 @@ from pathlib import Path
 import numpy as np
 
 from lfdkit.core.demonstration import Demonstration, DemoSet
-from lfdkit.core.files import ArchiveError, atomic_write, read_npz
+from lfdkit.core.files import ArchiveError, atomic_write, check_output_path, read_npz
 from lfdkit.core.validation import check_quaternions
 
 __all__ = [
@@ -160,7 +161,7 @@ def save_csv(demos: DemoSet, path: str | Path) -> Path:
     for key, value in (("name", demos.name), ("units", demos.units)):
         if "\n" in str(value) or "\r" in str(value):
             raise ValueError(f"the set's {key} must fit on one line, got {value!r}")
-    p = Path(path)
+    p = check_output_path(path)  # not a folder, not a device, a writable folder
     p.parent.mkdir(parents=True, exist_ok=True)
     digest = hashlib.sha256()
     n_rows = 0
@@ -376,7 +377,7 @@ def save_npz(demos: DemoSet, path: str | Path) -> Path:
             value = getattr(demo, g)
             if value is not None:
                 arrays[f"demo_{i}_{g}"] = np.asarray(value)
-    p = Path(path)
+    p = check_output_path(path)  # not a folder, not a device, a writable folder
     p.parent.mkdir(parents=True, exist_ok=True)
     with atomic_write(p) as fh:  # a file handle also keeps numpy from appending ".npz" to other suffixes
         np.savez(fh, **arrays)

@@ -24,7 +24,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Ellipse
 
 from lfdkit.core.demonstration import DemoSet
-from lfdkit.core.files import atomic_write
+from lfdkit.core.files import atomic_write, check_output_path
 from lfdkit.core.validation import check_array
 
 __all__ = [
@@ -509,15 +509,14 @@ def plot_ds_summary(
 def save_figure(fig: Figure, path: str | Path, dpi: int = 120) -> Path:
     """Write ``fig`` to ``path`` (PNG when the name has no suffix) and close it.
 
-    Parent folders are created.  The file is written through :func:`lfdkit.core.files.atomic_write`
-    (a temporary file beside ``path``, then ``os.replace``), so a save that fails part-way leaves the
-    previous file as it was.  Returns the written path.
+    Parent folders are created; a folder, a device or an unwritable folder raises ``ValueError``
+    (:func:`lfdkit.core.files.check_output_path`).  The file is written through
+    :func:`lfdkit.core.files.atomic_write` (a temporary file beside ``path``, then ``os.replace``),
+    so a save that fails part-way leaves the previous file as it was.  Returns the written path.
     """
     if not isinstance(fig, Figure):
         raise ValueError(f"save_figure needs a matplotlib Figure, got {type(fig).__name__}")
-    path = Path(path)
-    if not path.suffix:
-        path = path.with_name(path.name + ".png")
+    path = check_output_path(path, suffix=None if Path(path).suffix else ".png")
     fmt = path.suffix[1:].lower()
     supported = fig.canvas.get_supported_filetypes()
     if fmt not in supported:
