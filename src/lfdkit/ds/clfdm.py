@@ -291,7 +291,8 @@ class CLFDM(FirstOrderDS):
     blend_gain : float, default 1.0
         ``k0`` (1/s).
     reg_covar : float, default 1e-3
-        Added to the GMM covariance diagonals (data units squared).
+        Covariance regularisation of the (x, xdot) GMM, relative to the data's mean per-dimension
+        variance (:class:`lfdkit.stats.gmm.GMM`).
     n_init : int, default 3
         WSAQF restarts (the GMM gets ``n_init - 1``, at least 1).
     shape_penalty : float, default 1e-4

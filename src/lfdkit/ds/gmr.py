@@ -38,7 +38,8 @@ class GMRDS(FirstOrderDS):
     max_components : int
         Largest K tried with ``"bic"``.
     reg_covar : float
-        Added to covariance diagonals in EM.
+        Covariance regularisation of EM, relative to the data's mean per-dimension variance
+        (:class:`lfdkit.stats.gmm.GMM`).
     n_init : int
         EM restarts (k-means++ initialisations); the best likelihood is kept.
     rng : None, int or Generator
@@ -80,7 +81,8 @@ class GMRDS(FirstOrderDS):
         rng = np.random.default_rng(self.rng)
         if self.n_components == "bic":
             upper = min(int(self.max_components), max(1, Z.shape[0] // (2 * Z.shape[1])))
-            gmm = GMM(n_components="bic", max_components=upper, rng=rng, progress=True).fit(Z)
+            gmm = GMM(n_components="bic", max_components=upper, reg_covar=self.reg_covar, n_init=self.n_init,
+                      rng=rng, progress=True).fit(Z)
         else:
             k = self.n_components
             if not isinstance(k, (int, np.integer)) or k < 1:
