@@ -166,11 +166,11 @@ def _read_meta(path: Path, raw: np.ndarray) -> dict:
     if not isinstance(meta, dict):
         raise ModelFileError(f"{path}: metadata must be a JSON object, got {type(meta).__name__}")
     if meta.get("format") != FORMAT_NAME:
-        raise ModelFileError(f"{path}: format must be {FORMAT_NAME!r}, got {meta.get('format')!r}")
+        raise ModelFileError(f"{path}: format must be {FORMAT_NAME!r}, got {meta.get('format')!r:.100}")
     version = meta.get("version")
     if type(version) is not int or version != FORMAT_VERSION:
         raise ModelFileError(
-            f"{path}: format version {version!r} is not supported (this lfdkit reads the integer {FORMAT_VERSION})"
+            f"{path}: format version {version!r:.100} is not supported (this lfdkit reads the integer {FORMAT_VERSION})"
         )
     names = meta.get("arrays")
     if not isinstance(names, list) or not all(isinstance(n, str) for n in names) or len(set(names)) != len(names):
