@@ -115,7 +115,8 @@ CASES: dict[str, Case] = {
 
 
 def test_every_registered_model_has_a_case():
-    assert sorted(registered_models()) == sorted(CASES)
+    # other tests register private dummy classes ("_TestOnly..."); every public model needs a case
+    assert sorted(n for n in registered_models() if not n.startswith("_")) == sorted(CASES)
 
 
 @pytest.mark.parametrize("name", sorted(CASES))
