@@ -119,3 +119,16 @@ def test_fit_refuses_bad_outputs_before_any_work(tmp_path, capsys):
 def test_debug_shows_the_traceback(tmp_path):
     with pytest.raises(ValueError):
         main(["--debug", "show", "lasa:NoSuchShape", "--plot", str(tmp_path / "x.png")])
+
+
+@pytest.mark.parametrize("bad", [["--dt", "0"], ["--dt", "nan"], ["--steps", "0"], ["--steps", "1000000000000"]])
+def test_rollout_numbers_are_checked_when_parsed(bad, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["rollout", "model.npz", *bad])
+    assert exc.value.code == 2 and bad[0] in capsys.readouterr().err
+
+
+def test_subsample_must_be_positive(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["show", "lasa:Angle", "--plot", "x.png", "--subsample", "0"])
+    assert exc.value.code == 2 and "--subsample" in capsys.readouterr().err

@@ -20,6 +20,8 @@ import json
 import sys
 from pathlib import Path
 
+from lfdkit.cli import options
+from lfdkit.cli.options import positive_float, positive_int
 from lfdkit.datasets import load_demos
 
 FIT_PLUGINS: dict[str, str] = {
@@ -79,7 +81,10 @@ def _data_help() -> str:
 
 def _add_demo_selection(p: argparse.ArgumentParser) -> None:
     p.add_argument("--demos", default=None, help="1-based demo indices to use, e.g. 1,2,3,4 (default: all)")
-    p.add_argument("--subsample", type=int, default=1, help="keep every N-th sample (default 1)")
+    p.add_argument("--subsample", type=positive_int, default=1, help="keep every N-th sample (default 1)")
+    p.add_argument("--normalize-quaternions", action="store_true",
+                   help="normalise quaternions within 1e-2 of unit norm (e.g. written to 4 decimals) instead of "
+                        "refusing them")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -114,10 +119,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("rollout", help="roll a saved model out and plot it")
     p.add_argument("model", metavar="MODEL")
-    p.add_argument("--data", default=None, help="DATA whose demo starts seed the rollouts (default: the training data)")
+    p.add_argument("--data", default=None, help="DATA whose demonstration starts begin the rollouts (default: the training data)")
     p.add_argument("--plot", default=None, metavar="FILE", help="PNG file to write")
-    p.add_argument("--dt", type=float, default=None, help="integration step (default: the data's sampling period)")
-    p.add_argument("--steps", type=int, default=None, help="maximum number of steps")
+    p.add_argument("--dt", type=positive_float, default=None,
+                   help="integration step in seconds (default: the data's sampling period)")
+    p.add_argument("--steps", type=options.steps, default=None,
+                   help=f"maximum number of steps, at most {options.MAX_STEPS} (default: 3x the longest demonstration)")
     p.add_argument("--frames", default=None, metavar="SPEC", help="task frames for a TP-GMM reproduction")
     p.add_argument(
         "--controller",
@@ -161,7 +168,7 @@ def cmd_datasets(args: argparse.Namespace) -> int:
 def cmd_show(args: argparse.Namespace) -> int:
     from lfdkit.viz import plot_demos, save_figure
 
-    ds = load_demos(args.data, args.demos, args.subsample)
+    ds = load_demos(args.data, args.demos, args.subsample, normalize_quaternions=args.normalize_quaternions)
     fig = plot_demos(ds)
     path = save_figure(fig, args.plot)
     print(f"{len(ds)} demonstrations of {ds.name} ({ds.n_dims}-D, {ds.n_samples} samples) -> {path}")
@@ -172,9 +179,10 @@ def cmd_fit(args: argparse.Namespace) -> int:
     from lfdkit.core.files import check_output_path
 
     check_output_path(args.out, inputs=[args.data.partition(":")[2] or args.data, args.data], suffix=".npz")
-    ds = load_demos(args.data, args.demos, args.subsample)
+    ds = load_demos(args.data, args.demos, args.subsample, normalize_quaternions=args.normalize_quaternions)
     model = args.plugin.fit(ds, args)
-    model.training_data_ = {"data": args.data, "demos": args.demos, "subsample": args.subsample}
+    model.training_data_ = {"data": args.data, "demos": args.demos, "subsample": args.subsample,
+                            "normalize_quaternions": args.normalize_quaternions}
     path = model.save(args.out)
     print(f"fitted {type(model).__name__} on {len(ds)} demos of {ds.name} -> {path}")
     return 0

@@ -25,7 +25,8 @@ def rollout_command(args: argparse.Namespace) -> int:
         spec = training.get("data")
         if spec is None:
             raise ValueError("the model file does not record its training data; pass --data DATA")
-        demos = load_demos(spec, training.get("demos"), training.get("subsample") or 1)
+        demos = load_demos(spec, training.get("demos"), training.get("subsample") or 1,
+                           normalize_quaternions=bool(training.get("normalize_quaternions")))
     else:
         demos = load_demos(spec)
     if not isinstance(model, FirstOrderDS):
