@@ -50,8 +50,8 @@ def test_activation_tensors_match_finite_differences(terms):
     assert np.allclose(T, T.transpose(0, 1, 3, 2, 4)) and np.allclose(T, T.transpose(0, 1, 4, 3, 2))
 
 
-def test_flow_derivatives_match_seed_tensor_formulas(terms):
-    """eq. 4.21, 4.25 and 4.32 written with the explicit gradient/Hessian/third tensors."""
+def test_flow_derivatives_match_tensor_formulas(terms):
+    """Acceleration, jerk and snap written with the explicit gradient/Hessian/third tensors of h_k."""
     rng = np.random.default_rng(2)
     X = rng.normal(size=(6, 3))
     v, a, j, s = m.seds_flow_derivatives(X, terms, 4)

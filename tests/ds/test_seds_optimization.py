@@ -157,7 +157,7 @@ def test_levenberg_marquardt_decreases_cost_and_rejects_bounds():
     prob = problem.build_problem(3, 2, X.shape[0], "mse", (None, None), 0.01)
     th0 = _theta(prob, rng)
     c0 = gn.mse_value_and_grad(prob, X, Y, th0)[0]
-    lm = solvers.solve(prob, X, Y, th0, solver="lm", max_iter=30)
+    lm = solvers.solve(prob, X, Y, th0, solver="lm", max_iter=30, solver_options={"ftol": 1e-12})  # runs to the cap
     assert lm.cost < 0.2 * c0 and lm.n_iter == 30 and lm.status == "Maximum_Iterations_Exceeded"
     assert abs(lm.cost - gn.mse_value_and_grad(prob, X, Y, lm.theta)[0]) < 1e-14
     bounded = problem.build_problem(2, 2, X.shape[0], "mse", (1e-2, 0.5))

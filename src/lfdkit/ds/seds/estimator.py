@@ -21,7 +21,6 @@ from typing import Any
 import numpy as np
 
 from lfdkit.core.demonstration import DemoSet
-from lfdkit.core.estimator import Estimator
 from lfdkit.core.serialization import register_model
 from lfdkit.core.validation import (
     ConvergenceWarning,
@@ -58,7 +57,7 @@ def _clip_eigs(S: np.ndarray, lower: float | None, upper: float | None) -> np.nd
 
 
 @register_model("SEDS")
-class SEDS(FirstOrderDS, Estimator):
+class SEDS(FirstOrderDS):
     """Stable Estimator of Dynamical Systems (Khansari-Zadeh & Billard 2011).
 
     ``x_dot = f(x) = sum_k h_k(xi) A_k xi`` with ``xi = x - x*``, ``h_k`` the activations of
