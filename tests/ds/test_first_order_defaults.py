@@ -77,6 +77,13 @@ def test_select_stable_ds_clones_the_candidates_and_reports_its_choice():
     assert reaches_in_time(m, ds)
     with pytest.raises(ValueError, match="DemoSet"):
         select_stable_ds([d.x for d in ds])
+    # the scoring rollouts stop at a speed relative to the demonstrations' (unit-free)
+    from lfdkit.ds.lpvds.selection import STOP_SPEED_FRACTION, stop_velocity_tol
+
+    speed = np.median(np.linalg.norm(ds.stacked("xdot"), axis=1))
+    assert np.isclose(stop_velocity_tol(ds), STOP_SPEED_FRACTION * speed)
+    in_km = DemoSet.from_arrays([d.x * 1e-3 for d in ds], dt=ds.dt, velocities=[d.xdot * 1e-3 for d in ds])
+    assert np.isclose(stop_velocity_tol(in_km), 1e-3 * stop_velocity_tol(ds))
 
 
 def test_the_cli_default_is_the_selection(monkeypatch):

@@ -6,7 +6,10 @@ rollouts follow them:
 
 * the training DTWD: the ds-opt protocol's rollouts (explicit Euler, dt = 0.01, from the 20th sample
   of every *training* demonstration; :func:`lfdkit.eval.lasa_protocol.dsopt_rollouts`) against those
-  demonstrations, DTW distance summed along the optimal warping path;
+  demonstrations, DTW distance summed along the optimal warping path.  The rollouts stop once every
+  velocity component has stayed below :data:`STOP_SPEED_FRACTION` times the demonstrations' median
+  speed for 4 steps (the protocol's 0.1 mm/s on LASA, whose median speed is about 22 mm/s; a fixed
+  0.1 would cut rollouts in metres short at 0.1 m/s);
 * averaged with the DTWD from starts pushed outside the training starts' spread
   (:func:`perturbed_dtw`), a stand-in for unseen demonstrations.
 
@@ -33,7 +36,17 @@ from lfdkit.ds.base import FirstOrderDS
 from lfdkit.ds.lpvds.model import LPVDS
 from lfdkit.ds.lpvds.optimization import SolverError
 
-__all__ = ["default_candidates", "select_stable_ds", "training_dtw", "perturbed_dtw", "reaches_in_time"]
+__all__ = ["default_candidates", "select_stable_ds", "training_dtw", "perturbed_dtw", "reaches_in_time",
+           "stop_velocity_tol", "STOP_SPEED_FRACTION"]
+
+STOP_SPEED_FRACTION = 0.0045
+"""Stop tolerance of the scoring rollouts as a fraction of the median demonstrated speed (0.1 / 22)."""
+
+
+def stop_velocity_tol(demos: DemoSet) -> float:
+    """Velocity tolerance of the scoring rollouts: :data:`STOP_SPEED_FRACTION` x the median speed of ``demos``."""
+    speed = np.linalg.norm(demos.stacked("xdot"), axis=1)
+    return float(STOP_SPEED_FRACTION * max(float(np.median(speed)), 1e-300))
 
 
 def default_candidates() -> tuple[FirstOrderDS, ...]:
@@ -66,11 +79,11 @@ def perturbed_dtw(model: Any, train: DemoSet, factor: float = 1.0) -> float:
     """
     from lfdkit.core.dtw import dtw_distance
     from lfdkit.core.rollout import StopRule, rollout
-    from lfdkit.eval.lasa_protocol import DSOPT_DT, DSOPT_MAX_STEPS, DSOPT_PATIENCE, DSOPT_START_SAMPLE, DSOPT_VELOCITY_TOL
+    from lfdkit.eval.lasa_protocol import DSOPT_DT, DSOPT_MAX_STEPS, DSOPT_PATIENCE, DSOPT_START_SAMPLE
 
     x0 = np.stack([d.x[DSOPT_START_SAMPLE - 1] for d in train])
     x0 = x0 + float(factor) * (x0 - x0.mean(axis=0))
-    stop = StopRule(velocity_tol=DSOPT_VELOCITY_TOL, patience=DSOPT_PATIENCE, all_together=True)
+    stop = StopRule(velocity_tol=stop_velocity_tol(train), patience=DSOPT_PATIENCE, all_together=True)
     res = rollout(lambda x, t: model.velocity(x), x0, dt=DSOPT_DT, n_steps=DSOPT_MAX_STEPS, method="euler", stop=stop)
     return float(np.mean([dtw_distance(r, d.x) for r, d in zip(res.trajectories("x"), train)]))
 
@@ -80,7 +93,7 @@ def training_dtw(model: Any, train: DemoSet) -> tuple[float, bool]:
     from lfdkit.core.dtw import dtw_distance
     from lfdkit.eval.lasa_protocol import dsopt_rollouts
 
-    res = dsopt_rollouts(model, train)
+    res = dsopt_rollouts(model, train, velocity_tol=stop_velocity_tol(train))
     d = [dtw_distance(r, demo.x) for r, demo in zip(res.trajectories("x"), train)]
     return float(np.mean(d)), bool(res.converged.all())
 
