@@ -243,3 +243,28 @@ def test_stop_rule_validation():
         StopRule(velocity_tol=0.1, patience=0)
     with pytest.raises(ValueError, match="Hold.duration must be finite and > 0"):
         Hold(0.0, -1.0)
+
+
+def test_memory_is_bounded_before_the_rollout_starts():
+    from lfdkit.core.rollout import MAX_ROLLOUT_BYTES, rollout_bytes
+
+    assert MAX_ROLLOUT_BYTES == 2 * 2**30
+    assert rollout_bytes(9, 3, 2, 2) == 2 * 2 * 10 * 3 * 2 * 8
+    # 1e12 steps would be 3e4 GiB: refused with the figure, before any allocation (was a MemoryError)
+    with pytest.raises(ValueError, match=r"a rollout of 1000000000001 samples x 1 starts x 2 dimensions would take "
+                                         r"5.96e\+04 GiB, over the limit of 2 GiB \(max_bytes\)"):
+        rollout(decay, [1.0, 1.0], 0.1, 10**12)
+    with pytest.raises(ValueError, match="3 samples x 1 starts x 2 dimensions would take"):
+        rollout(decay, [1.0, 1.0], 0.1, 2, max_bytes=100)
+    with pytest.raises(ValueError, match="max_bytes must be a number > 0"):
+        rollout(decay, [1.0, 1.0], 0.1, 2, max_bytes=-1)
+    res = rollout(decay, [1.0, 1.0], 0.1, 2, max_bytes=2 * 2 * 3 * 2 * 8)  # exactly at the cap
+    assert res.x.shape == (1, 3, 2)
+    second = lambda x, v, t: -x - v  # noqa: E731  three arrays for order 2
+    with pytest.raises(ValueError, match="would take"):
+        rollout(second, [1.0, 1.0], 0.1, 2, order=2, max_bytes=2 * 2 * 3 * 2 * 8)
+
+
+def test_a_goal_that_does_not_match_the_starts_names_x0():
+    with pytest.raises(ValueError, match=r"goal must have shape \(2,\) or \(2, 2\) \(one row per start of x0, which has 2\)"):
+        rollout(decay, [[1.0, 1.0], [0.5, 0.5]], 0.1, 5, goal=[[0.0, 0.0]] * 3)

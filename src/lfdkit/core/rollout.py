@@ -25,6 +25,12 @@ acceleration ``f(x_k, xdot_k, t_k)``.  A start that stops at step ``k`` (see
 :class:`StopRule`) is frozen there: its ``n_steps_taken`` is ``k`` and the
 samples after ``k`` repeat sample ``k`` (padding, trimmed away by
 :meth:`RolloutResult.trajectories`).
+
+The memory of a rollout is bounded before it starts: the time-major buffers and
+the returned start-major arrays take ``2 * m * (n_steps + 1) * n_starts * D * 8``
+bytes (``m = 2`` arrays for ``order=1``, 3 for ``order=2``); above ``max_bytes``
+(default :data:`MAX_ROLLOUT_BYTES`, 2 GiB) :func:`rollout` raises ``ValueError``
+naming the figure.
 """
 
 from __future__ import annotations
@@ -38,9 +44,34 @@ from typing import Any
 import numpy as np
 
 from lfdkit.core.perturbations import ForcePush, Hold, MoveGoal, Push, finite_float as _finite
-from lfdkit.core.validation import check_array, check_positive
+from lfdkit.core.validation import check_array, check_positive, check_work_bytes
 
-__all__ = ["StopRule", "Hold", "Push", "MoveGoal", "ForcePush", "RolloutResult", "rollout"]
+__all__ = [
+    "StopRule", "Hold", "Push", "MoveGoal", "ForcePush", "RolloutResult", "rollout", "MAX_ROLLOUT_BYTES",
+    "rollout_bytes",
+]
+
+MAX_ROLLOUT_BYTES = 2 * 2**30
+"""Default cap (2 GiB) on the memory of one rollout (:func:`rollout_bytes`), checked before any work;
+override it per call with ``max_bytes=`` (``float("inf")`` for no limit)."""
+
+
+def rollout_bytes(n_steps: float, n_starts: int, n_dims: int, n_arrays: int, copies: int = 2) -> float:
+    """Bytes a rollout allocates: ``copies * n_arrays * (n_steps + 1) * n_starts * n_dims * 8``.
+
+    A float, so that an absurd request (``n_steps = 1e15``) is still compared, not overflowed.
+
+    Parameters
+    ----------
+    n_steps : float
+        Integration steps (T = n_steps + 1 samples).
+    n_starts, n_dims : int
+    n_arrays : int
+        Arrays of shape (T, n_starts, D) in the result (positions, velocities, ...).
+    copies : int, default 2
+        How many times each is held at the peak (a time-major buffer and its start-major result).
+    """
+    return float(copies) * n_arrays * (float(n_steps) + 1.0) * n_starts * n_dims * 8.0
 
 _METHODS = ("euler", "rk4")
 _TIME_EPS = 1e-9  # relative slack when mapping event times to steps
@@ -175,6 +206,7 @@ def rollout(
     stop: StopRule | None = None,
     perturbations: Sequence[Hold | Push | MoveGoal] = (),
     goal: Any = None,
+    max_bytes: float = MAX_ROLLOUT_BYTES,
 ) -> RolloutResult:
     """Integrate a policy from one or many start states.
 
@@ -206,10 +238,18 @@ def rollout(
     goal : array_like, shape (D,) or (n_starts, D), optional
         The initial goal (attractor).  Needed by ``StopRule.goal_tol`` and by
         :class:`MoveGoal` with a policy that does not take ``goal``.
+    max_bytes : float, default :data:`MAX_ROLLOUT_BYTES`
+        Cap on the rollout's memory (:func:`rollout_bytes`), checked before any work;
+        ``float("inf")`` for no limit.
 
     Returns
     -------
     RolloutResult
+
+    Raises
+    ------
+    ValueError
+        For invalid arguments, and when the rollout would need more than ``max_bytes``.
     """
     # ---- validation (all of it before any work) -----------------------------
     if not callable(f):
@@ -229,8 +269,13 @@ def rollout(
         x = x[None, :]
     if x.ndim != 2 or x.shape[0] < 1 or x.shape[1] < 1:
         raise ValueError(f"x0 must have shape (D,) or (n_starts, D) with n_starts, D >= 1, got {np.shape(x0)}")
-    x = x.copy()
     n, d = x.shape
+    check_work_bytes(
+        rollout_bytes(n_steps, n, d, order + 1), max_bytes,
+        f"a rollout of {n_steps + 1} samples x {n} starts x {d} dimensions",
+        "use fewer steps (a larger dt or a smaller n_steps) or fewer starts, or raise max_bytes",
+    )
+    x = x.copy()
     if order == 1:
         if xdot0 is not None:
             raise ValueError("xdot0 is only used with order=2 (a first-order policy sets its own velocity)")
@@ -478,7 +523,9 @@ def _per_start(value: Any, name: str, n: int, d: int) -> np.ndarray:
         return np.broadcast_to(arr, (n, d)).copy()
     if arr.shape == (n, d):
         return arr
-    raise ValueError(f"{name} must have shape ({d},) or ({n}, {d}), got {arr.shape}")
+    raise ValueError(
+        f"{name} must have shape ({d},) or ({n}, {d}) (one row per start of x0, which has {n}), got {arr.shape}"
+    )
 
 
 def _accepts_goal(f: Callable[..., Any]) -> bool:

@@ -1,4 +1,10 @@
-"""Shared pieces of the two DMP rollouts: start states, perturbation schedules, obstacles, the result."""
+"""Shared pieces of the two DMP rollouts: start states, perturbation schedules, obstacles, the result.
+
+A DMP rollout holds five arrays of (n_steps + 1) x n_starts x D float64 (the goal schedule, the
+positions, velocities and accelerations, and the start-major goals of the result); its memory is
+checked against ``max_bytes`` (default :data:`lfdkit.core.rollout.MAX_ROLLOUT_BYTES`) before any
+is allocated (:func:`check_rollout_memory`).
+"""
 
 from __future__ import annotations
 
@@ -8,10 +14,16 @@ from typing import Any
 import numpy as np
 
 from lfdkit.core.perturbations import ForcePush, Hold, MoveGoal, Push
-from lfdkit.core.rollout import RolloutResult
-from lfdkit.core.validation import check_array, check_positive
+from lfdkit.core.rollout import MAX_ROLLOUT_BYTES, RolloutResult, rollout_bytes
+from lfdkit.core.validation import check_array, check_positive, check_work_bytes
 
-__all__ = ["CONVERGENCE_TOL", "check_starts", "schedule", "check_obstacles", "check_n_steps", "dmp_result"]
+__all__ = [
+    "CONVERGENCE_TOL", "check_starts", "schedule", "check_obstacles", "check_n_steps", "dmp_result",
+    "DMP_ROLLOUT_ARRAYS", "check_rollout_memory", "steps_for", "broadcast_rows",
+]
+
+DMP_ROLLOUT_ARRAYS = 5
+"""Arrays of (n_steps + 1) x n_starts x D float64 a DMP rollout holds at its peak."""
 
 CONVERGENCE_TOL = 0.01
 """Default ``goal_tol`` of both DMP kinds' rollouts, as a fraction of the motion's extent ``extent_``."""
@@ -37,9 +49,26 @@ def check_starts(x0: Any, n_dims: int, xdot0: Any = None) -> tuple[np.ndarray, n
 
 def check_n_steps(n_steps: Any) -> int:
     """``n_steps`` as an int >= 1, else ``ValueError``."""
-    if isinstance(n_steps, bool) or int(n_steps) != n_steps or n_steps < 1:
+    if isinstance(n_steps, bool) or not isinstance(n_steps, (int, float, np.integer, np.floating)) \
+            or not np.isfinite(n_steps) or int(n_steps) != n_steps or n_steps < 1:
         raise ValueError(f"n_steps must be an integer >= 1, got {n_steps!r}")
     return int(n_steps)
+
+
+def steps_for(duration: float, dt: float, rounding: str = "ceil") -> float:
+    """Steps covering ``duration`` at ``dt`` (a float: it may be astronomically large), at least 1."""
+    r = duration / dt
+    r = float(np.ceil(r - 1e-9)) if rounding == "ceil" else float(np.round(r))
+    return max(1.0, r)
+
+
+def check_rollout_memory(n_steps: float, n: int, n_dims: int, max_bytes: Any = MAX_ROLLOUT_BYTES) -> None:
+    """``ValueError`` naming the figure when a DMP rollout would hold more than ``max_bytes``."""
+    check_work_bytes(
+        rollout_bytes(n_steps, n, n_dims, DMP_ROLLOUT_ARRAYS, copies=1), max_bytes,
+        f"a DMP rollout of {float(n_steps) + 1:.6g} samples x {n} starts x {n_dims} dimensions",
+        "use a larger dt, fewer steps or fewer starts, or raise max_bytes",
+    )
 
 
 def _goal_rows(goal: Any, n: int, n_dims: int, name: str) -> np.ndarray:
@@ -48,8 +77,20 @@ def _goal_rows(goal: Any, n: int, n_dims: int, name: str) -> np.ndarray:
     if g.shape[0] == 1:
         g = np.repeat(g, n, axis=0)
     if g.shape[0] != n:
-        raise ValueError(f"{name} must have shape ({n_dims},) or ({n}, {n_dims}), got {np.shape(goal)}")
+        raise ValueError(
+            f"{name} has {g.shape[0]} rows but x0 has {n} start(s): pass one goal of shape ({n_dims},) for "
+            f"every start, or x0 and {name} with one row per start each"
+        )
     return g
+
+
+def broadcast_rows(value: Any, name: str, shape: tuple[int, int]) -> np.ndarray:
+    """A (D,) or (n, D) argument broadcast to ``shape`` = (n, D), else ``ValueError`` naming it."""
+    a = check_array(value, name)
+    n, d = shape
+    if a.shape == (d,) or a.shape == (1, d) or a.shape == (n, d):
+        return np.broadcast_to(a.reshape(-1, d), shape)
+    raise ValueError(f"{name} must have shape ({d},) or ({n}, {d}) like the states X, got shape {a.shape}")
 
 
 def schedule(goal: Any, n: int, n_dims: int, T: int, dt: float,

@@ -25,10 +25,14 @@ from lfdkit.core.estimator import Estimator
 from lfdkit.core.perturbations import Hold, MoveGoal
 from lfdkit.core.rollout import RolloutResult
 from lfdkit.core.serialization import register_model
-from lfdkit.core.validation import check_array, check_is_fitted, check_positive, check_rng
+from lfdkit.core.validation import check_array, check_is_fitted, check_param, check_positive, check_positive_array, check_rng
 
 from lfdkit.dmp import _kernels
-from lfdkit.dmp._rollout import CONVERGENCE_TOL, check_n_steps, check_obstacles, check_starts, dmp_result, schedule
+from lfdkit.core.rollout import MAX_ROLLOUT_BYTES
+from lfdkit.dmp._rollout import (
+    CONVERGENCE_TOL, broadcast_rows, check_n_steps, check_obstacles, check_rollout_memory, check_starts, dmp_result,
+    schedule, steps_for,
+)
 from lfdkit.dmp.forcing import Kinematics, forcing_targets, kinematics_of
 from lfdkit.dmp.lm import levenberg_marquardt
 from lfdkit.dmp.metrics import final_distance, mean_path_error
@@ -365,7 +369,7 @@ class ClosedLoopDMP(Estimator):
         d = self.n_dims_
         X = check_array(X, "X", shape=(None, d))
         Xdot = check_array(Xdot, "Xdot", shape=X.shape)
-        g = np.broadcast_to(check_array(goal, "goal"), X.shape)
+        g = broadcast_rows(goal, "goal", X.shape)
         F = self.forcing(np.hstack([g - X, Xdot]))
         F[np.linalg.norm(g - X, axis=1) < self.dead_zone] = 0.0
         return self.stiffness_ * (g - X) - self.damping_ * Xdot + self.stiffness_ * F
@@ -389,6 +393,7 @@ class ClosedLoopDMP(Estimator):
         obstacle_gain: float = 1000.0,
         obstacle_beta: float = 20.0 / np.pi,
         goal_tol: float | None = None,
+        max_bytes: float = MAX_ROLLOUT_BYTES,
     ) -> RolloutResult:
         """Generate trajectories from one or many starts (vectorised over starts).
 
@@ -413,6 +418,9 @@ class ClosedLoopDMP(Estimator):
         goal_tol : float, optional
             A start is ``converged`` when its last position lies within ``goal_tol`` of its last
             goal; default ``CONVERGENCE_TOL * extent_`` (1 % of the motion's extent).
+        max_bytes : float, default :data:`lfdkit.core.rollout.MAX_ROLLOUT_BYTES`
+            Cap on the rollout's memory (five arrays of T x n x D float64), checked before any
+            work; ``float("inf")`` for no limit.
 
         Returns
         -------
@@ -420,6 +428,11 @@ class ClosedLoopDMP(Estimator):
             ``x``, ``xdot``, ``xddot`` and ``goals`` of shape (n, T, D); every start takes
             ``n_steps`` steps unless it diverges (non-finite state: frozen at its last finite
             sample, ``diverged`` set).
+
+        Raises
+        ------
+        ValueError
+            For invalid arguments, and when the rollout would need more than ``max_bytes``.
         """
         check_is_fitted(self, "net_")
         d = self.n_dims_
@@ -428,8 +441,10 @@ class ClosedLoopDMP(Estimator):
         dt = self.dt_ if dt is None else check_positive(dt, "dt")
         if n_steps is None:
             dur = 1.5 * self.duration_ if duration is None else check_positive(duration, "duration")
-            n_steps = max(1, int(round(dur / dt)))
+            check_rollout_memory(steps_for(dur, dt, "round"), n, d, max_bytes)
+            n_steps = int(steps_for(dur, dt, "round"))
         T = check_n_steps(n_steps) + 1
+        check_rollout_memory(n_steps, n, d, max_bytes)
         goals, mask = schedule(goal, n, d, T, dt, perturbations)
         X, V, A = self._integrate(x0, v0, goals, mask, dt, dead_zone, obstacles, obstacle_gain, obstacle_beta)
         ext = getattr(self, "extent_", None)
@@ -534,19 +549,40 @@ class ClosedLoopDMP(Estimator):
                 goal_fade=params.get("goal_fade"), rest_clamp=params.get("rest_clamp"),
                 rest_speed=params.get("rest_speed", 0.1),  # files before version 3: no shaping, as written
                 refine=None if refine is None else RolloutRefinement(**refine))
+        m._check_params()
         f = {k: np.asarray(v, dtype=float) for k, v in arrays.items()}
-        m.net_ = MLPParams(f["W1"], f["b1"], f["W2"], f["b2"])
-        m.stiffness_, m.damping_ = f["K"], f["D"]
-        m.z_mean_, m.z_scale_, m.f_mean_, m.f_scale_ = f["z_mean"], f["z_scale"], f["f_mean"], f["f_scale"]
-        m.goal_offset_, m.loss_history_ = f["goal_offset"], f["loss_history"]
-        m._Z, m._F = f["train_Z"], f["train_F"]
+        h = int(m.n_hidden)
+        K = check_positive_array(f["K"], "K (stiffness)", shape=(None,))
+        d = K.shape[0]
+        if d < 1:
+            raise ValueError("K (stiffness) must have one entry per dimension, got none")
+        m.net_ = MLPParams(check_array(f["W1"], "W1 (network input weights)", shape=(h, 2 * d)),
+                           check_array(f["b1"], "b1 (network hidden biases)", shape=(h,)),
+                           check_array(f["W2"], "W2 (network output weights)", shape=(d, h)),
+                           check_array(f["b2"], "b2 (network output biases)", shape=(d,)))
+        m.stiffness_ = K
+        m.damping_ = check_positive_array(f["D"], "D (damping)", shape=(d,), strict=False)
+        m.z_mean_ = check_array(f["z_mean"], "z_mean", shape=(2 * d,))
+        m.z_scale_ = check_positive_array(f["z_scale"], "z_scale", shape=(2 * d,))
+        m.f_mean_ = check_array(f["f_mean"], "f_mean", shape=(d,))
+        m.f_scale_ = check_positive_array(f["f_scale"], "f_scale", shape=(d,))
+        m.goal_offset_ = check_array(f["goal_offset"], "goal_offset", shape=(d,))
+        m.loss_history_ = check_array(f["loss_history"], "loss_history", allow_nonfinite=True)
+        m._Z = check_array(f["train_Z"], "train_Z", shape=(None, 2 * d))
+        m._F = check_array(f["train_F"], "train_F", shape=(m._Z.shape[0], d))
         if "z_lo" in f:
-            m.z_lo_, m.z_hi_ = f["z_lo"], f["z_hi"]
+            m.z_lo_ = check_array(f["z_lo"], "z_lo", shape=(2 * d,))
+            m.z_hi_ = check_array(f["z_hi"], "z_hi", shape=(2 * d,))
         else:  # version 1 files: the box of the stored training inputs
             U = (m._Z - m.z_mean_) / m.z_scale_
             m.z_lo_, m.z_hi_ = U.min(axis=0), U.max(axis=0)
-        m.n_dims_ = int(f["K"].shape[0])
-        m.dt_, m.duration_ = float(params["dt"]), float(params["duration"])
+        m.n_dims_ = d
+        m.dt_ = check_param(params, "dt", "positive", "ClosedLoopDMP")
+        m.duration_ = check_param(params, "duration", "positive", "ClosedLoopDMP")
+        for key in ("extent", "speed_scale"):
+            v = check_param(params, key, "float_or_none", "ClosedLoopDMP", None)
+            if v is not None and v < 0:
+                raise ValueError(f"ClosedLoopDMP parameter {key!r} must be >= 0, got {v!r}")
         m.extent_, m.speed_scale_ = params.get("extent"), params.get("speed_scale")
         if params.get("training_data") is not None:
             m.training_data_ = params["training_data"]

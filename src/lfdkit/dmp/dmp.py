@@ -40,10 +40,14 @@ from lfdkit.core.estimator import Estimator
 from lfdkit.core.perturbations import Hold, MoveGoal
 from lfdkit.core.rollout import RolloutResult
 from lfdkit.core.serialization import register_model
-from lfdkit.core.validation import check_array, check_is_fitted, check_positive
+from lfdkit.core.validation import check_array, check_is_fitted, check_param, check_positive, check_positive_array
 
 from lfdkit.dmp import _kernels
-from lfdkit.dmp._rollout import CONVERGENCE_TOL, check_n_steps, check_obstacles, check_starts, dmp_result, schedule
+from lfdkit.core.rollout import MAX_ROLLOUT_BYTES
+from lfdkit.dmp._rollout import (
+    CONVERGENCE_TOL, broadcast_rows, check_n_steps, check_obstacles, check_rollout_memory, check_starts, dmp_result,
+    schedule, steps_for,
+)
 from lfdkit.dmp.basis import basis_centers_widths, forcing_features
 from lfdkit.dmp.canonical import phase, phase_alpha
 from lfdkit.dmp.forcing import Kinematics, forcing_targets, kinematics_of
@@ -336,7 +340,7 @@ class DMP(Estimator):
         d = self.n_dims_
         X = check_array(np.atleast_2d(X), "X", shape=(None, d))
         Xdot = check_array(np.atleast_2d(Xdot), "Xdot", shape=X.shape)
-        g = self.goal_ if goal is None else np.broadcast_to(check_array(goal, "goal"), X.shape)
+        g = self.goal_ if goal is None else broadcast_rows(goal, "goal", X.shape)
         tau = self.tau_ if tau is None else check_positive(tau, "tau")
         kappa = tau / self.tau_
         s = np.exp(-self.alpha_ * float(t) / tau)
@@ -344,7 +348,7 @@ class DMP(Estimator):
         if self.formulation == "metu2010":
             scale = self.stiffness_
         else:
-            scale = g - (self.x0_ if x0 is None else np.broadcast_to(check_array(x0, "x0"), X.shape))
+            scale = g - (self.x0_ if x0 is None else broadcast_rows(x0, "x0", X.shape))
         return (self.stiffness_ * (g - X) - self.damping_ * kappa * Xdot + scale * f) / kappa**2
 
     def rollout(
@@ -360,6 +364,7 @@ class DMP(Estimator):
         obstacle_gain: float = 1000.0,
         obstacle_beta: float = 20.0 / np.pi,
         goal_tol: float | None = None,
+        max_bytes: float = MAX_ROLLOUT_BYTES,
     ) -> RolloutResult:
         """Generate trajectories from one or many starts (vectorised over starts).
 
@@ -388,6 +393,9 @@ class DMP(Estimator):
         goal_tol : float, optional
             A start is ``converged`` when its last position lies within ``goal_tol`` of its last
             goal; default ``CONVERGENCE_TOL * extent_`` (1 % of the motion's extent).
+        max_bytes : float, default :data:`lfdkit.core.rollout.MAX_ROLLOUT_BYTES`
+            Cap on the rollout's memory (five arrays of T x n x D float64), checked before any
+            work; ``float("inf")`` for no limit.
 
         Returns
         -------
@@ -395,6 +403,12 @@ class DMP(Estimator):
             ``x``, ``xdot``, ``xddot`` and ``goals`` of shape (n, T, D); every start takes
             ``n_steps`` steps unless it diverges (non-finite state: frozen at its last finite
             sample, ``diverged`` set).
+
+        Raises
+        ------
+        ValueError
+            For invalid arguments, and when the rollout would need more than ``max_bytes``
+            (e.g. ``dt=1e-9``).
         """
         check_is_fitted(self, "weights_")
         d = self.n_dims_
@@ -402,8 +416,9 @@ class DMP(Estimator):
         n = x0.shape[0]
         tau = self.tau_ if tau is None else check_positive(tau, "tau")
         dt = self.dt_ if dt is None else check_positive(dt, "dt")
+        check_rollout_memory(steps_for(tau, dt) if n_steps is None else check_n_steps(n_steps), n, d, max_bytes)
         if n_steps is None:
-            n_steps = int(np.ceil(tau / dt - 1e-9))
+            n_steps = int(steps_for(tau, dt))
         T = check_n_steps(n_steps) + 1
         goals, mask = schedule(self.goal_ if goal is None else goal, n, d, T, dt, perturbations)
         obst = check_obstacles(obstacles, d)
@@ -488,19 +503,34 @@ class DMP(Estimator):
             stiffness, damping, ridge = f["K"].tolist(), f["D"].tolist(), params["reg"]
         else:
             stiffness, damping, ridge = params["stiffness"], params["damping"], params["ridge"]
-        m = cls(n_basis=params["n_basis"], stiffness=stiffness, damping=damping,
-                formulation=_OLD_FORMULATIONS.get(params["formulation"], params["formulation"]),
-                multi=params.get("multi", "averaging"), s_end=params["s_end"], overlap=params["overlap"],
-                cutoff_hz=params["cutoff_hz"], ridge=ridge)
-        m.weights_ = f["weights"]
-        m.centers_, m.widths_ = f["centers"], f["widths"]
-        m.stiffness_, m.damping_ = f["K"], f["D"]
-        m.x0_, m.goal_ = f["x0"], f["goal"]
-        m.goal_offset_ = f.get("goal_offset", np.zeros_like(m.goal_))
+        formulation = _OLD_FORMULATIONS.get(params["formulation"], params["formulation"])
+        if formulation not in FORMULATIONS:
+            raise ValueError(f"DMP formulation must be one of {FORMULATIONS}, got {formulation!r:.100}")
+        m = cls(n_basis=check_param(params, "n_basis", "int", "DMP"), stiffness=stiffness, damping=damping,
+                formulation=formulation, multi=params.get("multi", "averaging"),
+                s_end=params["s_end"], overlap=params["overlap"], cutoff_hz=params["cutoff_hz"], ridge=ridge)
+        W = check_array(f["weights"], "weights", ndim=2)
+        d, b = W.shape
+        if d < 1 or b < 1 or b != m.n_basis:
+            raise ValueError(f"weights must have shape (D, n_basis) = (D, {m.n_basis}) with D >= 1, got {W.shape}")
+        m.weights_ = W
+        m.centers_ = check_array(f["centers"], "centers", shape=(b,))
+        m.widths_ = check_positive_array(f["widths"], "widths (basis widths h_i)", shape=(b,))
+        m.stiffness_ = check_positive_array(f["K"], "K (stiffness)", shape=(d,))
+        m.damping_ = check_positive_array(f["D"], "D (damping)", shape=(d,), strict=False)
+        m.x0_, m.goal_ = check_array(f["x0"], "x0", shape=(d,)), check_array(f["goal"], "goal", shape=(d,))
+        m.goal_offset_ = check_array(f.get("goal_offset", np.zeros(d)), "goal_offset", shape=(d,))
         m.demo_errors_ = f.get("demo_errors")
-        m.alpha_, m.tau_, m.dt_ = params["alpha"], params["tau"], params["dt"]
-        m.extent_ = float(params.get("extent") or np.linalg.norm(m.goal_ - m.x0_))
-        m.n_dims_ = int(m.weights_.shape[0])
+        if m.demo_errors_ is not None:
+            m.demo_errors_ = check_array(m.demo_errors_, "demo_errors", ndim=1, allow_nonfinite=True)
+        m.alpha_ = check_param(params, "alpha", "positive", "DMP")
+        m.tau_ = check_param(params, "tau", "positive", "DMP")
+        m.dt_ = check_param(params, "dt", "positive", "DMP")
+        extent = check_param(params, "extent", "float_or_none", "DMP", None)
+        if extent is not None and extent < 0:
+            raise ValueError(f"DMP parameter 'extent' must be >= 0, got {extent!r}")
+        m.extent_ = float(extent or np.linalg.norm(m.goal_ - m.x0_))
+        m.n_dims_ = d
         if params.get("training_data") is not None:
             m.training_data_ = params["training_data"]
         return m

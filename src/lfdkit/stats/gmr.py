@@ -21,6 +21,15 @@ Everything that does not depend on the query is computed once by
 accepts either that or a :class:`~lfdkit.stats.gmm.GMMParams` (then the
 precomputation runs on each call).  Queries are processed as one batch (no
 Python loop over points).
+
+Queries must be finite, and so must the result: a query so far from every
+component (``|x| ~ 1e150`` and beyond) that its squared Mahalanobis distance
+overflows float64 raises ``ValueError`` naming the row, in :func:`gmr`,
+:func:`gmr_mean`, :func:`responsibilities` and :func:`gmr_condition`.  The
+unchecked fast paths :func:`gmr_mean_precomputed` and :func:`gmr_components`
+(for rollouts, which flag a non-finite velocity as divergence) return NaN there;
+callers that answer user queries check their result with
+:func:`lfdkit.core.validation.check_finite_output`.
 """
 
 from __future__ import annotations
@@ -30,7 +39,7 @@ from typing import Any, Iterable
 
 import numpy as np
 
-from lfdkit.core.validation import check_array, check_indices
+from lfdkit.core.validation import check_array, check_finite_output, check_indices
 from lfdkit.stats.gaussian import LOG_2PI, _inverse_cholesky, cholesky_covariances
 from lfdkit.stats.gmm import GMMParams
 
@@ -261,6 +270,7 @@ def responsibilities(
         pre = _resolve(params, in_idx, None)
         X, single = _check_queries(X_in, pre.d_in)
         h = _activations(pre, X)
+    check_finite_output(h, X, "X_in", "the GMR activations")
     return h[0] if single else h
 
 
@@ -289,6 +299,7 @@ def gmr_mean(
     h = _activations(pre, X)
     m = _component_means(pre, X)
     out = np.einsum("nk,nkd->nd", h, m)
+    check_finite_output(out, X, "X_in", "the GMR mean")
     return out[0] if single else out
 
 
@@ -304,6 +315,8 @@ def gmr_mean_precomputed(pre: GMRPrecomputed, X: np.ndarray) -> np.ndarray:
     Returns
     -------
     mean : ndarray, shape (n, d_out)
+        NaN in the rows whose query lies beyond the representable range (module docstring);
+        check with :func:`lfdkit.core.validation.check_finite_output` where that must raise.
     """
     h = _activations(pre, X)
     m = _component_means(pre, X)
@@ -371,6 +384,8 @@ def gmr(
     else:
         cov = (np.square(h) @ flat_cond).reshape(n, do, do)
     cov = 0.5 * (cov + cov.transpose(0, 2, 1))
+    check_finite_output(mean, X, "X_in", "the GMR mean")
+    check_finite_output(cov, X, "X_in", "the GMR covariance")
     if single:
         return mean[0], cov[0]
     return mean, cov
@@ -394,6 +409,6 @@ def gmr_condition(
     """
     pre = _resolve(params, in_idx, out_idx)
     x = check_array(x_in, "x_in", shape=(pre.d_in,))[None, :]
-    h = _activations(pre, x)[0]
-    m = _component_means(pre, x)[0]
+    h = check_finite_output(_activations(pre, x), x, "x_in", "the GMR activations")[0]
+    m = check_finite_output(_component_means(pre, x), x, "x_in", "the GMR component means")[0]
     return GMMParams(h / h.sum(), m, pre.cond_covs)

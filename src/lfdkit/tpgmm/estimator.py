@@ -20,7 +20,7 @@ import numpy as np
 from lfdkit.core.demonstration import DemoSet, TaskFrame
 from lfdkit.core.estimator import Estimator
 from lfdkit.core.serialization import register_model
-from lfdkit.core.validation import check_array, check_is_fitted, check_positive, check_rng
+from lfdkit.core.validation import check_array, check_is_fitted, check_positive, check_rng, check_simplex, check_spd
 from lfdkit.tpgmm.em import distance_covariance_floor, relative_regularisation, tpgmm_bic, tpgmm_em, tpgmm_initialize
 from lfdkit.tpgmm.frames import FrameSet, frames_of_demos, tensor_dataset
 from lfdkit.tpgmm.mic import MICResult, minimal_intervention_rollout
@@ -406,18 +406,27 @@ class TPGMM(Estimator):
             floor_power=params.get("floor_power", 1.0), max_iter=params["max_iter"], tol=params["tol"], n_init=params["n_init"], init=params["init"],
             time_input=params["time_input"],
         )
-        model.params_ = TPGMMParams(arrays["priors"], arrays["means"], arrays["covs"])
-        p, k, d = model.params_.means.shape
+        priors = check_simplex(arrays["priors"], "priors", tol=1e-8)
+        means = check_array(arrays["means"], "means", shape=(None, priors.shape[0], None))
+        p, k, d = means.shape
+        if p < 1 or d < 1:
+            raise ValueError(f"means must have shape (P, K, D) with P, D >= 1, got {means.shape}")
+        covs = check_spd(arrays["covs"], "covs (per-frame covariances)", shape=(p, k, d, d))
+        model.params_ = TPGMMParams(priors, means, covs)
         model.n_components_, model.n_frames_, model.n_dims_ = k, p, d
         model.log_likelihood_ = params["log_likelihood"]
         model.bic_ = params["bic"]
         model.bic_scores_ = None
         model.n_iter_ = params["n_iter"]
         model.converged_ = params["converged"]
-        model.reg_ = arrays["reg"]
-        model.t_ref_ = arrays.get("t_ref")
+        model.reg_ = check_array(arrays["reg"], "reg", allow_nonfinite=False)
+        model.t_ref_ = None if arrays.get("t_ref") is None else check_array(arrays["t_ref"], "t_ref", ndim=1)
         model.train_frames_A_ = arrays.get("train_frames_A")
         model.train_frames_b_ = arrays.get("train_frames_b")
+        if model.train_frames_A_ is not None:
+            A = check_array(model.train_frames_A_, "train_frames_A", shape=(None, None, p, d, d))
+            model.train_frames_A_ = A
+            model.train_frames_b_ = check_array(model.train_frames_b_, "train_frames_b", shape=A.shape[:3] + (d,))
         model.frame_names_ = tuple(params.get("frame_names") or ())
         model.dt_ = params.get("dt")
         if params.get("training_data") is not None:

@@ -24,10 +24,12 @@ from lfdkit.core.validation import (
     check_is_fitted,
     check_positive,
     check_rng,
+    check_simplex,
+    check_spd,
 )
 from lfdkit.stats.gaussian import check_eig_bounds
 from lfdkit.stats.gmm._em import EMWorkspace, fit_em, init_from_labels
-from lfdkit.stats.gmm._params import GMMParams, gmm_bic, gmm_log_responsibilities, gmm_n_parameters
+from lfdkit.stats.gmm._params import PRIOR_TOLERANCE, GMMParams, gmm_bic, gmm_log_responsibilities, gmm_n_parameters
 from lfdkit.stats.kmeans import kmeans
 
 __all__ = ["GMM"]
@@ -314,9 +316,22 @@ class GMM(Estimator):
 
     @classmethod
     def from_dict(cls, params: dict, arrays: dict[str, np.ndarray]) -> GMM:
-        """Rebuild a fitted GMM written by :meth:`to_dict`."""
+        """Rebuild a fitted GMM written by :meth:`to_dict`.
+
+        The arrays are checked as :class:`GMMParams` does (shapes, finite, priors on the simplex,
+        symmetric covariances) and every covariance must be positive definite
+        (:func:`lfdkit.core.validation.check_spd`); ``n_components`` must be ``"bic"`` or the
+        number of stored components.  A broken file raises ``ValueError`` naming the condition.
+        """
         bounds = params.get("eig_bounds")
         k = params["n_components"]
+        priors = check_simplex(arrays["priors"], "priors", tol=PRIOR_TOLERANCE)
+        covs = check_spd(arrays["covs"], "covs", shape=(priors.shape[0], None, None))
+        if k != "bic" and (isinstance(k, bool) or not isinstance(k, int) or k != priors.shape[0]):
+            raise ValueError(
+                f"GMM parameter 'n_components' must be 'bic' or the number of stored components "
+                f"{priors.shape[0]}, got {k!r:.100}"
+            )
         gmm = cls(
             n_components=k if isinstance(k, str) else int(k),
             max_components=int(params.get("max_components", 10)),
@@ -330,7 +345,7 @@ class GMM(Estimator):
         )
         bics = params.get("bic_scores")
         gmm._set_fitted(
-            GMMParams(arrays["priors"], arrays["means"], arrays["covs"]),
+            GMMParams(priors, arrays["means"], covs),
             params.get("log_likelihood"),
             int(params.get("n_iter", 0)),
             bool(params.get("converged", True)),

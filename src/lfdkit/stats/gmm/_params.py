@@ -22,7 +22,7 @@ from typing import Any, Iterable
 
 import numpy as np
 
-from lfdkit.core.validation import check_array, check_indices
+from lfdkit.core.validation import check_array, check_finite_output, check_indices
 from lfdkit.stats.gaussian import (
     _component_logpdf_from_invchol,
     _inverse_cholesky,
@@ -150,10 +150,18 @@ def gmm_log_responsibilities(params: GMMParams, X: Any) -> tuple[np.ndarray, np.
         ``log gamma[n, k] = log pi_k N(x_n | mu_k, S_k) - log p(x_n)``.
     log_density : ndarray, shape (n,)
         ``log p(x_n)``.
+
+    Raises
+    ------
+    ValueError
+        When ``log p(x_n)`` is not finite for some finite ``x_n`` (a query so far from every
+        component, ``|x| ~ 1e150`` and beyond, that its squared Mahalanobis distance
+        overflows), naming the row.
     """
     X = check_array(X, "X", shape=(None, params.n_dims))
     a = _weighted_log_components(X, params.priors, params.means, params.covs)
     lse = logsumexp_rows(a)
+    check_finite_output(lse, X, "X", "the log-density of the mixture")
     return a - lse[:, None], lse
 
 

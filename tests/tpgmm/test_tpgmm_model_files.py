@@ -1,0 +1,58 @@
+"""A TP-GMM file re-checked on load: priors on the simplex, every per-frame covariance symmetric
+positive definite, finite means and frames; a tampered file (checksum recomputed) raises
+ModelFileError naming the condition."""
+
+import json
+
+import numpy as np
+import pytest
+
+import lfdkit
+from lfdkit.core.serialization import ModelFileError, _checksum
+from lfdkit.tpgmm import TPGMM
+
+
+def rewrite(src, dst, arrays=None, params=None):
+    """Copy the model file ``src`` to ``dst`` with edited arrays/params and a recomputed, valid checksum."""
+    with np.load(src) as z:
+        members = {k: z[k] for k in z.files}
+    meta = json.loads(members.pop("__meta__").tobytes().decode("utf-8"))
+    for k, fn in (arrays or {}).items():
+        members[k] = fn(members[k].copy())
+    meta["params"].update(params or {})
+    header = {k: meta.get(k) for k in ("class", "params", "training_data")}
+    meta["arrays"], meta["checksum"] = sorted(members), _checksum(members, header)
+    np.savez(dst, __meta__=np.frombuffer(json.dumps(meta).encode("utf-8"), dtype=np.uint8), **members)
+    return dst
+
+
+def _set(index, value):
+    def edit(a):
+        a[index] = value
+        return a
+    return edit
+
+
+@pytest.fixture(scope="module")
+def tp_file(tmp_path_factory):
+    rng = np.random.default_rng(3)
+    X = np.concatenate([rng.normal(c, 0.3, (60, 2, 2)) for c in (0.0, 2.0)])  # N x P x D
+    model = TPGMM(n_components=2, time_input=False, init="kmeans", n_init=1, rng=0).fit_tensor(X)
+    return model.save(tmp_path_factory.mktemp("tp") / "tp.npz")
+
+
+@pytest.mark.parametrize("arrays, condition", [
+    ({"covs": _set((1, 0), np.diag([1.0, -1.0]))}, r"covs \(per-frame covariances\)\[1, 0\] must be symmetric positive"),
+    ({"covs": _set((0, 1, 0, 1), 3.0)}, r"covs \(per-frame covariances\)\[0, 1\] must be symmetric"),
+    ({"covs": _set((1, 1), np.zeros((2, 2)))}, r"\[1, 1\] must be symmetric positive definite"),
+    ({"priors": _set(0, np.nan)}, "priors must be finite"),
+    ({"priors": lambda p: np.array([1.2, -0.2])}, r"priors must be >= 0"),
+    ({"priors": lambda p: p * 0.5}, "priors must sum to 1"),
+    ({"means": _set((0, 0, 0), np.inf)}, "means must be finite"),
+    ({"covs": lambda c: c[:, :, :1]}, r"covs \(per-frame covariances\) must have shape"),
+    ({"reg": _set(0, np.nan)}, "reg must be finite"),
+])
+def test_tpgmm_load_rejects_a_tampered_file_naming_the_condition(tp_file, tmp_path, arrays, condition):
+    lfdkit.load(rewrite(tp_file, tmp_path / "same.npz"))
+    with pytest.raises(ModelFileError, match=condition):
+        lfdkit.load(rewrite(tp_file, tmp_path / "bad.npz", arrays))
