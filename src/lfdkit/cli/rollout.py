@@ -9,51 +9,82 @@ import numpy as np
 
 
 def rollout_command(args: argparse.Namespace) -> int:
+    """Roll a saved model out: a first-order DS (or the quaternion DS) from the demonstrations' starts, a
+    DMP from their starts towards their goals, a TP-GMM in the situations of ``--frames``."""
     import lfdkit
-    from lfdkit.ds.base import FirstOrderDS
-
-    from lfdkit.datasets import load_demos
+    from lfdkit.dmp import DMP, ClosedLoopDMP
+    from lfdkit.ds import FirstOrderDS, QuaternionDS
+    from lfdkit.tpgmm import TPGMM
 
     model = lfdkit.load(args.model)
-    if getattr(args, "frames", None) or getattr(type(model), "_registry_name", "") == "TPGMM":
+    if isinstance(model, TPGMM):
         from lfdkit.cli.tpgmm import rollout_command_tpgmm
 
         return rollout_command_tpgmm(model, args.frames, args.controller, args.plot)
-    spec = args.data
-    training = getattr(model, "training_data_", None) or {}
-    if spec is None:
-        spec = training.get("data")
-        if spec is None:
-            raise ValueError("the model file does not record its training data; pass --data DATA")
-        demos = load_demos(spec, training.get("demos"), training.get("subsample") or 1,
-                           normalize_quaternions=bool(training.get("normalize_quaternions")))
-    else:
-        demos = load_demos(spec)
-    if not isinstance(model, FirstOrderDS):
-        if hasattr(model, "rollout_demos"):
-            summary = model.rollout_demos(demos)
-            trajs = summary.pop("trajectories")
-            if args.plot:
-                from lfdkit.viz import plot_rollouts, save_figure
+    if args.frames:
+        raise ValueError(f"--frames sets the task frames of a TP-GMM; {args.model} holds a {type(model).__name__}")
+    if not isinstance(model, (FirstOrderDS, QuaternionDS, DMP, ClosedLoopDMP)):
+        raise ValueError(f"{args.model} holds a {type(model).__name__}, which is not a policy that can be rolled out")
+    demos = _demos_for(model, args.data)
+    if isinstance(model, (DMP, ClosedLoopDMP)):
+        summary = model.rollout_demos(demos)
+        trajs = summary.pop("trajectories")
+        if args.plot:
+            from lfdkit.viz import plot_rollouts, save_figure
 
-                summary["figure"] = str(save_figure(plot_rollouts(trajs, demos), args.plot))
-            return _report(summary)
-        raise ValueError(f"rollout of a {type(model).__name__} is not supported by this command")
-    dt = args.dt or demos.dt
-    n_steps = args.steps or int(3 * max(d.duration for d in demos) / dt)
+            summary["figure"] = str(save_figure(plot_rollouts(trajs, demos), args.plot))
+        return _report(summary)
+    if isinstance(model, QuaternionDS):
+        return _rollout_orientation(model, demos, args)
+    return _rollout_first_order(model, demos, args)
+
+
+def _demos_for(model, spec: str | None):
+    """The demonstrations whose starts begin the rollouts: ``--data``, else the model's training data."""
+    from lfdkit.datasets import load_demos
+
+    if spec is not None:
+        return load_demos(spec)
+    training = getattr(model, "training_data_", None) or {}
+    if training.get("data") is None:
+        raise ValueError("the model file does not record its training data; pass --data DATA")
+    return load_demos(training["data"], training.get("demos"), training.get("subsample") or 1,
+                      normalize_quaternions=bool(training.get("normalize_quaternions")))
+
+
+def _rollout_first_order(model, demos, args: argparse.Namespace) -> int:
     from lfdkit.core.rollout import StopRule
 
+    if demos.n_dims != model.n_dims_:
+        raise ValueError(f"the model is {model.n_dims_}-D but the data {demos.name} is {demos.n_dims}-D")
+    dt = args.dt or demos.dt
+    n_steps = args.steps or max(1, int(3 * max(d.duration for d in demos) / dt))
     x0 = np.stack([d.x[0] for d in demos])
     extent = float(np.ptp(demos.stacked("x"), axis=0).max())
     stop = StopRule(goal_tol=1e-3 * extent)  # each rollout stops within 0.1 % of the workspace of the goal
     res = model.rollout(x0, dt=dt, n_steps=n_steps, stop=stop)
     trajs = res.trajectories()
-    err = [float(np.linalg.norm(tr[-1] - model.attractor_)) for tr in trajs]
+    err = np.linalg.norm(res.final() - model.attractor_, axis=1)
     print(f"{len(trajs)} rollouts of {type(model).__name__} from the starts of {demos.name}, dt={dt:g} s")
-    print(f"final distance to attractor [{demos.units}]: mean {np.mean(err):.4g}, max {np.max(err):.4g}")
+    print(f"final distance to attractor [{demos.units}]: mean {np.mean(err):.4g}, max {np.max(err):.4g}; "
+          f"converged {int(res.converged.sum())}/{res.n_starts}")
     if args.plot:
         path = _plot(model, demos, trajs, res, args.plot)
         print(f"figure -> {path}")
+    return 0
+
+
+def _rollout_orientation(model, demos, args: argparse.Namespace) -> int:
+    from lfdkit.stats import quaternion as quat
+
+    if any(d.q is None for d in demos):
+        raise ValueError(f"the quaternion DS rolls out from orientations, and {demos.name} has none")
+    n_steps = args.steps or max(1, int(3 * max(d.duration for d in demos) / model.dt_))
+    res = model.rollout(np.stack([d.q[0] for d in demos]), n_steps=n_steps, tol_deg=0.1)  # stop within 0.1 deg
+    err = np.degrees(quat.quat_distance(res.final(), np.broadcast_to(model.q_att_, (res.n_starts, 4))))
+    print(f"{res.n_starts} orientation rollouts of {type(model).__name__} from the starts of {demos.name}")
+    print(f"final angle to the attractor [deg]: mean {np.mean(err):.4g}, max {np.max(err):.4g}; "
+          f"converged {int(res.converged.sum())}/{res.n_starts}")
     return 0
 
 
