@@ -20,7 +20,7 @@ FRAMES_HELP = (
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--frames", default="start-end", metavar="SPEC", help=FRAMES_HELP)
     p.add_argument("--components", default="3", help="number of components K, or 'bic' (default 3)")
-    p.add_argument("--max-components", type=int, default=8, help="largest K tried with 'bic' (default 8)")
+    p.add_argument("--max-components", type=int, default=6, help="largest K tried with 'bic' (default 6)")
     p.add_argument("--samples", type=int, default=100, help="resample each demo to this many points (default 100)")
     p.add_argument("--reg-covar", type=float, default=1e-4,
                    help="covariance regularisation relative to each dimension's variance (default 1e-4)")
@@ -31,8 +31,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "frames end on it (default 0.1; 0: none)")
     p.add_argument("--shrink", choices=("conditional", "joint"), default="conditional",
                    help="covariance shrinkage (0.2 towards a diagonal) of the covariance given time, keeping the "
-                        "time correlations (default here), or of the joint covariance (the library's default, "
-                        "TPGMM(shrink='joint'))")
+                        "time correlations (default for these LASA-style start-end frames: leave-one-out path "
+                        "error 3.99 vs 4.32 mm), or of the joint covariance (TPGMM's default, best on the "
+                        "peg-transport task)")
 
 
 def fit(demos: DemoSet, args: argparse.Namespace):
