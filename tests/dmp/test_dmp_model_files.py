@@ -116,3 +116,15 @@ def test_a_goal_that_does_not_match_the_starts_names_x0_and_goal(dmp_file, cl_fi
         ij.acceleration([[0.0, 0.0]], [[0.0, 0.0]], 0.1, x0=[1.0, 2.0, 3.0])
     with pytest.raises(ValueError, match=r"^goal must have shape \(2,\) or \(1, 2\)"):
         cl.acceleration([[0.0, 0.0]], [[0.0, 0.0]], [1.0, 2.0, 3.0])
+
+
+def test_out_of_range_temporal_scaling_and_parameters_are_value_errors(dmp_file, cl_file, tmp_path):
+    dmp = lfdkit.load(dmp_file)
+    with pytest.raises(ValueError, match=r"tau=1e-300 is out of range .* kappa\^2"):
+        dmp.rollout(tau=1e-300, n_steps=5)  # was a ZeroDivisionError in the compiled integrator
+    for params, condition in (({"n_hidden": None}, "n_hidden must be an integer >= 1, got None"),
+                              ({"subsample": float("inf")}, "subsample must be an integer >= 1"),
+                              ({"validation_fraction": None}, r"validation_fraction must be in \[0, 1\)")):
+        with pytest.raises(ModelFileError, match=condition):  # were TypeError / OverflowError inside from_dict
+            ClosedLoopDMP.from_dict  # noqa: B018 - the class is registered
+            lfdkit.load(rewrite(cl_file, tmp_path / "bad.npz", None, params))

@@ -83,3 +83,15 @@ def test_gmr_queries_beyond_the_representable_range_raise(gmm):
     # the unchecked fast path of the rollouts returns NaN there (a rollout flags it as divergence)
     assert np.isnan(gmr_mean_precomputed(pre, np.array([[1e300]]))).all()
     assert np.isfinite(gmr_mean(pre, np.array([[1e6]]))).all()
+
+
+def test_gmm_from_dict_type_checks_its_parameters(gmm):
+    params, arrays = gmm.to_dict()
+    for key, value, condition in (("max_iter", float("inf"), "'max_iter' must be an integer"),
+                                  ("reg_covar", None, "'reg_covar' must be a finite number"),
+                                  ("tol", -1.0, "'tol' must be >= 0"),
+                                  ("converged", "yes", "'converged' must be true or false"),
+                                  ("eig_bounds", [1.0], "'eig_bounds' must be null or"),
+                                  ("bic_scores", {"x": 1}, "'bic_scores' must map K to a number")):
+        with pytest.raises(ValueError, match=condition):  # were OverflowError / TypeError, or accepted
+            GMM.from_dict({**params, key: value}, arrays)

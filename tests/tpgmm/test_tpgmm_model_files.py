@@ -56,3 +56,23 @@ def test_tpgmm_load_rejects_a_tampered_file_naming_the_condition(tp_file, tmp_pa
     lfdkit.load(rewrite(tp_file, tmp_path / "same.npz"))
     with pytest.raises(ModelFileError, match=condition):
         lfdkit.load(rewrite(tp_file, tmp_path / "bad.npz", arrays))
+
+
+def test_tpgmm_from_dict_checks_hyperparameters_and_reproduce_refuses_overflow(tp_file, tmp_path):
+    for params, condition in (({"max_iter": None}, "max_iter and n_init must be >= 1"),
+                              ({"shrinkage": None}, "shrinkage must be a number"),
+                              ({"n_components": float("inf")}, "n_components must be an integer >= 1")):
+        with pytest.raises(ModelFileError, match=condition):  # were TypeError / OverflowError
+            lfdkit.load(rewrite(tp_file, tmp_path / "bad.npz", None, params))
+    from lfdkit.tpgmm.frames import FrameSet
+
+    model = lfdkit.load(tp_file)
+    d = model.params_.n_dims
+    ok = FrameSet(np.broadcast_to(np.eye(d), (1, 2, d, d)).copy(), np.zeros((1, 2, d)))
+    assert np.isfinite(model.reproduce(ok, t=np.array([0.0, 1.0])).mean).all()
+    huge = FrameSet(np.broadcast_to(1e300 * np.eye(d), (1, 2, d, d)).copy(), np.zeros((1, 2, d)))
+    with pytest.raises(ValueError, match=r"covs must be finite"):
+        model.reproduce(huge, t=np.array([0.0, 1.0]))
+    far = FrameSet(np.broadcast_to(np.eye(d), (1, 2, d, d)).copy(), np.array([[[1e308, 0.0], [-1e308, 0.0]]]))
+    with pytest.raises(ValueError, match=r"the reproduced mean is not finite at t\[0\]"):
+        model.reproduce(far, t=np.array([0.0, 1.0]))  # was a NaN flow tube

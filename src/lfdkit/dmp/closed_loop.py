@@ -198,22 +198,22 @@ class ClosedLoopDMP(Estimator):
 
     # ------------------------------------------------------------------ fit
     def _check_params(self) -> None:
-        if int(self.n_hidden) != self.n_hidden or self.n_hidden < 1:
-            raise ValueError(f"n_hidden must be an integer >= 1, got {self.n_hidden!r}")
-        if int(self.subsample) != self.subsample or self.subsample < 1:
-            raise ValueError(f"subsample must be an integer >= 1, got {self.subsample!r}")
+        for name in ("n_hidden", "subsample", "noise_copies"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) \
+                    or not np.isfinite(v) or int(v) != v or v < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
+        v = self.validation_fraction
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not 0.0 <= v < 1.0:
+            raise ValueError(f"validation_fraction must be in [0, 1), got {v!r}")
         check_positive(self.dead_zone, "dead_zone", strict=False)
         check_positive(self.ridge, "ridge", strict=False)
         check_positive(self.input_noise, "input_noise", strict=False)
-        if not 0.0 <= float(self.validation_fraction) < 1.0:
-            raise ValueError(f"validation_fraction must be in [0, 1), got {self.validation_fraction!r}")
-        if int(self.noise_copies) != self.noise_copies or self.noise_copies < 1:
-            raise ValueError(f"noise_copies must be an integer >= 1, got {self.noise_copies!r}")
         if self.envelope is not None:
             check_positive(self.envelope, "envelope")
         if self.goal_fade is not None:
             check_positive(self.goal_fade, "goal_fade")
-        if self.rest_clamp is not None and not 0.0 <= float(self.rest_clamp) < 1.0:
+        if self.rest_clamp is not None and not 0.0 <= check_positive(self.rest_clamp, "rest_clamp", strict=False) < 1.0:
             raise ValueError(f"rest_clamp must be None or in [0, 1), got {self.rest_clamp!r}")
         check_positive(self.rest_speed, "rest_speed")
         if self.refine is not None and not isinstance(self.refine, RolloutRefinement):

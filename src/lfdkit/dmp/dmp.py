@@ -424,6 +424,11 @@ class DMP(Estimator):
         obst = check_obstacles(obstacles, d)
         tol = CONVERGENCE_TOL * self.extent_ if goal_tol is None else goal_tol
         kappa = tau / self.tau_
+        if not 0.0 < kappa * kappa < np.inf:
+            raise ValueError(
+                f"tau={tau!r} is out of range for a DMP learned over {self.tau_:g} s: the temporal scaling "
+                f"kappa^2 = (tau / tau_)^2 = {kappa * kappa!r} is not a positive float64"
+            )
         if self.formulation == "metu2010":
             scale = np.repeat(self.stiffness_[None, :], n, axis=0)
         else:

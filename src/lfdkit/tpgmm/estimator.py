@@ -20,7 +20,9 @@ import numpy as np
 from lfdkit.core.demonstration import DemoSet, TaskFrame
 from lfdkit.core.estimator import Estimator
 from lfdkit.core.serialization import register_model
-from lfdkit.core.validation import check_array, check_is_fitted, check_positive, check_rng, check_simplex, check_spd
+from lfdkit.core.validation import (
+    check_array, check_finite_output, check_is_fitted, check_positive, check_rng, check_simplex, check_spd,
+)
 from lfdkit.tpgmm.em import distance_covariance_floor, relative_regularisation, tpgmm_bic, tpgmm_em, tpgmm_initialize
 from lfdkit.tpgmm.frames import FrameSet, frames_of_demos, tensor_dataset
 from lfdkit.tpgmm.mic import MICResult, minimal_intervention_rollout
@@ -49,17 +51,16 @@ class TPGMM(Estimator):
         Shrinkage of every covariance towards a diagonal at each M-step
         (see :func:`tpgmm_m_step`); 0 gives the plain M-step of eq. (1).
     shrink : {"joint", "conditional"}
-        What is shrunk: the whole joint covariance (default, the behaviour the
-        peg-transport benchmarks were measured with), or only the covariance of
-        the outputs given the input (time), keeping the time-output
-        correlations.  ``"conditional"`` is what ``lfdkit fit tpgmm`` uses: joint
-        shrinkage blurs every component by the part of the motion that time
-        explains, so a frame in which the demonstrations agree (the end frame
-        of LASA start-end tasks) no longer dominates the product of eq. (2)
-        (see :func:`shrink_covariances`; LASA Angle, K = 4, start frame turned
-        by 30 degrees: the reference ends 18.6 mm from the end frame with joint
-        shrinkage, 5.2 mm with conditional, 1.4 mm with the rest phase of
-        :func:`lfdkit.tpgmm.lasa_frame_task` too).
+        What is shrunk: the whole joint covariance (default), or only the covariance of the outputs
+        given the input (time), keeping the time-output correlations (``lfdkit fit tpgmm``'s
+        default, for its start-end frames).  Joint shrinkage blurs
+        every component by the part of the motion that time explains, so a frame in which the
+        demonstrations agree (the end frame of LASA start-end tasks) no longer dominates the
+        product of eq. (2) (see :func:`shrink_covariances`).  Measured: leave-one-out on LASA demos
+        1-4 of eight shapes (start-end frames, K = 3), mean path error 3.99 mm conditional vs
+        4.32 mm joint; on the peg-transport task the joint shrinkage keeps the reproductions in the
+        training situations within 3 cm of the recordings at the end, where the conditional one
+        ends 3.01 cm away.
     distance_floor : float
         Angular uncertainty (rad) of the frames: after EM, each component's
         covariance in frame j gets ``distance_floor^2 ||mu_i^(j)[floor_dims]||^2``
@@ -152,21 +153,23 @@ class TPGMM(Estimator):
     # --- learning ------------------------------------------------------------------
     def _check_hyper(self) -> None:
         k = self.n_components
-        if k != "bic" and (isinstance(k, bool) or not isinstance(k, (int, float, np.integer)) or int(k) != k or k < 1):
+        if k != "bic" and (isinstance(k, bool) or not isinstance(k, (int, float, np.integer)) or not np.isfinite(k)
+                           or int(k) != k or k < 1):
             raise ValueError(f"n_components must be an integer >= 1 or 'bic', got {self.n_components!r}")
         if self.n_components == "bic":
             m = self.max_components
             if isinstance(m, bool) or not isinstance(m, (int, np.integer)) or m < 1:
                 raise ValueError(f"max_components must be an integer >= 1, got {m!r}")
         check_positive(self.reg_covar, "reg_covar", strict=False)
-        if not 0.0 <= float(self.shrinkage) < 1.0:
+        if not 0.0 <= check_positive(self.shrinkage, "shrinkage", strict=False) < 1.0:
             raise ValueError(f"shrinkage must be in [0, 1), got {self.shrinkage!r}")
         if self.shrink not in ("conditional", "joint"):
             raise ValueError(f"shrink must be 'conditional' or 'joint', got {self.shrink!r}")
         check_positive(self.distance_floor, "distance_floor", strict=False)
         check_positive(self.floor_power, "floor_power")
         check_positive(self.tol, "tol", strict=False)
-        if int(self.max_iter) < 1 or int(self.n_init) < 1:
+        if not all(not isinstance(v, bool) and isinstance(v, (int, float, np.integer, np.floating))
+                   and np.isfinite(v) and v >= 1 for v in (self.max_iter, self.n_init)):
             raise ValueError(f"max_iter and n_init must be >= 1, got {self.max_iter}, {self.n_init}")
         if self.init not in ("kmeans", "kbins"):
             raise ValueError(f"init must be 'kmeans' or 'kbins', got {self.init!r}")
@@ -331,7 +334,11 @@ class TPGMM(Estimator):
                 raise ValueError("pass the query times t")
             t = self.t_ref_
         t = check_array(t, "t", ndim=1)
-        return reproduce(self.params_, frames, t, self.in_idx_, self.out_idx_, cov_rule)
+        rep = reproduce(self.params_, frames, t, self.in_idx_, self.out_idx_, cov_rule)
+        if rep.mean.size:  # a model or frames whose products overflow float64: an error, not a NaN tube
+            check_finite_output(rep.mean, t, "t", "the reproduced mean")
+            check_finite_output(rep.cov, t, "t", "the reproduced covariance")
+        return rep
 
     def rollout(
         self,
@@ -406,6 +413,7 @@ class TPGMM(Estimator):
             floor_power=params.get("floor_power", 1.0), max_iter=params["max_iter"], tol=params["tol"], n_init=params["n_init"], init=params["init"],
             time_input=params["time_input"],
         )
+        model._check_hyper()
         priors = check_simplex(arrays["priors"], "priors", tol=1e-8)
         means = check_array(arrays["means"], "means", shape=(None, priors.shape[0], None))
         p, k, d = means.shape

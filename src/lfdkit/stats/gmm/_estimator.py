@@ -22,6 +22,7 @@ from lfdkit.core.validation import (
     ConvergenceWarning,
     check_array,
     check_is_fitted,
+    check_param,
     check_positive,
     check_rng,
     check_simplex,
@@ -332,25 +333,33 @@ class GMM(Estimator):
                 f"GMM parameter 'n_components' must be 'bic' or the number of stored components "
                 f"{priors.shape[0]}, got {k!r:.100}"
             )
+        if bounds is not None and (not isinstance(bounds, list) or len(bounds) != 2):
+            raise ValueError(f"GMM parameter 'eig_bounds' must be null or [lower, upper], got {bounds!r:.100}")
+        rng = params.get("rng")
+        if rng is not None and (isinstance(rng, bool) or not isinstance(rng, int)):
+            raise ValueError(f"GMM parameter 'rng' must be null or an integer seed, got {rng!r:.100}")
         gmm = cls(
-            n_components=k if isinstance(k, str) else int(k),
-            max_components=int(params.get("max_components", 10)),
-            reg_covar=float(params["reg_covar"]),
+            n_components=k,
+            max_components=check_param(params, "max_components", "int", "GMM", 10),
+            reg_covar=check_param(params, "reg_covar", "nonnegative", "GMM"),
             eig_bounds=None if bounds is None else tuple(bounds),
-            max_iter=int(params["max_iter"]),
-            tol=float(params["tol"]),
-            n_init=int(params["n_init"]),
-            n_lloyd=int(params.get("n_lloyd", 10)),
-            rng=params.get("rng"),
+            max_iter=check_param(params, "max_iter", "int", "GMM"),
+            tol=check_param(params, "tol", "nonnegative", "GMM"),
+            n_init=check_param(params, "n_init", "int", "GMM"),
+            n_lloyd=check_param(params, "n_lloyd", "int", "GMM", 10),
+            rng=rng,
         )
+        gmm._check_hyperparameters()
+        ll = check_param(params, "log_likelihood", "float_or_none", "GMM", None)
+        n_iter = check_param(params, "n_iter", "int", "GMM", 0)
+        converged = check_param(params, "converged", "bool", "GMM", True)
         bics = params.get("bic_scores")
-        gmm._set_fitted(
-            GMMParams(priors, arrays["means"], covs),
-            params.get("log_likelihood"),
-            int(params.get("n_iter", 0)),
-            bool(params.get("converged", True)),
-            None if bics is None else {int(kk): float(v) for kk, v in bics.items()},
-        )
+        if bics is not None:
+            try:
+                bics = {int(kk): float(v) for kk, v in bics.items()}
+            except (AttributeError, TypeError, ValueError):
+                raise ValueError(f"GMM parameter 'bic_scores' must map K to a number, got {bics!r:.100}") from None
+        gmm._set_fitted(GMMParams(priors, arrays["means"], covs), ll, n_iter, converged, bics)
         if "training_data" in params:
             gmm.training_data_ = params["training_data"]
         return gmm
