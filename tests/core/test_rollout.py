@@ -266,5 +266,5 @@ def test_memory_is_bounded_before_the_rollout_starts():
 
 
 def test_a_goal_that_does_not_match_the_starts_names_x0():
-    with pytest.raises(ValueError, match=r"goal must have shape \(2,\) or \(2, 2\) \(one row per start of x0, which has 2\)"):
+    with pytest.raises(ValueError, match=r"goal must have shape \(2,\) or \(2, 2\) \(like x0: 2 start\(s\) of 2 dimension\(s\)\)"):
         rollout(decay, [[1.0, 1.0], [0.5, 0.5]], 0.1, 5, goal=[[0.0, 0.0]] * 3)

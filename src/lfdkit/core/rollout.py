@@ -524,7 +524,7 @@ def _per_start(value: Any, name: str, n: int, d: int) -> np.ndarray:
     if arr.shape == (n, d):
         return arr
     raise ValueError(
-        f"{name} must have shape ({d},) or ({n}, {d}) (one row per start of x0, which has {n}), got {arr.shape}"
+        f"{name} must have shape ({d},) or ({n}, {d}) (like x0: {n} start(s) of {d} dimension(s)), got {arr.shape}"
     )
 
 
