@@ -71,7 +71,11 @@ def rollout_bytes(n_steps: float, n_starts: int, n_dims: int, n_arrays: int, cop
     copies : int, default 2
         How many times each is held at the peak (a time-major buffer and its start-major result).
     """
-    return float(copies) * n_arrays * (float(n_steps) + 1.0) * n_starts * n_dims * 8.0
+    try:
+        steps = float(n_steps)
+    except OverflowError:  # an int beyond float64
+        steps = float("inf")
+    return float(copies) * n_arrays * (steps + 1.0) * n_starts * n_dims * 8.0
 
 _METHODS = ("euler", "rk4")
 _TIME_EPS = 1e-9  # relative slack when mapping event times to steps

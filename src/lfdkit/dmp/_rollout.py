@@ -49,9 +49,14 @@ def check_starts(x0: Any, n_dims: int, xdot0: Any = None) -> tuple[np.ndarray, n
 
 def check_n_steps(n_steps: Any) -> int:
     """``n_steps`` as an int >= 1, else ``ValueError``."""
-    if isinstance(n_steps, bool) or not isinstance(n_steps, (int, float, np.integer, np.floating)) \
-            or not np.isfinite(n_steps) or int(n_steps) != n_steps or n_steps < 1:
-        raise ValueError(f"n_steps must be an integer >= 1, got {n_steps!r}")
+    if isinstance(n_steps, (int, np.integer)) and not isinstance(n_steps, bool):
+        ok = n_steps >= 1
+    elif isinstance(n_steps, (float, np.floating)):
+        ok = bool(np.isfinite(n_steps)) and int(n_steps) == n_steps and n_steps >= 1
+    else:
+        ok = False
+    if not ok:
+        raise ValueError(f"n_steps must be an integer >= 1, got {n_steps!r:.100}")
     return int(n_steps)
 
 
@@ -66,7 +71,7 @@ def check_rollout_memory(n_steps: float, n: int, n_dims: int, max_bytes: Any = M
     """``ValueError`` naming the figure when a DMP rollout would hold more than ``max_bytes``."""
     check_work_bytes(
         rollout_bytes(n_steps, n, n_dims, DMP_ROLLOUT_ARRAYS, copies=1), max_bytes,
-        f"a DMP rollout of {float(n_steps) + 1:.6g} samples x {n} starts x {n_dims} dimensions",
+        f"a DMP rollout of {_as_float(n_steps) + 1:.6g} samples x {n} starts x {n_dims} dimensions",
         "use a larger dt, fewer steps or fewer starts, or raise max_bytes",
     )
 
@@ -82,6 +87,13 @@ def _goal_rows(goal: Any, n: int, n_dims: int, name: str) -> np.ndarray:
             f"every start, or x0 and {name} with one row per start each"
         )
     return g
+
+
+def _as_float(v: Any) -> float:
+    try:
+        return float(v)
+    except OverflowError:  # an int beyond float64
+        return float("inf")
 
 
 def broadcast_rows(value: Any, name: str, shape: tuple[int, int]) -> np.ndarray:

@@ -56,7 +56,7 @@ from typing import Any
 import numpy as np
 
 from lfdkit.core.estimator import Estimator
-from lfdkit.core.validation import check_array, check_is_fitted, check_positive
+from lfdkit.core.validation import check_array, check_finite_output, check_is_fitted, check_positive
 
 from lfdkit.recognition.distances import (
     causal_state_estimate, continuation_distances, first_state_distances, path_distances, shrink_variances,
@@ -355,6 +355,12 @@ class OnlineRecognizer(Estimator):
             Velocity at the first sample (default: zero, a motion starting at rest).
         actions : iterable of str, optional
             Restrict the candidates to these actions.
+
+        Raises
+        ------
+        ValueError
+            For invalid arguments, and when the path errors are not finite (an observation so
+            far out, ``|x| ~ 1e150`` and beyond, that its squared distances overflow float64).
         """
         check_is_fitted(self, "library_")
         dt = check_positive(dt, "dt")
@@ -368,6 +374,7 @@ class OnlineRecognizer(Estimator):
         pairs, paths = self.imagine(obs[0], xdot0, dt, n_img, actions)
         dist = path_distances(obs, paths, self.metric)  # (N, n_pairs)
         errors = np.cumsum(dist, axis=0) / np.arange(1, n + 1)[:, None]
+        check_finite_output(errors, obs, "observed", "the path error of the imagined rollouts")
         scale = float(np.median(np.linalg.norm(paths[:, -1] - obs[0], axis=1)))
         scale = scale if scale > 1e-12 else 1.0
         thr = self.threshold * scale if self.relative else self.threshold
@@ -413,6 +420,7 @@ class OnlineRecognizer(Estimator):
             sq[:, j], cov = continuation_distances(model, goal, obs, X, V, dt, self.predictive, self.launch_every)
         per_sample = sq / np.maximum(cov, 1.0)[:, None]  # mean squared distance of the continuations covering i
         errors = np.cumsum(np.sqrt(per_sample), axis=0) / np.arange(1, n + 1)[:, None]
+        check_finite_output(errors, obs, "observed", "the path error of the imagined continuations")
         per_class = self.shrinkage < 1.0
         if per_class and getattr(self, "sigma_by_action_", None) is None:
             raise ValueError("shrinkage < 1 needs per-action scales: call fit(training) first")
