@@ -95,3 +95,11 @@ def test_gmm_from_dict_type_checks_its_parameters(gmm):
                                   ("bic_scores", {"x": 1}, "'bic_scores' must map K to a number")):
         with pytest.raises(ValueError, match=condition):  # were OverflowError / TypeError, or accepted
             GMM.from_dict({**params, key: value}, arrays)
+
+
+def test_gmm_sample_is_bounded_before_it_starts(gmm):
+    with pytest.raises(ValueError, match=r"drawing 1000000000000 samples of a 2-D GMM would take 6.71e\+04 GiB"):
+        gmm.sample(10**12)  # was a MemoryError
+    with pytest.raises(ValueError, match="over the limit"):
+        gmm.sample(100, max_bytes=100)
+    assert gmm.sample(5, rng=0).shape == (5, 2)

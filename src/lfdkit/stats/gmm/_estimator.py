@@ -27,13 +27,17 @@ from lfdkit.core.validation import (
     check_rng,
     check_simplex,
     check_spd,
+    check_work_bytes,
 )
 from lfdkit.stats.gaussian import check_eig_bounds
 from lfdkit.stats.gmm._em import EMWorkspace, fit_em, init_from_labels
 from lfdkit.stats.gmm._params import PRIOR_TOLERANCE, GMMParams, gmm_bic, gmm_log_responsibilities, gmm_n_parameters
 from lfdkit.stats.kmeans import kmeans
 
-__all__ = ["GMM"]
+__all__ = ["GMM", "MAX_SAMPLE_BYTES"]
+
+MAX_SAMPLE_BYTES = 2 * 2**30
+"""Default cap (2 GiB) on the memory of :meth:`GMM.sample`, checked before any work."""
 
 
 @register_model("GMM")
@@ -270,8 +274,16 @@ class GMM(Estimator):
         X = self._check_X(X)
         return float(-2.0 * self.score_samples(X).sum() + 2.0 * self.n_parameters)
 
-    def sample(self, n_samples: int, rng: Any = None) -> np.ndarray:
+    def sample(self, n_samples: int, rng: Any = None, max_bytes: float = MAX_SAMPLE_BYTES) -> np.ndarray:
         """Draw ``n_samples`` points from the mixture.
+
+        Parameters
+        ----------
+        n_samples : int >= 0
+        rng : None, int or numpy Generator
+        max_bytes : float, default :data:`MAX_SAMPLE_BYTES`
+            Cap on the memory of the draw, ``n_samples (D^2 + 2 D + 1) 8`` bytes, checked before
+            any work (``float("inf")`` for no limit).
 
         Returns
         -------
@@ -279,6 +291,9 @@ class GMM(Estimator):
         """
         check_is_fitted(self, "params_")
         n = _check_int(n_samples, "n_samples", 0)
+        d = self.params_.n_dims
+        check_work_bytes(float(n) * (d * d + 2 * d + 1) * 8.0, max_bytes, f"drawing {n} samples of a {d}-D GMM",
+                         "draw fewer samples (in batches) or raise max_bytes")
         rng = check_rng(rng)
         p = self.params_
         comp = rng.choice(p.n_components, size=n, p=p.priors)
