@@ -128,3 +128,19 @@ def test_out_of_range_temporal_scaling_and_parameters_are_value_errors(dmp_file,
         with pytest.raises(ModelFileError, match=condition):  # were TypeError / OverflowError inside from_dict
             ClosedLoopDMP.from_dict  # noqa: B018 - the class is registered
             lfdkit.load(rewrite(cl_file, tmp_path / "bad.npz", None, params))
+
+
+def test_dmp_queries_answer_bad_scalars_with_value_errors(dmp_file, cl_file):
+    dmp, cl = lfdkit.load(dmp_file), lfdkit.load(cl_file)
+    z = [[0.0, 0.0]]
+    for call, condition in (
+        (lambda: dmp.acceleration(z, z, None), "t must be a number, got None"),  # were TypeError
+        (lambda: dmp.acceleration(z, z, [0.1, 0.2]), "t must be a number"),
+        (lambda: dmp.acceleration(z, z, float("nan")), "t must be finite"),  # was a NaN acceleration
+        (lambda: dmp.acceleration(z, z, 0.1, tau=1e300), r"tau=1e\+300 is out of range"),  # was OverflowError
+        (lambda: dmp.rollout(n_steps=3, obstacles=[[0.5, 0.5]], obstacle_gain=None), "obstacle_gain must be a number"),
+        (lambda: cl.rollout([0, 0], [1, 1], n_steps=3, obstacle_beta=[1.0]), "obstacle_beta must be a number"),
+        (lambda: cl.goal_for([np.nan, 0.0]), "objects must be finite"),  # was a NaN goal
+    ):
+        with pytest.raises(ValueError, match=condition):
+            call()

@@ -22,7 +22,7 @@ import numpy as np
 
 from lfdkit.core.demonstration import DemoSet
 from lfdkit.core.estimator import Estimator
-from lfdkit.core.perturbations import Hold, MoveGoal
+from lfdkit.core.perturbations import Hold, MoveGoal, finite_float
 from lfdkit.core.rollout import RolloutResult
 from lfdkit.core.serialization import register_model
 from lfdkit.core.validation import check_array, check_is_fitted, check_param, check_positive, check_positive_array, check_rng
@@ -377,7 +377,7 @@ class ClosedLoopDMP(Estimator):
     def goal_for(self, objects: Any) -> np.ndarray:
         """Goal for object position(s): ``object + goal_offset_`` (METU 2010 §5.1)."""
         check_is_fitted(self, "net_")
-        return np.asarray(objects, dtype=float) + self.goal_offset_
+        return check_array(objects, "objects") + self.goal_offset_
 
     def rollout(
         self,
@@ -462,7 +462,8 @@ class ClosedLoopDMP(Estimator):
             x0, v0, goals, mask, float(dt), self.stiffness_, self.damping_,
             np.ascontiguousarray(self.net_.W1), self.net_.b1, np.ascontiguousarray(self.net_.W2), self.net_.b2,
             self.z_mean_, self.z_scale_, self.f_mean_, self.f_scale_, float(dz),
-            check_obstacles(obstacles, d), float(obstacle_gain), float(obstacle_beta),
+            check_obstacles(obstacles, d), finite_float(obstacle_gain, "obstacle_gain"),
+            finite_float(obstacle_beta, "obstacle_beta"),
             self.z_lo_, self.z_hi_, -1.0 if self.envelope is None else float(self.envelope),
             -1.0 if fr is None else fr * fr, -1.0 if ca is None else ca, vs * vs,
         )

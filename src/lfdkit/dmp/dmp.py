@@ -37,7 +37,7 @@ import scipy.linalg
 
 from lfdkit.core.demonstration import DemoSet
 from lfdkit.core.estimator import Estimator
-from lfdkit.core.perturbations import Hold, MoveGoal
+from lfdkit.core.perturbations import Hold, MoveGoal, finite_float
 from lfdkit.core.rollout import RolloutResult
 from lfdkit.core.serialization import register_model
 from lfdkit.core.validation import check_array, check_is_fitted, check_param, check_positive, check_positive_array
@@ -342,14 +342,24 @@ class DMP(Estimator):
         Xdot = check_array(np.atleast_2d(Xdot), "Xdot", shape=X.shape)
         g = self.goal_ if goal is None else broadcast_rows(goal, "goal", X.shape)
         tau = self.tau_ if tau is None else check_positive(tau, "tau")
-        kappa = tau / self.tau_
-        s = np.exp(-self.alpha_ * float(t) / tau)
+        kappa = self._kappa(tau)
+        s = np.exp(-self.alpha_ * finite_float(t, "t") / tau)
         f = (forcing_features(np.array([s]), self.centers_, self.widths_) @ self.weights_.T)[0]
         if self.formulation == "metu2010":
             scale = self.stiffness_
         else:
             scale = g - (self.x0_ if x0 is None else broadcast_rows(x0, "x0", X.shape))
-        return (self.stiffness_ * (g - X) - self.damping_ * kappa * Xdot + scale * f) / kappa**2
+        return (self.stiffness_ * (g - X) - self.damping_ * kappa * Xdot + scale * f) / (kappa * kappa)
+
+    def _kappa(self, tau: float) -> float:
+        """The temporal scaling ``kappa = tau / tau_``, with ``kappa^2`` a positive float64."""
+        kappa = tau / self.tau_
+        if not 0.0 < kappa * kappa < np.inf:
+            raise ValueError(
+                f"tau={tau!r} is out of range for a DMP learned over {self.tau_:g} s: the temporal scaling "
+                f"kappa^2 = (tau / tau_)^2 = {kappa * kappa!r} is not a positive float64"
+            )
+        return kappa
 
     def rollout(
         self,
@@ -423,12 +433,7 @@ class DMP(Estimator):
         goals, mask = schedule(self.goal_ if goal is None else goal, n, d, T, dt, perturbations)
         obst = check_obstacles(obstacles, d)
         tol = CONVERGENCE_TOL * self.extent_ if goal_tol is None else goal_tol
-        kappa = tau / self.tau_
-        if not 0.0 < kappa * kappa < np.inf:
-            raise ValueError(
-                f"tau={tau!r} is out of range for a DMP learned over {self.tau_:g} s: the temporal scaling "
-                f"kappa^2 = (tau / tau_)^2 = {kappa * kappa!r} is not a positive float64"
-            )
+        kappa = self._kappa(tau)
         if self.formulation == "metu2010":
             scale = np.repeat(self.stiffness_[None, :], n, axis=0)
         else:
@@ -436,7 +441,7 @@ class DMP(Estimator):
         X, V, A = _kernels.integrate_phase_dmp(
             x0, v0, goals, mask, float(dt), float(kappa), self.stiffness_, self.damping_, float(self.alpha_ / tau),
             self.centers_, self.widths_, np.ascontiguousarray(self.weights_), np.ascontiguousarray(scale),
-            obst, float(obstacle_gain), float(obstacle_beta),
+            obst, finite_float(obstacle_gain, "obstacle_gain"), finite_float(obstacle_beta, "obstacle_beta"),
         )
         return dmp_result(dt, X, V, A, goals, tol)
 
