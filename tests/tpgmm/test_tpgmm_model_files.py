@@ -76,3 +76,10 @@ def test_tpgmm_from_dict_checks_hyperparameters_and_reproduce_refuses_overflow(t
     far = FrameSet(np.broadcast_to(np.eye(d), (1, 2, d, d)).copy(), np.array([[[1e308, 0.0], [-1e308, 0.0]]]))
     with pytest.raises(ValueError, match=r"the reproduced mean is not finite at t\[0\]"):
         model.reproduce(far, t=np.array([0.0, 1.0]))  # was a NaN flow tube
+
+
+def test_reproduce_names_frames_that_are_not_frames(tp_file):
+    model = lfdkit.load(tp_file)
+    for bad in (None, 0.5, "frames"):
+        with pytest.raises(ValueError, match="frames must be a FrameSet or a sequence of TaskFrame"):  # was TypeError
+            model.reproduce(bad, t=np.array([0.0, 1.0]))

@@ -290,6 +290,8 @@ class TPGMM(Estimator):
         """Accept a FrameSet or a sequence of TaskFrame objects and check it fits the model."""
         check_is_fitted(self, "params_")
         if not isinstance(frames, FrameSet):
+            if isinstance(frames, (str, bytes)) or not isinstance(frames, Sequence):
+                raise ValueError(f"frames must be a FrameSet or a sequence of TaskFrame, got {type(frames).__name__}")
             frames = FrameSet.from_task_frames(frames, n_dims=self.n_dims_, time_input=self.time_input)
         if frames.n_frames != self.n_frames_:
             raise ValueError(f"the model was learned with {self.n_frames_} frames, got {frames.n_frames}")
