@@ -249,6 +249,14 @@ def main(argv: list[str] | None = None) -> int:
         sys.stderr.close()
         return 0
     except Exception as exc:  # noqa: BLE001 - the one place where every failure becomes a message
+        cause = exc
+        for _ in range(100):  # numba reports Ctrl-C inside compiled code as a SystemError caused by it
+            if cause is None or isinstance(cause, KeyboardInterrupt):
+                break
+            cause = cause.__cause__ or cause.__context__
+        if isinstance(cause, KeyboardInterrupt):
+            print("interrupted", file=sys.stderr)
+            return 130
         if debug:
             raise
         print(f"lfdkit: error: {_message(exc)}", file=sys.stderr)

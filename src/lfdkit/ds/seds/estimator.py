@@ -4,8 +4,8 @@
 negative definite, so that ``V = |x - x*|^2`` is a Lyapunov function and the attractor
 ``x*`` is globally asymptotically stable.  :meth:`SEDS.fit` takes demonstrations as
 recorded: it differentiates positions when velocities are missing, shifts demonstrations
-that end at different points to a common end, chooses K by BIC
-(:mod:`lfdkit.ds.seds.selection`), runs the optimisation of
+that end at different points to a common end, chooses K by how closely the rollouts
+follow the training demonstrations, or by BIC (:mod:`lfdkit.ds.seds.selection`), runs the optimisation of
 :mod:`lfdkit.ds.seds.restarts` in normalised units and answers queries in the data's
 frame.  Higher reference signals (acceleration, jerk, snap) come from
 :mod:`lfdkit.ds.seds.model`.
@@ -13,9 +13,13 @@ frame.  Higher reference signals (acceleration, jerk, snap) come from
 
 from __future__ import annotations
 
+import math
+import signal
+import sys
+import threading
 import time
 import warnings
-from functools import partial
+from functools import partial, wraps
 from typing import Any
 
 import numpy as np
@@ -25,14 +29,22 @@ from lfdkit.core.serialization import register_model
 from lfdkit.core.validation import (
     ConvergenceWarning,
     check_array,
+    check_finite_output,
     check_is_fitted,
+    check_param,
     check_positive,
     check_rng,
 )
 from lfdkit.ds.base import FirstOrderDS
 from lfdkit.ds.seds import model as _m
 from lfdkit.ds.seds.restarts import check_eig_bounds, fit_one, resolve_solver, speed_weights
-from lfdkit.ds.seds.selection import AUTO_RATES, bic_n_components, reach_fraction
+from lfdkit.ds.seds.selection import (
+    AUTO_RATES,
+    ROLLOUT_COMPONENTS,
+    bic_n_components,
+    reach_fraction,
+    rollout_score,
+)
 
 __all__ = ["SEDS", "ATTRACTOR_TOLERANCE", "DEFAULT_RIDGE"]
 
@@ -48,6 +60,101 @@ def _check_int(value: Any, name: str, minimum: int) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
         raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
     return int(value)
+
+
+def _interrupt_behind(exc: BaseException | None) -> bool:
+    """Whether a ``KeyboardInterrupt`` is in the chain of causes of ``exc``."""
+    for _ in range(100):
+        if exc is None:
+            return False
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
+INTERRUPT_RESEND_S = 0.2
+"""Seconds after which a Ctrl-C that did not stop :meth:`SEDS.fit` is delivered again."""
+
+
+class _SigintGuard:
+    """Ctrl-C handling of a fit in the main thread: an interrupt is never lost.
+
+    numba calls back into Python while it compiles or loads its cache; a ``KeyboardInterrupt``
+    raised in such a callback is printed as "Exception ignored" and dropped, and the fit runs
+    on.  While installed, the first SIGINT starts a thread that delivers SIGINT again every
+    :data:`INTERRUPT_RESEND_S` seconds until the interrupt has stopped the fit, and the dropped
+    interrupts are not printed.
+    """
+
+    def __init__(self) -> None:
+        self.pressed = threading.Event()
+        self._done = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._old_handler = signal.signal(signal.SIGINT, self._on_sigint)
+        self._old_hook = sys.unraisablehook
+        sys.unraisablehook = self._unraisable
+
+    @classmethod
+    def install(cls) -> _SigintGuard | None:
+        """A guard, or None outside the main thread or when SIGINT has a handler of the caller's."""
+        if threading.current_thread() is not threading.main_thread() \
+                or signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+            return None
+        return cls()
+
+    def _on_sigint(self, signum: int, frame: Any) -> None:
+        if not self.pressed.is_set():
+            self.pressed.set()
+            self._thread = threading.Thread(target=self._resend, name="lfdkit-sigint", daemon=True)
+            self._thread.start()
+        raise KeyboardInterrupt
+
+    def _resend(self) -> None:
+        while not self._done.wait(INTERRUPT_RESEND_S):
+            signal.raise_signal(signal.SIGINT)
+
+    def _unraisable(self, info: Any) -> None:
+        if not (self.pressed.is_set() and isinstance(info.exc_value, KeyboardInterrupt)):
+            self._old_hook(info)
+
+    def remove(self) -> None:
+        """Stop resending and restore the previous SIGINT handler and unraisable hook."""
+        self._done.set()
+        try:
+            if self._thread is not None:
+                self._thread.join()
+        finally:
+            signal.signal(signal.SIGINT, self._old_handler)
+            sys.unraisablehook = self._old_hook
+
+
+def _interruptible(fit: Any) -> Any:
+    """Make Ctrl-C during ``fit`` surface as ``KeyboardInterrupt``, within about a second.
+
+    An interrupt that arrives while numba's compiled kernels run reaches Python as a
+    ``SystemError`` (a function "returned a result with an exception set") caused by the
+    ``KeyboardInterrupt``; it is raised as the ``KeyboardInterrupt`` it is.  One that numba
+    drops (raised in a callback while it compiles) is delivered again (:class:`_SigintGuard`).
+    """
+
+    @wraps(fit)
+    def wrapper(self: Any, *args: Any, **kwargs: Any) -> Any:
+        guard = _SigintGuard.install()
+        try:
+            out = fit(self, *args, **kwargs)
+        except SystemError as exc:
+            if not _interrupt_behind(exc):
+                raise
+            raise KeyboardInterrupt() from None
+        finally:
+            if guard is not None:
+                guard.remove()
+        if guard is not None and guard.pressed.is_set():  # the fit ended before a resent interrupt landed
+            raise KeyboardInterrupt()
+        return out
+
+    return wrapper
 
 
 def _clip_eigs(S: np.ndarray, lower: float | None, upper: float | None) -> np.ndarray:
@@ -67,11 +174,16 @@ class SEDS(FirstOrderDS):
 
     Parameters
     ----------
-    n_components : int or "bic", default "bic"
-        Number of Gaussians K, or ``"bic"``: the K in ``1..max_components`` of lowest BIC of
-        a GMM over ``[x, x_dot]`` (:func:`~lfdkit.ds.seds.selection.bic_n_components`).
+    n_components : int, "rollout" or "bic", default "rollout"
+        Number of Gaussians K; ``"rollout"``: a model is fitted for every K of
+        :data:`~lfdkit.ds.seds.selection.ROLLOUT_COMPONENTS` up to ``max_components`` and the
+        one whose rollouts follow the training demonstrations best is kept
+        (:func:`~lfdkit.ds.seds.selection.rollout_score`; candidates whose training rollouts
+        do not come to rest or that fail the reach test of ``stability_rate="auto"`` only win
+        when all do); ``"bic"``: the K in ``1..max_components`` of lowest BIC of a GMM over
+        ``[x, x_dot]`` (:func:`~lfdkit.ds.seds.selection.bic_n_components`).
     max_components : int, default 15
-        Largest K tried with ``"bic"``.
+        Largest K tried with ``"rollout"`` or ``"bic"``.
     objective : {"mse", "likelihood"}, default "mse"
         Mean squared velocity error or negative log-likelihood of the joint GMM.
     eig_bounds : (lower, upper) or None
@@ -124,7 +236,9 @@ class SEDS(FirstOrderDS):
     attractor_ : ndarray, shape (D,)
         In the data's frame.
     n_components_ : int
-        K of the model (the one chosen with ``"bic"``).
+        K of the model (the one chosen with ``"rollout"`` or ``"bic"``).
+    rollout_scores_ : dict of int to float or None
+        Training-rollout score of every K tried with ``"rollout"``.
     bic_scores_ : dict of int to float or None
         BIC of every K tried with ``"bic"``.
     stability_rate_ : float
@@ -154,7 +268,7 @@ class SEDS(FirstOrderDS):
     def __init__(
         self,
         *,
-        n_components: int | str = "bic",
+        n_components: int | str = "rollout",
         max_components: int = 15,
         objective: str = "mse",
         eig_bounds: tuple[float | None, float | None] | None = None,
@@ -188,10 +302,10 @@ class SEDS(FirstOrderDS):
 
     # ------------------------------------------------------------------ fitting
     def _check_hyperparameters(self) -> dict[str, Any]:
-        if self.n_components == "bic":
-            K = "bic"
+        if self.n_components in ("bic", "rollout"):
+            K = self.n_components
         elif isinstance(self.n_components, str):
-            raise ValueError(f"n_components must be an integer >= 1 or 'bic', got {self.n_components!r}")
+            raise ValueError(f"n_components must be an integer >= 1, 'bic' or 'rollout', got {self.n_components!r}")
         else:
             K = _check_int(self.n_components, "n_components", 1)
         kmax = _check_int(self.max_components, "max_components", 1)
@@ -267,6 +381,7 @@ class SEDS(FirstOrderDS):
             )
         return demos, np.asarray(attractor, dtype=np.float64), offset
 
+    @_interruptible
     def fit(self, demos: DemoSet, attractor: Any = None) -> SEDS:
         """Learn the model from demonstrations.
 
@@ -290,8 +405,6 @@ class SEDS(FirstOrderDS):
         -------
         self
         """
-        from lfdkit.core.parallel import sweep
-
         t_start = time.perf_counter()
         hp = self._check_hyperparameters()
         demos, attractor, offset = self._prepare(demos, attractor, hp["tol"])
@@ -302,32 +415,72 @@ class SEDS(FirstOrderDS):
         Xd = demos.stacked("x")
         Yd = demos.stacked("xdot")
         N, D = Xd.shape
-        if K > N:
+        if K != "rollout" and K > N:
             raise ValueError(f"n_components={K} must be <= the number of samples, got {N} samples")
         X = Xd - attractor
         sx = float(np.max(np.abs(X))) or 1.0
         sv = float(np.max(np.abs(Yd))) or 1.0
-        Xn, Yn = X / sx, Yd / sv
-        weights = speed_weights(Yn, hp["sw"]) if hp["sw"] > 0 else None
+        data = dict(Xn=X / sx, Yn=Yd / sv, sx=sx, sv=sv, weights=speed_weights(Yd / sv, hp["sw"]) if hp["sw"] > 0 else None)
+        self.attractor_ = attractor
+        self.n_dims_ = D
+        self.bbox_ = np.stack([Xd.min(axis=0), Xd.max(axis=0)])
+        rng = check_rng(self.rng)
+        if K != "rollout":
+            self.rollout_scores_ = None
+            res, costs = self._fit_k(K, data, hp, demos, rng)
+        else:
+            cands = [k for k in ROLLOUT_COMPONENTS if k <= min(hp["kmax"], N)] or [min(hp["kmax"], N)]
+            self.rollout_scores_, best = {}, None
+            for k, k_rng in zip(cands, rng.spawn(len(cands))):
+                res, costs = self._fit_k(k, data, hp, demos, k_rng)
+                score, ok = rollout_score(self._velocity, demos)
+                ok = ok and (not self.rate_trials_ or self.rate_trials_[-1]["reached"] == 1.0)
+                self.rollout_scores_[k] = score
+                key = (not ok, score)
+                if best is None or key < best[0]:
+                    best = (key, res, costs, {a: getattr(self, a) for a in ("params_", "_terms", "n_components_",
+                                                                          "stability_rate_", "rate_trials_")})
+            _, res, costs, kept = best
+            for a, v in kept.items():
+                setattr(self, a, v)
+        self.attractor_ = self.attractor_ + offset
+        self.bbox_ = self.bbox_ + offset
+        self.cost_ = float(res.cost)
+        self.restart_costs_ = [float(c) for c in costs]
+        self.converged_ = bool(res.success)
+        self.solver_status_ = res.status
+        self.n_iter_ = int(res.n_iter)
+        self.fit_time_ = time.perf_counter() - t_start
+        if not res.success:
+            warnings.warn(
+                f"SEDS optimisation did not converge: {res.solver} reported {res.status!r} after "
+                f"{res.n_iter} iterations; keeping the best feasible model (cost {res.cost:.4g})",
+                ConvergenceWarning,
+                stacklevel=2,
+            )
+        return self
+
+    def _fit_k(self, K: int, data: dict, hp: dict, demos: DemoSet, rng: np.random.Generator) -> tuple[Any, list]:
+        """Fit K Gaussians (every rate of ``"auto"`` in turn); sets ``params_`` and the rate attributes."""
+        from lfdkit.core.parallel import sweep
+
+        Xn, Yn, sx, sv = data["Xn"], data["Yn"], data["sx"], data["sv"]
+        D = Xn.shape[1]
         bounds = hp["bounds"]
         nbounds = (
             None if bounds is None or bounds[0] is None else bounds[0] / sx**2,
             None if bounds is None or bounds[1] is None else bounds[1] / sx**2,
         )
-        rng = check_rng(self.rng)
         seeds = rng.spawn(hp["n_init"])
         rates = AUTO_RATES if hp["rate"] == "auto" else (hp["rate"],)
         self.n_components_ = K
-        self.attractor_ = attractor
-        self.n_dims_ = D
-        self.bbox_ = np.stack([Xd.min(axis=0), Xd.max(axis=0)])
         self.rate_trials_ = []
         init = None
         for rate in rates:
             fn = partial(
                 fit_one, X=Xn, Y=Yn, K=K, objective=self.objective, bounds=nbounds, solver=self.solver,
                 max_iter=hp["max_iter"], solver_options=self.solver_options, eps=rate, init=init,
-                ridge=hp["ridge"], weights=weights,
+                ridge=hp["ridge"], weights=data["weights"],
             )
             jobs = list(enumerate(seeds)) if init is None else [(0, seeds[0])]
             results = sweep(fn, jobs, n_jobs=self.n_jobs, desc=f"SEDS K={K} runs",
@@ -355,22 +508,7 @@ class SEDS(FirstOrderDS):
             if reached == 1.0:
                 break
             init = p  # warm start of the next, larger rate (projected onto its stable set)
-        self.attractor_ = self.attractor_ + offset
-        self.bbox_ = self.bbox_ + offset
-        self.cost_ = float(res.cost)
-        self.restart_costs_ = [float(c) for c in costs]
-        self.converged_ = bool(res.success)
-        self.solver_status_ = res.status
-        self.n_iter_ = int(res.n_iter)
-        self.fit_time_ = time.perf_counter() - t_start
-        if not res.success:
-            warnings.warn(
-                f"SEDS optimisation did not converge: {res.solver} reported {res.status!r} after "
-                f"{res.n_iter} iterations; keeping the best feasible model (cost {res.cost:.4g})",
-                ConvergenceWarning,
-                stacklevel=2,
-            )
-        return self
+        return res, costs
 
     # ------------------------------------------------------------------ queries
     def _shifted(self, X: Any) -> tuple[np.ndarray, bool]:
@@ -381,17 +519,45 @@ class SEDS(FirstOrderDS):
         return X - self.attractor_, single
 
     def velocity(self, X: Any) -> np.ndarray:
-        """Velocity ``x_dot = f(x - x*)`` at one state (D,) or many (n, D)."""
+        """Velocity ``x_dot = f(x - x*)`` at one state (D,) or many (n, D).
+
+        Raises
+        ------
+        ValueError
+            ``X`` is not finite or of the wrong shape, or a state lies so far from the attractor
+            that the model cannot evaluate it in float64 (every log-activation ``l_k`` overflows,
+            or ``A_k xi`` does): the message names the row.
+        """
         if type(X) is np.ndarray and X.ndim == 1 and X.dtype == np.float64 and getattr(self, "params_", None) is not None:
             if X.shape[0] != self.n_dims_:
                 raise ValueError(f"X must have shape ({self.n_dims_},) or (n, {self.n_dims_}), got shape {X.shape}")
-            if not np.isfinite(X).all():
-                raise ValueError("X must be finite, got NaN or inf values")
-            return _m.velocity_fast((X - self.attractor_)[None, :], self._terms)[0]
+            xi = X - self.attractor_
+            if math.hypot(*xi.tolist()) <= self._terms.radius:  # finite, and no term can overflow
+                return _m.velocity_fast(xi[None, :], self._terms)[0]
         return super().velocity(X)
 
     def _velocity(self, X: np.ndarray) -> np.ndarray:
-        return _m.velocity_fast(X - self.attractor_, self._terms)
+        Xs = X - self.attractor_
+        V = _m.velocity_fast(Xs, self._terms)
+        self._mark_unevaluable(Xs, V)
+        return V
+
+    def _mark_unevaluable(self, Xs: np.ndarray, V: np.ndarray, *outs: np.ndarray) -> None:
+        """Set to NaN the rows of the velocity ``V`` (and of ``outs``) at states the model cannot evaluate.
+
+        Where every log-activation overflows (or a state is NaN) the compiled kernels find no
+        active component and answer exactly 0; only such rows of ``V`` are examined.
+        """
+        if V.all():
+            return
+        idx = np.flatnonzero(~V.any(axis=1))
+        if idx.size == 0:
+            return
+        with np.errstate(all="ignore"):
+            top = _m.log_activations(Xs[idx], self._terms).max(axis=1)
+        idx = idx[~np.isfinite(top)]
+        for o in (V, *outs):
+            o[idx] = np.nan
 
     def derivatives(self, X: Any, order: int = 3) -> list[np.ndarray]:
         """Velocity and its time derivatives along the flow at ``X``.
@@ -408,11 +574,21 @@ class SEDS(FirstOrderDS):
         -------
         list of ndarray, each shape (n, D) (or (D,))
             ``[velocity, acceleration, jerk, snap][:order]``.
+
+        Raises
+        ------
+        ValueError
+            ``X`` is not finite or of the wrong shape, or a derivative is not finite at a state
+            (beyond the range the model can evaluate in float64): the message names the row.
         """
         if isinstance(order, bool) or order not in (1, 2, 3, 4):
             raise ValueError(f"order must be 1, 2, 3 or 4, got {order!r}")
         Xs, single = self._shifted(X)
         out = _m.flow_derivatives_fast(Xs, self._terms, order)
+        self._mark_unevaluable(Xs, *out)
+        for name, o in zip(("velocity", "acceleration", "jerk", "snap"), out):
+            if not np.isfinite(o).all():
+                check_finite_output(o, Xs + self.attractor_, "X", f"the {name}")
         return [o[0] for o in out] if single else out
 
     def acceleration(self, X: Any) -> np.ndarray:
@@ -430,7 +606,10 @@ class SEDS(FirstOrderDS):
     def activations(self, X: Any) -> np.ndarray:
         """``h_k(x - x*) = pi_k N(xi | mu_k, S_k) / sum_i pi_i N(xi | mu_i, S_i)``, shape (n, K)."""
         Xs, single = self._shifted(X)
-        h = _m.activations(Xs, self._terms)
+        with np.errstate(all="ignore"):
+            h = _m.activations(Xs, self._terms)
+        if not np.isfinite(h).all():
+            check_finite_output(h, Xs + self.attractor_, "X", "an activation h_k")
         return h[0] if single else h
 
     # ------------------------------------------------------------------ verification
@@ -445,40 +624,35 @@ class SEDS(FirstOrderDS):
         """Evaluate the Lyapunov derivative of ``V = |x - x*|^2`` on random states.
 
         ``dV/dt = 2 xi^T f(xi) = sum_k h_k xi^T (A_k + A_k^T) xi < 0`` for ``xi != 0`` when
-        every ``A_k + A_k^T`` is negative definite (Khansari-Zadeh & Billard 2011).
+        every ``A_k + A_k^T`` is negative definite (Khansari-Zadeh & Billard 2011).  A state
+        where ``dV/dt`` is not finite (a NaN model, a state the model cannot evaluate) counts as
+        a violation (:meth:`lfdkit.ds.base.FirstOrderDS.check_stability`).
 
         Parameters
         ----------
         n_samples : int
-            Number of uniform samples in ``box`` (default: :meth:`workspace`).
+            Number of uniform samples in ``box``.
         box : array_like, shape (2, D), optional
-        rng : seed of the samples.
+            Lower and upper corner (default: :meth:`workspace`).  A box whose states are not
+            representable (``|x - x*|^2`` overflows float64 at a corner) raises ``ValueError``.
+        rng : None, int or Generator
+            Randomness of the samples.
 
         Returns
         -------
         dict
-            ``worst``: the largest ``dV/dt / |xi|^2`` (negative when stable);
-            ``n_violations``: states with ``dV/dt >= 0`` (``xi != 0``);
-            ``max_sym_eig``: the largest eigenvalue of any ``A_k + A_k^T``
-            (negative for a SEDS model; sufficient for global stability).
+            ``n_samples``; ``worst``: the largest ``dV/dt / |xi|^2`` (negative when stable, inf
+            when some ``dV/dt`` is not finite); ``n_violations``: states ``xi != 0`` with
+            ``dV/dt >= 0`` or not finite; ``n_nonfinite``: those not finite;
+            ``max_sym_eig``: the largest eigenvalue of any ``A_k + A_k^T`` (negative for a SEDS
+            model, sufficient for global stability; NaN when ``A`` is not finite).
         """
         check_is_fitted(self, "params_")
-        n = _check_int(n_samples, "n_samples", 1)
-        box = self.workspace() if box is None else check_array(box, "box", shape=(2, self.n_dims_))
-        X = check_rng(rng).uniform(box[0], box[1], size=(n, self.n_dims_))
-        Xs = X - self.attractor_
-        dV = _m.lyapunov_derivative(Xs, self._terms)
-        r2 = np.einsum("nd,nd->n", Xs, Xs)
-        nz = r2 > 0
-        ratio = dV[nz] / r2[nz]
+        out = super().check_stability(n_samples=n_samples, box=box, rng=rng)
         A = self.params_.A
-        sym_eigs = np.linalg.eigvalsh(A + A.transpose(0, 2, 1))
-        return {
-            "n_samples": n,
-            "worst": float(ratio.max()) if ratio.size else float("nan"),
-            "n_violations": int(np.sum(dV[nz] >= 0.0)),
-            "max_sym_eig": float(sym_eigs.max()),
-        }
+        finite = bool(np.isfinite(A).all())
+        out["max_sym_eig"] = float(np.linalg.eigvalsh(A + A.transpose(0, 2, 1)).max()) if finite else float("nan")
+        return out
 
     def convergence_test(
         self,
@@ -551,7 +725,7 @@ class SEDS(FirstOrderDS):
         check_is_fitted(self, "params_")
         rate = self.stability_rate
         params = {
-            "n_components": self.n_components if self.n_components == "bic" else int(self.n_components),
+            "n_components": self.n_components if self.n_components in ("bic", "rollout") else int(self.n_components),
             "max_components": int(self.max_components),
             "objective": self.objective,
             "eig_bounds": None if self.eig_bounds is None else [None if b is None else float(b) for b in self.eig_bounds],
@@ -564,6 +738,8 @@ class SEDS(FirstOrderDS):
             "attractor_tol": float(self.attractor_tol),
             "n_components_": int(self.n_components_),
             "bic_scores": None if self.bic_scores_ is None else {str(k): float(v) for k, v in self.bic_scores_.items()},
+            "rollout_scores": None if getattr(self, "rollout_scores_", None) is None
+            else {str(k): float(v) for k, v in self.rollout_scores_.items()},
             "stability_rate_": float(self.stability_rate_),
             "cost": float(self.cost_),
             "converged": bool(self.converged_),
@@ -579,30 +755,98 @@ class SEDS(FirstOrderDS):
 
     @classmethod
     def from_dict(cls, params: dict, arrays: dict[str, np.ndarray]) -> SEDS:
-        eb = params.get("eig_bounds")
-        model = cls(n_components=params["n_components"], max_components=int(params["max_components"]),
-                    objective=params["objective"], eig_bounds=None if eb is None else tuple(eb),
-                    n_init=int(params["n_init"]), solver=params["solver"], max_iter=params.get("max_iter"),
-                    stability_rate=params["stability_rate"], ridge=float(params["ridge"]),
-                    speed_weighting=float(params["speed_weighting"]), attractor_tol=float(params["attractor_tol"]))
-        p = _m.SEDSParams(*(np.asarray(arrays[k], dtype=np.float64) for k in ("priors", "means", "covs", "A", "b")))
-        K, D = p.means.shape
-        if p.priors.shape != (K,) or p.covs.shape != (K, D, D) or p.A.shape != (K, D, D) or p.b.shape != (K, D):
-            raise ValueError("inconsistent SEDS array shapes")
-        model.params_ = p
-        model._terms = _m.precompute(p)
-        model.attractor_ = np.asarray(arrays["attractor"], dtype=np.float64)
-        model.bbox_ = np.asarray(arrays["bbox"], dtype=np.float64)
+        """Rebuild a saved model, re-checking what :meth:`fit` guarantees.
+
+        The parameters are type-checked and validated as :meth:`fit` validates them; the arrays
+        must have consistent shapes and finite values, the priors must lie on the simplex, the
+        covariances be symmetric positive definite, and the model must keep the stability of
+        Khansari-Zadeh & Billard (2011): every ``A_k + A_k^T`` negative definite (largest
+        eigenvalue below ``-NEGATIVE_DEFINITE_RTOL |A_k + A_k^T|``) and ``b_k = -A_k x*``,
+        which is 0 in the attractor's frame the arrays are stored in (``|b_k|`` within
+        ``OFFSET_RTOL |A_k| |x|``); see :func:`lfdkit.ds.seds.model.check_seds_arrays`.  The decay rate ``stability_rate_`` holds in the fit's
+        normalised units, whose velocity scale the file does not keep; it is not re-checked.
+
+        Raises
+        ------
+        ValueError
+            Naming the broken condition (:func:`lfdkit.load` raises it as ``ModelFileError``
+            naming the file).
+        """
+        from lfdkit.ds.base import check_model_params
+
+        def n_components(v: Any) -> Any:
+            if isinstance(v, str):
+                return v
+            return check_param({"n_components": v}, "n_components", "int", "SEDS")
+
+        def stability_rate(v: Any) -> Any:
+            if isinstance(v, str):
+                return v
+            return check_param({"stability_rate": v}, "stability_rate", "positive", "SEDS")
+
+        def max_iter(v: Any) -> Any:
+            return None if v is None else check_param({"max_iter": v}, "max_iter", "int", "SEDS")
+
+        def eig_bounds(v: Any) -> Any:
+            if v is None:
+                return None
+            if not isinstance(v, list) or len(v) != 2:
+                raise ValueError(f"SEDS parameter 'eig_bounds' must be null or [lower, upper], got {v!r:.100}")
+            return tuple(check_param({"eig_bounds": b}, "eig_bounds", "float_or_none", "SEDS") for b in v)
+
+        def scores(key: str) -> Any:
+            def check(v: Any) -> Any:
+                if v is None:
+                    return None
+                if not isinstance(v, dict):
+                    raise ValueError(f"SEDS parameter {key!r} must be null or an object, got {v!r:.100}")
+                out = {}
+                for k, score in v.items():
+                    if not (isinstance(k, str) and k.isdigit()) or isinstance(score, bool) \
+                            or not isinstance(score, (int, float)):
+                        raise ValueError(f"SEDS parameter {key!r} must map each K to a number, got {k!r:.20}: "
+                                         f"{score!r:.40}")
+                    out[int(k)] = float(score)
+                return out
+            return check
+
+        def training_data(v: Any) -> Any:
+            if v is not None and not isinstance(v, dict):
+                raise ValueError(f"SEDS parameter 'training_data' must be null or an object, got {v!r:.100}")
+            return v
+
+        spec = {
+            "n_components": n_components, "max_components": "int", "objective": "str", "eig_bounds": eig_bounds,
+            "n_init": "int", "solver": "str", "max_iter": max_iter, "stability_rate": stability_rate,
+            "ridge": "nonnegative", "speed_weighting": "float", "attractor_tol": "positive",
+            "n_components_": "int", "bic_scores": scores("bic_scores"), "stability_rate_": "positive",
+            "cost": "float", "converged": "bool", "solver_status": "str", "n_iter": "int",
+            "fit_time": "nonnegative", "training_data": training_data,
+        }
+        if isinstance(params, dict) and "rollout_scores" in params:  # absent from files of older versions
+            spec["rollout_scores"] = scores("rollout_scores")
+        p = check_model_params(params, spec, "SEDS")
+        model = cls(**{k: p[k] for k in ("n_components", "max_components", "objective", "eig_bounds", "n_init",
+                                        "solver", "max_iter", "stability_rate", "ridge", "speed_weighting",
+                                        "attractor_tol")})
+        model._check_hyperparameters()
+        if p["n_iter"] < 0:
+            raise ValueError(f"SEDS parameter 'n_iter' must be >= 0, got {p['n_iter']}")
+        model.params_, model.attractor_, model.bbox_ = _m.check_seds_arrays(arrays)
+        K, D = model.params_.n_components, model.params_.n_dims
+        if p["n_components_"] != K:
+            raise ValueError(f"SEDS parameter 'n_components_' must be the number of priors {K}, got {p['n_components_']}")
+        model._terms = _m.precompute(model.params_)
         model.n_dims_ = D
-        model.n_components_ = int(params["n_components_"])
-        scores = params.get("bic_scores")
-        model.bic_scores_ = None if scores is None else {int(k): float(v) for k, v in scores.items()}
-        model.stability_rate_ = float(params["stability_rate_"])
-        model.cost_ = float(params["cost"])
-        model.converged_ = bool(params["converged"])
-        model.solver_status_ = params["solver_status"]
-        model.n_iter_ = int(params["n_iter"])
-        model.fit_time_ = float(params["fit_time"])
-        if params.get("training_data") is not None:
-            model.training_data_ = params["training_data"]
+        model.n_components_ = K
+        model.bic_scores_ = p["bic_scores"]
+        model.rollout_scores_ = p.get("rollout_scores")
+        model.stability_rate_ = p["stability_rate_"]
+        model.cost_ = p["cost"]
+        model.converged_ = p["converged"]
+        model.solver_status_ = p["solver_status"]
+        model.n_iter_ = p["n_iter"]
+        model.fit_time_ = p["fit_time"]
+        if p["training_data"] is not None:
+            model.training_data_ = p["training_data"]
         return model

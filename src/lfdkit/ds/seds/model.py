@@ -29,9 +29,12 @@ cheaply by differentiating the softmax along the flow; the full tensors are in
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.linalg import cholesky, solve_triangular
+
+from lfdkit.core.validation import check_array, check_simplex, check_spd
 
 __all__ = [
     "SEDSParams",
@@ -46,6 +49,11 @@ __all__ = [
     "flow_derivatives_fast",
     "velocity_fast",
     "lyapunov_derivative",
+    "evaluable_radius",
+    "EVALUABLE_BOUND",
+    "check_seds_arrays",
+    "NEGATIVE_DEFINITE_RTOL",
+    "OFFSET_RTOL",
 ]
 
 
@@ -109,6 +117,7 @@ class SEDSTerms:
     Linv3: np.ndarray  # (K, D, D) the L_k^-1, for the compiled kernels
     Lmu2: np.ndarray  # (K, D)
     A3: np.ndarray  # (K, D, D)
+    radius: float = 0.0  # |xi| below which no term of the velocity overflows (:func:`evaluable_radius`)
 
 
 def precompute(params: SEDSParams) -> SEDSTerms:
@@ -146,7 +155,47 @@ def precompute(params: SEDSParams) -> SEDSTerms:
         Linv3=np.ascontiguousarray(Linv),
         Lmu2=np.ascontiguousarray(Lmu),
         A3=np.ascontiguousarray(params.A, dtype=np.float64),
+        radius=evaluable_radius(Linv, Lmu, params.A, b, log_w),
     )
+
+
+EVALUABLE_BOUND = 1e150
+"""Largest ``|L_k^-1 (xi - mu_k)|`` accepted by :func:`evaluable_radius`: its square (the
+Mahalanobis term of ``l_k``) stays far below float64's largest value (1.8e308)."""
+
+
+def evaluable_radius(Linv: np.ndarray, Lmu: np.ndarray, A: np.ndarray, b: np.ndarray, log_w: np.ndarray) -> float:
+    """Radius ``R`` such that for ``|xi| <= R`` no term of the velocity overflows.
+
+    With ``|L_k^-1 xi - L_k^-1 mu_k| <= |L_k^-1|_F |xi| + |L_k^-1 mu_k|`` below
+    :data:`EVALUABLE_BOUND` and ``|A_k xi + b_k| <= |A_k|_F |xi| + |b_k| <= 1e300`` for every k,
+    every log-activation is finite and so is the velocity.  Beyond ``R`` a state may still be
+    evaluable (the queries check it exactly); ``R <= 1e150`` so that ``|xi|^2`` is finite, and
+    ``R = 0`` when a term is not finite (``log_w`` may be ``-inf``: a zero prior).
+
+    Parameters
+    ----------
+    Linv : ndarray, shape (K, D, D)
+    Lmu : ndarray, shape (K, D)
+    A : ndarray, shape (K, D, D)
+    b : ndarray, shape (K, D)
+    log_w : ndarray, shape (K,)
+
+    Returns
+    -------
+    radius : float
+    """
+    with np.errstate(all="ignore"):
+        if not (np.isfinite(Linv).all() and np.isfinite(Lmu).all() and np.isfinite(A).all()
+                and np.isfinite(b).all() and not np.isnan(log_w).any() and (log_w < np.inf).all()
+                and (log_w > -np.inf).any()):
+            return 0.0
+        nl = float(np.max(np.linalg.norm(Linv.reshape(Linv.shape[0], -1), axis=1)))
+        nmu = float(np.max(np.linalg.norm(Lmu, axis=1)))
+        na = float(np.max(np.linalg.norm(A.reshape(A.shape[0], -1), axis=1)))
+        nb = float(np.max(np.linalg.norm(b, axis=1)))
+        r = min((EVALUABLE_BOUND - nmu) / max(nl, 1e-300), (1e300 - nb) / max(na, 1e-300), EVALUABLE_BOUND)
+    return float(r) if np.isfinite(r) and r > 0 else 0.0
 
 
 def _softmax_rows(L: np.ndarray) -> np.ndarray:
@@ -394,3 +443,83 @@ def velocity_fast(X: np.ndarray, t: SEDSTerms, out: np.ndarray | None = None) ->
         out = np.empty((X.shape[0], t.D))
     velocity_kernel(X, t.Linv3, t.Lmu2, t.log_w, t.A3, t.b, t.has_b, out)
     return out
+
+
+NEGATIVE_DEFINITE_RTOL = 1e3 * np.finfo(np.float64).eps
+"""``A_k + A_k^T`` counts as negative definite (:func:`check_seds_arrays`) when its largest eigenvalue
+is below ``-NEGATIVE_DEFINITE_RTOL |A_k + A_k^T|_2``: negative beyond the rounding of the eigenvalues."""
+
+OFFSET_RTOL = 1e3 * np.finfo(np.float64).eps
+"""``b_k`` (attractor frame) counts as ``-A_k x* = 0`` (:func:`check_seds_arrays`) when
+``|b_k| <= OFFSET_RTOL |A_k|_2 |x|``, ``|x|`` the largest coordinate of the attractor and the
+bounding box (the rounding of ``A_k x``)."""
+
+
+def check_seds_arrays(arrays: dict[str, Any]) -> tuple[SEDSParams, np.ndarray, np.ndarray]:
+    """Check the arrays of a saved SEDS model: what makes them a globally stable SEDS model.
+
+    Shapes consistent with ``K = len(priors)`` and ``D = means.shape[1]``; every array finite;
+    priors on the simplex; covariances symmetric positive definite; every ``A_k + A_k^T``
+    negative definite (largest eigenvalue below ``-NEGATIVE_DEFINITE_RTOL |A_k + A_k^T|``), the
+    condition of Khansari-Zadeh & Billard (2011) for ``V = |x - x*|^2`` to decrease; and
+    ``b_k = -A_k x*``, which is 0 in the attractor's frame the arrays are stored in
+    (``|b_k| <= OFFSET_RTOL |A_k| |x|``), so that every local system is at rest at ``x*``.
+
+    Parameters
+    ----------
+    arrays : dict
+        ``priors`` (K,), ``means`` (K, D), ``covs`` (K, D, D), ``A`` (K, D, D), ``b`` (K, D)
+        in the attractor's frame; ``attractor`` (D,) and ``bbox`` (2, D, lower and upper corner
+        of the training positions) in the data's frame.
+
+    Returns
+    -------
+    params : SEDSParams
+    attractor : ndarray, shape (D,)
+    bbox : ndarray, shape (2, D)
+
+    Raises
+    ------
+    ValueError
+        Naming the broken condition.
+    """
+    for key in ("priors", "means", "covs", "A", "b", "attractor", "bbox"):
+        if key not in arrays:
+            raise ValueError(f"SEDS file: array {key!r} is missing")
+    priors = check_simplex(arrays["priors"], "priors")
+    K = priors.shape[0]
+    means = check_array(arrays["means"], "means", shape=(K, None))
+    D = means.shape[1]
+    if D < 1:
+        raise ValueError(f"means must have shape (K, D) with D >= 1, got shape {means.shape}")
+    covs = check_spd(arrays["covs"], "covs (covariances S_k)", shape=(K, D, D))
+    A = check_array(arrays["A"], "A", shape=(K, D, D))
+    b = check_array(arrays["b"], "b", shape=(K, D))
+    attractor = check_array(arrays["attractor"], "attractor", shape=(D,))
+    bbox = check_array(arrays["bbox"], "bbox", shape=(2, D))
+    if np.any(bbox[1] < bbox[0]):
+        raise ValueError(f"bbox must hold the lower corner in row 0 and the upper in row 1, got {bbox.tolist()}")
+    with np.errstate(over="ignore", invalid="ignore"):
+        S = A + A.transpose(0, 2, 1)
+        ok = np.isfinite(S).all(axis=(1, 2))
+        eig = np.full((K, D), np.inf)
+        eig[ok] = np.linalg.eigvalsh(S[ok])
+        top = eig.max(axis=1)
+        bad = ~(top < -NEGATIVE_DEFINITE_RTOL * np.abs(eig).max(axis=1))
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ValueError(
+            f"SEDS stability condition broken: A_k + A_k^T must be negative definite, got largest eigenvalue "
+            f"{top[i]:.3g} for k = {i} ({int(bad.sum())} of {K} local systems fail)")
+    with np.errstate(over="ignore", invalid="ignore"):
+        scale = max(float(np.abs(attractor).max()), float(np.abs(bbox).max()))
+        tol = OFFSET_RTOL * np.linalg.norm(A, 2, axis=(1, 2)) * scale
+        off = np.linalg.norm(b, axis=1)
+        bad = ~(off <= tol)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ValueError(
+            f"SEDS attractor condition broken: b_k = -A_k x* must be 0 in the attractor's frame (every local "
+            f"system A_k xi + b_k at rest at x*), got |b_k| = {off[i]:.3g} for k = {i} (tolerance {tol[i]:.3g}; "
+            f"{int(bad.sum())} of {K} local systems fail)")
+    return SEDSParams(priors, means, covs, A, b), attractor, bbox
