@@ -11,6 +11,7 @@ from lfdkit.core.demonstration import DemoSet
 from lfdkit.core.validation import ConvergenceWarning
 from lfdkit.ds.seds import SEDS, bic_n_components, khansari2011_preprocessing
 from lfdkit.ds.seds.parametrization import STABILITY_EPS
+from lfdkit.ds.seds.selection import ROLLOUT_COMPONENTS, rollout_score
 
 A_TRUE = np.array([[-1.0, 1.5], [-1.5, -0.8]])
 
@@ -242,7 +243,8 @@ def test_defaults_are_the_measured_best_settings():
     from lfdkit.ds.seds.solvers import DEFAULT_MAX_ITER, LM_DEFAULTS
 
     params = SEDS().get_params()
-    assert params["n_components"] == "bic" and params["max_components"] == 15
+    assert params["n_components"] == "rollout" and params["max_components"] == 15
+    assert ROLLOUT_COMPONENTS == (4, 6, 8, 11)
     assert params["stability_rate"] == "auto" and params["ridge"] == 1e-4
     assert params["n_init"] == 1 and params["max_iter"] is None and params["solver"] == "auto"
     assert DEFAULT_MAX_ITER["lm"] == LM_DEFAULTS["max_iter"] == 500
@@ -257,6 +259,25 @@ def test_bic_inside_fit_records_the_choice():
     k, scores = bic_n_components(demos, 3, rng=0)
     assert m.n_components_ == k == m.params_.means.shape[0] and sorted(m.bic_scores_) == [1, 2, 3]
     assert m.bic_scores_ == scores and m.n_components == "bic"
+
+
+def test_rollout_choice_keeps_the_k_of_best_training_rollouts(tmp_path):
+    demos = _curved_demos(n=60)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        m = SEDS(n_components="rollout", max_components=6, max_iter=20, rng=0, progress=False).fit(demos)
+    assert sorted(m.rollout_scores_) == [4, 6] and m.bic_scores_ is None
+    assert m.n_components_ == min(m.rollout_scores_, key=m.rollout_scores_.get) == m.params_.means.shape[0]
+    score, rested = rollout_score(m.velocity, demos)
+    assert rested and score == pytest.approx(m.rollout_scores_[m.n_components_])
+    assert m.convergence_test(200) == 1.0
+    m.save(tmp_path / "rollout.npz")
+    back = lfdkit.load(tmp_path / "rollout.npz")
+    assert back.n_components == "rollout" and back.rollout_scores_ == m.rollout_scores_
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        fixed = SEDS(n_components=4, max_iter=20, rng=0, progress=False).fit(demos)
+    assert fixed.rollout_scores_ is None
 
 
 def test_fit_equals_the_cli_on_demos_ending_at_different_points(tmp_path, capsys):

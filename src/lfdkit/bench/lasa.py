@@ -37,7 +37,7 @@ _SEDS_OPTIONS = {"components": "n_components", "max_components": "max_components
 
 def _seds_kwargs(args: argparse.Namespace) -> dict:
     kwargs = {param: getattr(args, opt) for opt, param in _SEDS_OPTIONS.items() if getattr(args, opt, None) is not None}
-    if "n_components" in kwargs and kwargs["n_components"] != "bic":
+    if "n_components" in kwargs and kwargs["n_components"] not in ("bic", "rollout"):
         kwargs["n_components"] = int(kwargs["n_components"])
     if "stability_rate" in kwargs and kwargs["stability_rate"] != "auto":
         kwargs["stability_rate"] = float(kwargs["stability_rate"])
@@ -153,8 +153,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--shapes", default=None, help="comma-separated LASA shape names (default: the 26 single-pattern shapes)")
     parser.add_argument("--repetitions", type=int, default=1, help="repetitions per shape, seeds 0..R-1 (default 1; the table uses 10)")
     parser.add_argument("--components", default=None,
-                        help="SEDS K, or 'bic' (default: the estimator's, bic up to --max-components)")
-    parser.add_argument("--max-components", type=int, default=None, help="SEDS largest K tried by BIC (default 15)")
+                        help="SEDS K, 'bic' or 'rollout' (default: the estimator's, rollout: the K of best "
+                             "training-rollout DTW up to --max-components)")
+    parser.add_argument("--max-components", type=int, default=None, help="SEDS largest K tried by bic or rollout (default 15)")
     parser.add_argument("--n-init", type=int, default=None, help="SEDS initialisations per fit (default 1)")
     parser.add_argument("--max-iter", type=int, default=None, help="SEDS solver iterations (default: the solver's)")
     parser.add_argument("--stability-rate", default=None,

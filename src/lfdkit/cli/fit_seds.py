@@ -18,12 +18,12 @@ HELP = "SEDS: stable GMM dynamical system xdot = sum_k h_k(x) A_k (x - x*), trai
 
 
 def _components(text: str) -> int | str:
-    if text == "bic":
+    if text in ("bic", "rollout"):
         return text
     try:
         return int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer or 'bic', got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"must be an integer, 'bic' or 'rollout', got {text!r}") from None
 
 
 def _rate(text: str) -> float | str:
@@ -37,8 +37,9 @@ def _rate(text: str) -> float | str:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--components", type=_components, default=None,
-                   help="number of Gaussians K, or 'bic' (default: bic, K of lowest BIC up to --max-components)")
-    p.add_argument("--max-components", type=int, default=None, help="largest K tried with 'bic' (default 15)")
+                   help="number of Gaussians K, 'bic' (K of lowest BIC) or 'rollout' (default: the K whose "
+                        "rollouts follow the training demonstrations best, up to --max-components)")
+    p.add_argument("--max-components", type=int, default=None, help="largest K tried with 'bic' or 'rollout' (default 15)")
     p.add_argument("--objective", choices=("mse", "likelihood"), default=None, help="cost (default mse)")
     p.add_argument("--eig-lower", type=float, default=None, help="lower bound on the covariance eigenvalues")
     p.add_argument("--eig-upper", type=float, default=None, help="upper bound on the covariance eigenvalues")
@@ -81,6 +82,8 @@ def fit(demos: DemoSet, args: argparse.Namespace):
         print("demonstrations end at different points: shifted each to end at the origin (shift_to_origin)")
     if model.bic_scores_ is not None:
         print(f"BIC chose K = {model.n_components_}")
+    if model.rollout_scores_ is not None:
+        print(f"training rollouts chose K = {model.n_components_} of {sorted(model.rollout_scores_)}")
     if model.shifted_to_origin_ or args.preprocess == "khansari2011":
         print(f"attractor in the data's frame: {np.array2string(model.attractor_, precision=4)}")
     stab = model.check_stability(100_000)

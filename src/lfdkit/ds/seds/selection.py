@@ -9,6 +9,12 @@
   time.  The rates :data:`AUTO_RATES` are tried in turn and the smallest kept whose model
   brings every test start of the enlarged workspace to the attractor within
   :data:`AUTO_HORIZON` times the longest demonstration's duration.
+* ``n_components="rollout"``: every K of :data:`ROLLOUT_COMPONENTS` is fitted and the model whose
+  rollouts follow the *training* demonstrations best is kept (:func:`rollout_score`): the mean of
+  the DTW distance of the rollouts from the training starts (the ds-opt protocol of Figueroa &
+  Billard 2018: explicit Euler, dt = 0.01, from the 20th sample) and of the rollouts from starts
+  displaced by half the training starts' spread along each axis (a stand-in for unseen
+  starts, where a model may take a wrong turn that the training starts do not show).
 """
 
 from __future__ import annotations
@@ -20,7 +26,8 @@ import numpy as np
 from lfdkit.core.demonstration import DemoSet
 from lfdkit.ds.seds import model as _m
 
-__all__ = ["AUTO_RATES", "AUTO_HORIZON", "AUTO_CHECK_STARTS", "bic_n_components", "reach_fraction", "reaches"]
+__all__ = ["AUTO_RATES", "AUTO_HORIZON", "AUTO_CHECK_STARTS", "ROLLOUT_COMPONENTS", "STOP_SPEED_FRACTION",
+           "bic_n_components", "reach_fraction", "reaches", "rollout_score"]
 
 AUTO_RATES = (1e-3, 1e-2, 0.02, 0.05, 0.1, 0.2)
 """Stability rates ``eps`` tried in turn by ``stability_rate="auto"`` (normalised units)."""
@@ -31,6 +38,59 @@ times the longest demonstration's duration (explicit Euler at the data's time st
 
 AUTO_CHECK_STARTS = 1000
 """Random starts (plus the box's corners) of the ``stability_rate="auto"`` reach test."""
+
+
+ROLLOUT_COMPONENTS = (4, 6, 8, 11)
+"""Candidate K of ``n_components="rollout"`` (those up to ``max_components`` and the number of samples)."""
+
+STOP_SPEED_FRACTION = 0.0045
+"""Scoring rollouts stop once every velocity component stays below this fraction of the
+demonstrations' median speed (0.1 mm/s, the ds-opt stop rule, on the LASA shapes)."""
+
+
+def rollout_score(velocity: Any, demos: DemoSet) -> tuple[float, bool]:
+    """Training-data score of ``n_components="rollout"`` (lower is better) and whether it is admissible.
+
+    Rollouts (explicit Euler, dt = 0.01, at most 3000 steps, stopped once every velocity component
+    has stayed below :data:`STOP_SPEED_FRACTION` times the median demonstrated speed for 4 steps)
+    start from sample 20 of every demonstration (its last sample if shorter) and from those starts
+    displaced by ``+-r`` along each axis, ``r`` half the largest side of the starts' bounding box.
+    The score is the mean of the mean DTW distance (summed along the warping path) of the undisplaced
+    rollouts to their demonstrations and that of the displaced ones to the demonstration they
+    started from.
+
+    Parameters
+    ----------
+    velocity : callable
+        ``f(X (n, D)) -> Xdot (n, D)`` in the frame of ``demos``.
+    demos : DemoSet
+        With velocities.
+
+    Returns
+    -------
+    score : float
+    admissible : bool
+        Whether the undisplaced rollouts all came to rest.
+    """
+    from lfdkit.core.dtw import dtw_distance
+    from lfdkit.core.rollout import StopRule, rollout
+    from lfdkit.eval.lasa_protocol import DSOPT_DT, DSOPT_MAX_STEPS, DSOPT_PATIENCE, DSOPT_START_SAMPLE
+
+    x0 = np.stack([d.x[min(DSOPT_START_SAMPLE, d.n_samples) - 1] for d in demos])
+    D = x0.shape[1]
+    r = 0.5 * float(np.max(np.ptp(x0, axis=0)))
+    if r == 0.0:
+        r = 0.05 * float(np.max(np.ptp(demos.stacked("x"), axis=0))) or 1.0
+    dirs = np.vstack([np.eye(D), -np.eye(D)])
+    starts = np.vstack([x0, (x0[:, None, :] + r * dirs[None]).reshape(-1, D)])
+    refs = [d.x for d in demos] + [d.x for d in demos for _ in dirs]
+    speed = np.linalg.norm(demos.stacked("xdot"), axis=1)
+    tol = STOP_SPEED_FRACTION * max(float(np.median(speed)), 1e-300)
+    stop = StopRule(velocity_tol=tol, patience=DSOPT_PATIENCE)
+    res = rollout(lambda x, t: velocity(x), starts, dt=DSOPT_DT, n_steps=DSOPT_MAX_STEPS, method="euler", stop=stop)
+    dist = np.array([dtw_distance(a, b) for a, b in zip(res.trajectories("x"), refs)])
+    n = len(demos)
+    return 0.5 * (float(np.mean(dist[:n])) + float(np.mean(dist[n:]))), bool(np.all(res.converged[:n]))
 
 
 def bic_n_components(demos: DemoSet, max_components: int = 15, rng: Any = None,
