@@ -130,23 +130,37 @@ class GMRDS(FirstOrderDS):
 
     @classmethod
     def from_dict(cls, params: dict, arrays: dict[str, np.ndarray]) -> GMRDS:
+        """Rebuild a saved model: shapes and finiteness, priors on the simplex and SPD covariances
+        are re-checked (``ValueError`` naming the broken condition)."""
+        from lfdkit.core.validation import check_array, check_simplex, check_spd
+        from lfdkit.ds.base import check_model_params
         from lfdkit.stats.gmm import GMM, GMMParams
 
-        model = cls(
-            n_components=params["n_components"],
-            max_components=params["max_components"],
-            reg_covar=params["reg_covar"],
-            n_init=params["n_init"],
-        )
-        gmm = GMM(n_components=int(arrays["priors"].shape[0]), reg_covar=params["reg_covar"])
-        gmm.params_ = GMMParams(arrays["priors"], arrays["means"], arrays["covs"])
+        def n_comp(v):
+            if v == "bic" or (isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 1):
+                return v
+            raise ValueError(f"GMRDS parameter 'n_components' must be an integer >= 1 or 'bic', got {v!r:.100}")
+
+        p = check_model_params(params, {"n_components": n_comp, "max_components": "int", "reg_covar": "nonnegative",
+                                        "n_init": "int", "n_dims": "int"}, "GMRDS")
+        d = p.pop("n_dims")
+        if d < 1:
+            raise ValueError(f"GMRDS parameter n_dims must be >= 1, got {d}")
+        for key in ("priors", "means", "covs", "attractor"):
+            if key not in arrays:
+                raise ValueError(f"GMRDS file: array {key!r} is missing")
+        priors = check_simplex(arrays["priors"], "priors")
+        k = priors.shape[0]
+        means = check_array(arrays["means"], "means", ndim=2)
+        if means.shape != (k, 2 * d):
+            raise ValueError(f"GMRDS of dimension {d} needs {k} components of dimension {2 * d} (means of shape "
+                             f"({k}, {2 * d})), got means of shape {means.shape}")
+        covs = check_spd(arrays["covs"], "covs", shape=(k, 2 * d, 2 * d))
+        model = cls(**p)
+        gmm = GMM(n_components=k, reg_covar=p["reg_covar"])
+        gmm.params_ = GMMParams(priors, means, covs)
         model.gmm_ = gmm
-        model.n_dims_ = int(params["n_dims"])
-        if gmm.params_.means.shape[1] != 2 * model.n_dims_:
-            raise ValueError(
-                f"GMRDS of dimension {model.n_dims_} needs {2 * model.n_dims_}-D components, "
-                f"got {gmm.params_.means.shape[1]}-D"
-            )
-        model.attractor_ = np.asarray(arrays["attractor"], dtype=float)
+        model.n_dims_ = d
+        model.attractor_ = check_array(arrays["attractor"], "attractor", shape=(d,))
         model._prepare()
         return model

@@ -51,7 +51,14 @@ import scipy.linalg
 
 from lfdkit.core.estimator import Estimator
 from lfdkit.core.serialization import register_model
-from lfdkit.core.validation import check_array, check_is_fitted, check_positive, check_quaternions, check_rng
+from lfdkit.core.validation import (
+    check_array,
+    check_finite_output,
+    check_is_fitted,
+    check_positive,
+    check_quaternions,
+    check_rng,
+)
 from lfdkit.stats import quaternion as quat
 from lfdkit.stats.gaussian import component_logpdf, logsumexp_rows
 from lfdkit.ds.lpvds.optimization import SolverError, _solve
@@ -435,7 +442,9 @@ class QuaternionDS(Estimator):
         """Body-frame angular-velocity reference ``omega_des`` (Algorithm 1), rad/s, shape (n, 3)."""
         Q, s = self._check_q(q)
         dt = self.dt_ if dt is None else check_positive(dt, "dt")
-        w = desired_angular_velocity(Q, quat_ds_output(Q, self.gmm_, self.A_, self.q_att_), self.q_att_, dt)
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            w = desired_angular_velocity(Q, quat_ds_output(Q, self.gmm_, self.A_, self.q_att_), self.q_att_, dt)
+        check_finite_output(w, Q, "q", f"the angular velocity (dt = {dt:.3g})")
         return w[0] if s else w
 
     def lyapunov_value(self, q: Any) -> np.ndarray:
@@ -509,18 +518,50 @@ class QuaternionDS(Estimator):
 
     @classmethod
     def from_dict(cls, params: dict, arrays: dict[str, np.ndarray]) -> QuaternionDS:
-        model = cls(**{k: v for k, v in params.items() if k != "dt"})
-        A = check_array(arrays["A"], "A")
-        k = A.shape[0]
-        if A.shape != (k, 3, 3) or arrays["means"].shape != (k, 4) or arrays["covs"].shape != (k, 3, 3):
-            raise ValueError(f"QuaternionDS file: inconsistent shapes (A {A.shape}, means {arrays['means'].shape})")
-        model.q_att_ = check_quaternions(np.asarray(arrays["q_att"])[None], "q_att")[0]
-        model.gmm_ = SphereGMMParams(np.asarray(arrays["priors"], float), check_quaternions(arrays["means"], "means"),
-                                     np.asarray(arrays["covs"], float))
+        """Rebuild a saved model, re-checking what :meth:`fit` guarantees.
+
+        Shapes and finiteness, unit quaternions, priors on the simplex, SPD covariances and P,
+        and the stability condition (4.43) of the fit: ``(I + A_k)^T P (I + A_k) <= (1 - r) P``
+        for every k (:func:`discrete_margins` at most ``1 - r``, ``r = stability_rate``).
+        A broken condition raises ``ValueError`` naming it.
+        """
+        from lfdkit.core.validation import check_simplex, check_spd
+        from lfdkit.ds.base import check_model_params
+
+        p = check_model_params(params, {
+            "n_components": "int", "stability_rate": "positive", "ridge": "nonnegative", "reg_covar": "nonnegative",
+            "shift_to_attractor": "bool", "end_tol_deg": "nonnegative", "cond_max": "positive", "dt": "positive"},
+            "QuaternionDS")
+        dt = p.pop("dt")
+        if p["n_components"] < 1 or not p["stability_rate"] < 1:
+            raise ValueError(f"QuaternionDS parameters: n_components must be >= 1 and stability_rate in (0, 1), "
+                             f"got {p['n_components']} and {p['stability_rate']}")
+        model = cls(**p)
+        for key in ("q_att", "priors", "means", "covs", "A", "P"):
+            if key not in arrays:
+                raise ValueError(f"QuaternionDS file: array {key!r} is missing")
+        priors = check_simplex(arrays["priors"], "priors")
+        k = priors.shape[0]
+        A = check_array(arrays["A"], "A", shape=(k, 3, 3))
+        means = check_quaternions(check_array(arrays["means"], "means", shape=(k, 4)), "means")
+        covs = check_spd(arrays["covs"], "covs", shape=(k, 3, 3))
+        q_att = check_quaternions(check_array(arrays["q_att"], "q_att", shape=(4,))[None], "q_att")[0]
+        P = check_spd(arrays["P"], "P (Lyapunov matrix)", shape=(3, 3))
+        margins = discrete_margins(A, P)
+        bound = (1.0 - p["stability_rate"]) * (1.0 + 1e-9)
+        bad = ~(margins <= bound)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise ValueError(
+                f"QuaternionDS stability condition broken: (I + A_k)^T P (I + A_k) <= (1 - r) P must hold "
+                f"(r = stability_rate = {p['stability_rate']:g}), got margin {margins[i]:.6g} > {1.0 - p['stability_rate']:.6g} "
+                f"for k = {i} ({int(bad.sum())} of {k} fail)")
+        model.q_att_ = q_att
+        model.gmm_ = SphereGMMParams(priors, means, covs)
         model.A_ = A
-        model.P_ = np.asarray(arrays["P"], dtype=float)
-        model.dt_ = float(params["dt"])
-        model.margins_ = discrete_margins(A, model.P_)
+        model.P_ = P
+        model.dt_ = dt
+        model.margins_ = margins
         return model
 
 

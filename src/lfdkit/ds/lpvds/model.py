@@ -56,12 +56,17 @@ from lfdkit.ds.lpvds.optimization import (
     solve_local_matrices_sampled,
 )
 
-__all__ = ["LPVDS", "lpvds_velocity", "auto_stability_rate", "AUTO_RATE_FACTOR"]
+__all__ = ["LPVDS", "lpvds_velocity", "auto_stability_rate", "AUTO_RATE_FACTOR", "LYAPUNOV_RTOL"]
 
 LYAPUNOV = ("qlf", "pqlf", "poly")
 
 AUTO_RATE_FACTOR = 2.0
 """``stability_rate="auto"``: ``r = AUTO_RATE_FACTOR / T`` (1/s), ``T`` the mean demonstration duration."""
+
+
+LYAPUNOV_RTOL = 1e-6
+"""A loaded ``A_k^T P + P A_k`` must have its largest eigenvalue below ``LYAPUNOV_RTOL |P|_2 |A_k|_2``
+(the solver's tolerance; a fitted model's is at most ``-r`` times the smallest eigenvalue of P)."""
 
 
 def auto_stability_rate(demos: DemoSet, factor: float | None = None) -> float:
@@ -366,25 +371,92 @@ class LPVDS(FirstOrderDS):
 
     @classmethod
     def from_dict(cls, params: dict, arrays: dict[str, np.ndarray]) -> LPVDS:
-        model = cls(**{k: v for k, v in params.items() if k not in ("n_dims", "stability_rate_in_force")})
-        d = int(params["n_dims"])
-        gmm = GMMParams(arrays["priors"], arrays["means"], arrays["covs"])
-        A = np.asarray(arrays["A"], dtype=float)
-        if gmm.n_dims != d or A.shape != (gmm.n_components, d, d):
-            raise ValueError(f"LPVDS file: inconsistent shapes (D={d}, means {gmm.means.shape}, A {A.shape})")
-        model.gmm_ = gmm
+        """Rebuild a saved model, re-checking what :meth:`fit` guarantees.
+
+        Shapes and finiteness, priors on the simplex, SPD covariances and P, and the Lyapunov
+        condition with the stored P: for ``"qlf"``/``"pqlf"`` every ``A_k^T P + P A_k`` negative
+        definite (largest eigenvalue below ``LYAPUNOV_RTOL |P| |A_k|``); for ``"poly"`` the LMIs
+        ``Q > 0`` and ``Q Dg + Dg Q > 0`` of the polynomial V.  A broken condition raises
+        ``ValueError`` naming it.
+        """
+        from lfdkit.core.validation import check_array, check_param, check_simplex, check_spd
+        from lfdkit.ds.base import check_model_params
+        from lfdkit.ds.lpvds.optimization import monomial_exponents
+
+        def rate(v):
+            if isinstance(v, str):
+                if v != "auto":
+                    raise ValueError(f"LPVDS parameter 'stability_rate' must be a number > 0 or 'auto', got {v!r:.100}")
+                return v
+            return check_param({"stability_rate": v}, "stability_rate", "positive", "LPVDS")
+
+        p = check_model_params(params, {
+            "n_components": "int", "lyapunov": "str", "clustering": "str", "beta": "nonnegative",
+            "alpha": "nonnegative", "stability_rate": rate, "stability_rate_far": "nonnegative",
+            "ridge": "nonnegative", "reg_covar": "nonnegative", "cond_max": "positive", "refine_p": "bool",
+            "poly_degree": "int", "poly_grid": "int", "n_init": "int", "n_dims": "int",
+            "stability_rate_in_force": "positive"}, "LPVDS")
+        d = p.pop("n_dims")
+        rate_in_force = p.pop("stability_rate_in_force")
+        if d < 1 or p["poly_degree"] < 1:
+            raise ValueError(f"LPVDS parameters n_dims and poly_degree must be >= 1, got {d} and {p['poly_degree']}")
+        model = cls(**p)
+        model._check_params()
+        for key in ("priors", "means", "covs", "A", "P", "attractor"):
+            if key not in arrays:
+                raise ValueError(f"LPVDS file: array {key!r} is missing")
+        priors = check_simplex(arrays["priors"], "priors")
+        k = priors.shape[0]
+        means = check_array(arrays["means"], "means", shape=(k, d))
+        covs = check_spd(arrays["covs"], "covs", shape=(k, d, d))
+        A = check_array(arrays["A"], "A", shape=(k, d, d))
+        P = check_spd(arrays["P"], "P (Lyapunov matrix)", shape=(d, d))
+        attractor = check_array(arrays["attractor"], "attractor", shape=(d,))
+        poly = None
+        if model.lyapunov == "poly":
+            for key in ("poly_Q", "poly_E", "poly_scale"):
+                if key not in arrays:
+                    raise ValueError(f"LPVDS file with lyapunov='poly': array {key!r} is missing")
+            E = monomial_exponents(d, p["poly_degree"])
+            E_file = check_array(arrays["poly_E"], "poly_E", shape=E.shape)
+            if not np.array_equal(E_file, E):
+                raise ValueError(f"poly_E must hold the exponents of the monomials of degree 1..{p['poly_degree']} "
+                                 f"in {d} variables")
+            Q = check_spd(arrays["poly_Q"], "poly_Q (polynomial Lyapunov function: Q > 0)",
+                          shape=(E.shape[0], E.shape[0]))
+            Dg = np.diag(E.sum(axis=1).astype(float))
+            check_spd(Q @ Dg + Dg @ Q, "Q Dg + Dg Q (polynomial Lyapunov function: no critical point but x*)")
+            scale = check_array(arrays["poly_scale"], "poly_scale", shape=(1,))
+            if not scale[0] > 0:
+                raise ValueError(f"poly_scale must be > 0, got {float(scale[0])!r}")
+            poly = (Q, E, float(scale[0]))
+        margins = lyapunov_margins(A, P)
+        if poly is None:
+            tol = LYAPUNOV_RTOL * np.linalg.norm(P, 2) * np.linalg.norm(A, 2, axis=(1, 2))
+            bad = ~(margins < tol)
+            if bad.any():
+                i = int(np.argmax(bad))
+                raise ValueError(
+                    f"LPVDS Lyapunov condition broken: A_k^T P + P A_k must be negative definite, got largest "
+                    f"eigenvalue {margins[i]:.3g} for k = {i} ({int(bad.sum())} of {k} local systems fail)")
+        model.gmm_ = GMMParams(priors, means, covs)
         model.A_ = A
-        model.P_ = np.asarray(arrays["P"], dtype=float)
-        model.attractor_ = np.asarray(arrays["attractor"], dtype=float)
-        model.b_ = -np.einsum("kde,e->kd", A, model.attractor_)
-        model.stability_rate_ = float(params["stability_rate_in_force"])
-        model.poly_ = None
-        if "poly_Q" in arrays:
-            model.poly_ = (np.asarray(arrays["poly_Q"], float), np.asarray(arrays["poly_E"]).astype(int),
-                           float(np.asarray(arrays["poly_scale"]).ravel()[0]))
-        model.lyapunov_margins_ = lyapunov_margins(A, model.P_)
+        model.P_ = P
+        model.attractor_ = attractor
+        model.b_ = -np.einsum("kde,e->kd", A, attractor)
+        model.stability_rate_ = rate_in_force
+        model.poly_ = poly
+        model.lyapunov_margins_ = margins
         model.n_dims_ = d
         return model
+
+    def _lyapunov(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if self.poly_ is not None:
+            Q, E, scale = self.poly_
+            return polynomial_lyapunov(X, Q, E, scale, self.attractor_)
+        Xt = X - self.attractor_
+        PX = Xt @ self.P_
+        return np.einsum("nd,nd->n", PX, Xt), 2.0 * PX
 
 
 def _unconstrained_local_matrices(X, V, gamma, attractor, ridge) -> np.ndarray:
