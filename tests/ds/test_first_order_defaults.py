@@ -8,6 +8,7 @@ import pytest
 from lfdkit.core.demonstration import DemoSet
 from lfdkit.core.estimator import clone
 from lfdkit.ds import CLFDM, GMRDS, LPVDS, QuaternionDS
+from lfdkit.ds.clfdm import AUTO_RATE_FACTOR as CLFDM_AUTO_RATE_FACTOR
 from lfdkit.ds.lpvds import AUTO_RATE_FACTOR, auto_stability_rate, default_candidates, select_stable_ds
 from lfdkit.ds.lpvds.selection import reaches_in_time
 
@@ -37,11 +38,12 @@ def test_constructors_are_keyword_only_and_the_defaults_are_the_documented_ones(
     assert p["lyapunov"] == "pqlf" and p["n_components"] == 12 and p["stability_rate"] == "auto"
     assert p["ridge"] == 1e-6 and p["reg_covar"] == 1e-3 and p["n_init"] == 5
     assert AUTO_RATE_FACTOR == 2.0
-    assert CLFDM().get_params()["stability_rate"] == 0.05
+    assert CLFDM().get_params()["stability_rate"] == "auto" and CLFDM().get_params()["shape_penalty"] == 1e-2
+    assert CLFDM_AUTO_RATE_FACTOR == 2.0
     assert QuaternionDS().get_params()["stability_rate"] == 0.01
     # the candidates of the selection: CLF-DM, P-QLF with a small and with the data-scaled rate, polynomial V
     names = [repr(c) for c in default_candidates()]
-    assert names == ["CLFDM()", "LPVDS(stability_rate=0.002)",
+    assert names == ["CLFDM(stability_rate=0.05, shape_penalty=0.0001)", "LPVDS(stability_rate=0.002)",
                      "LPVDS(lyapunov='poly', stability_rate=0.05, poly_grid=0)", "LPVDS()"]
 
 
@@ -122,4 +124,21 @@ def test_default_lpvds_reaches_the_attractor_on_3d_kinesthetic_data(name):
     demos = load_dataset(f"dsopt:{path}")
     train = DemoSet.from_arrays([d.x[::4] for d in demos], dt=demos.dt * 4, velocities=[d.xdot[::4] for d in demos])
     m = LPVDS(rng=0).fit(train)
+    assert reaches_in_time(m, demos, factor=3.0)
+
+
+@pytest.mark.parametrize("name", ["2D_messy-snake", "3D-pick-box"])
+def test_default_clfdm_reaches_the_attractor_on_kinesthetic_data(name):
+    # with an absolute rate of 0.05 /s and the light curvature bound 1e-4 the rollouts stalled short of
+    # the attractor: 2 of 3 messy-snake starts 2.9 away, every pick-box start 3.5 cm away (chattering on a
+    # crease of V), after 3 demonstration durations
+    from lfdkit.datasets import load_dataset
+    from lfdkit.datasets.dsopt import find_shared_dsopt
+
+    path = find_shared_dsopt(f"{name}.mat")
+    if path is None:
+        pytest.skip("the ds-opt recordings are not on this machine")
+    demos = load_dataset(f"dsopt:{path}")
+    m = CLFDM(rng=0).fit(demos)
+    assert np.isclose(m.stability_rate_, CLFDM_AUTO_RATE_FACTOR / np.mean([d.duration for d in demos]))
     assert reaches_in_time(m, demos, factor=3.0)

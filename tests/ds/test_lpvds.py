@@ -168,7 +168,10 @@ def test_clfdm_lyapunov_function_and_corrected_field(tmp_path):
     from lfdkit.ds.clfdm import CLFDM, wsaqf
 
     ds = _away_first_demos()
-    m = CLFDM(n_components=4, n_terms=3, rng=0).fit(ds)
+    # the light curvature bound and absolute rate of the selection's candidate (the defaults' stronger
+    # bound flattens the asymmetric terms on these demonstrations)
+    light = {"shape_penalty": 1e-4, "stability_rate": 0.05}
+    m = CLFDM(n_components=4, n_terms=3, rng=0, **light).fit(ds)
     rng = np.random.default_rng(1)
     X = rng.uniform(-80, 60, (100_000, 2))
     V, G = wsaqf(X, m.lyapunov_, m.attractor_)
@@ -187,7 +190,7 @@ def test_clfdm_lyapunov_function_and_corrected_field(tmp_path):
     vdot = np.einsum("nd,nd->n", G, m.velocity(X))
     assert np.all(vdot <= -m._rate(X) * V + 1e-9 * np.abs(V).max())
     # the asymmetric terms fit the demonstrations better than the quadratic part alone
-    quad = CLFDM(n_components=4, n_terms=0, rng=0).fit(ds)
+    quad = CLFDM(n_components=4, n_terms=0, rng=0, **light).fit(ds)
     assert m.lyapunov_objective_ < 0.95 * quad.lyapunov_objective_
     # ... by far without the curvature penalty (which trades some fit for well-shaped level sets).  One
     # L-BFGS run from a random start ends in one of several local minima: over seeds 0-7 and the OpenBLAS
@@ -203,7 +206,7 @@ def test_clfdm_lyapunov_function_and_corrected_field(tmp_path):
     # explicit Euler from far starts: with min_cos = 0 this fit's rollout from (-50, 20) chatters across a
     # narrow valley of V beyond the attractor (stuck 1.8 / 2.95 away with the Prescott / Haswell kernels); a
     # correction that keeps 30 % of the base speed across the level sets reaches the attractor with both
-    crossing = CLFDM(n_components=4, n_terms=3, min_cos=0.3, rng=0).fit(ds)
+    crossing = CLFDM(n_components=4, n_terms=3, min_cos=0.3, rng=0, **light).fit(ds)
     res = crossing.rollout(np.array([[-50.0, 20.0], [30.0, -40.0]]), dt=0.01, n_steps=4000)
     assert np.all(np.linalg.norm(res.final() - crossing.attractor_, axis=1) < 0.05)
     m2 = load(m.save(tmp_path / "clf.npz"))

@@ -29,8 +29,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--clustering", default=None, choices=["phase", "directional", "em"],
                    help="clustering of the LPV-DS mixing weights (default phase)")
     p.add_argument("--stability-rate", default=None,
-                   help="guaranteed decay rate r of V, dV/dt <= -r V (1/s), or 'auto' (LPV-DS default: "
-                        "2 / mean demonstration duration; CLF-DM default 0.05)")
+                   help="guaranteed decay rate r of V, dV/dt <= -r V (1/s), or 'auto' (the default of LPV-DS "
+                        "and CLF-DM: 2 / mean demonstration duration)")
     p.add_argument("--poly-degree", type=int, default=None, help="monomial degree of the polynomial V (default 2)")
     p.add_argument("--wsaqf-terms", type=int, default=None,
                    help="asymmetric terms of the CLF-DM Lyapunov function (default 4)")
@@ -52,7 +52,7 @@ def fit(demos: DemoSet, args: argparse.Namespace):
         return select_stable_ds(demos, rng=args.seed)
     kw = {}
     if args.stability_rate is not None:
-        kw["stability_rate"] = _rate(args.stability_rate, allow_auto=args.lyapunov != "clfdm")
+        kw["stability_rate"] = _rate(args.stability_rate, allow_auto=True)
     if args.components is not None:
         kw["n_components"] = args.components
     if args.lyapunov == "clfdm":

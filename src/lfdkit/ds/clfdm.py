@@ -47,7 +47,11 @@ from lfdkit.core.serialization import register_model
 from lfdkit.core.validation import check_array, check_is_fitted, check_positive, check_rng
 from lfdkit.stats.gmr import gmr_components, precompute_gmr
 
-__all__ = ["WSAQFParams", "wsaqf", "wsaqf_objective", "fit_wsaqf", "clf_correction", "CLFDM"]
+__all__ = ["WSAQFParams", "wsaqf", "wsaqf_objective", "fit_wsaqf", "clf_correction", "CLFDM", "AUTO_RATE_FACTOR"]
+
+AUTO_RATE_FACTOR = 2.0
+"""``stability_rate="auto"``: ``r = AUTO_RATE_FACTOR / T`` (1/s) on the data, ``T`` the mean demonstration
+duration (as LPV-DS's :data:`lfdkit.ds.lpvds.AUTO_RATE_FACTOR`)."""
 
 
 @dataclass(frozen=True)
@@ -278,8 +282,11 @@ class CLFDM(FirstOrderDS):
         GMR components of the (x, xdot) mixture.
     n_terms : int, default 4
         Asymmetric terms L of the WSAQF.
-    stability_rate : float, default 0.05
-        Guaranteed exponential decay rate of V on the data (1/s).
+    stability_rate : float or "auto", default "auto"
+        Guaranteed exponential decay rate of V on the data (1/s).  ``"auto"``:
+        ``AUTO_RATE_FACTOR / T`` with ``T`` the mean demonstration duration, a rate that
+        scales with the data's time so the guaranteed decay brings starts near the data to
+        the attractor within a few demonstration durations whatever the units of time.
     stability_rate_far : float, default 0.5
         Decay rate far from the data (1/s).
     stability_rate_attractor : float, default 3
@@ -295,8 +302,10 @@ class CLFDM(FirstOrderDS):
         variance (:class:`lfdkit.stats.gmm.GMM`).
     n_init : int, default 3
         WSAQF restarts (the GMM gets ``n_init - 1``, at least 1).
-    shape_penalty : float, default 1e-4
-        Curvature bound of the WSAQF's asymmetric terms (:func:`wsaqf_objective`).
+    shape_penalty : float, default 1e-2
+        Curvature bound of the WSAQF's asymmetric terms (:func:`wsaqf_objective`).  Smaller
+        values fit the demonstrations' directions more closely but let the level sets crease,
+        where the explicitly integrated corrected field can chatter short of the attractor.
     max_iter : int, default 500
         L-BFGS iterations per WSAQF restart.
     extrap_clip : float or None, default None
@@ -315,6 +324,8 @@ class CLFDM(FirstOrderDS):
     lyapunov_ : WSAQFParams
     lyapunov_objective_ : float
     attractor_ : ndarray, shape (D,)
+    stability_rate_ : float
+        The rate ``r`` in force (``stability_rate`` resolved).
     fit_time_ : float
     """
 
@@ -323,7 +334,7 @@ class CLFDM(FirstOrderDS):
         *,
         n_components: int = 10,
         n_terms: int = 4,
-        stability_rate: float = 0.05,
+        stability_rate: float | str = "auto",
         stability_rate_far: float = 0.5,
         stability_rate_attractor: float = 3.0,
         att_radius: float = 0.1,
@@ -331,7 +342,7 @@ class CLFDM(FirstOrderDS):
         blend_gain: float = 1.0,
         reg_covar: float = 1e-3,
         n_init: int = 3,
-        shape_penalty: float = 1e-4,
+        shape_penalty: float = 1e-2,
         min_cos: float = 0.0,
         max_iter: int = 500,
         extrap_clip: float | None = None,
@@ -358,7 +369,11 @@ class CLFDM(FirstOrderDS):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
                 raise ValueError(f"{name} must be an integer >= {low}, got {v!r}")
-        for name in ("stability_rate", "att_radius", "blend_radius"):
+        if not (isinstance(self.stability_rate, str) and self.stability_rate == "auto"):
+            if isinstance(self.stability_rate, str):
+                raise ValueError(f"stability_rate must be a positive number or 'auto', got {self.stability_rate!r}")
+            check_positive(self.stability_rate, "stability_rate")
+        for name in ("att_radius", "blend_radius"):
             check_positive(getattr(self, name), name)
         for name in ("stability_rate_far", "stability_rate_attractor", "blend_gain", "reg_covar", "shape_penalty", "min_cos"):
             check_positive(getattr(self, name), name, strict=False)
@@ -390,6 +405,8 @@ class CLFDM(FirstOrderDS):
         self.lyapunov_ = lyap
         self.lyapunov_objective_ = J
         self.attractor_ = attractor
+        self.stability_rate_ = (AUTO_RATE_FACTOR / float(np.mean([d.duration for d in demos]))
+                                if isinstance(self.stability_rate, str) else float(self.stability_rate))
         self.n_dims_ = X.shape[1]
         self._prepare()
         self.fit_time_ = time.perf_counter() - t0
@@ -419,7 +436,7 @@ class CLFDM(FirstOrderDS):
     def _base(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         g, m2 = self._gmr(X)
         Xt = X - self.attractor_
-        r0 = float(self.blend_radius) * self.lyapunov_.scale
+        r0 = np.float64(self.blend_radius) * np.float64(self.lyapunov_.scale)
         phi = np.exp(-np.sum(Xt**2, axis=1) / (2.0 * r0**2))[:, None]
         return (1.0 - phi) * (g - phi * self._g0) - phi * float(self.blend_gain) * Xt, m2
 
@@ -432,10 +449,10 @@ class CLFDM(FirstOrderDS):
         if m2 is None:
             m2 = self._gmr(X)[1]
         w = np.exp(-m2 / 50.0)
-        y2 = np.sum((X - self.attractor_) ** 2, axis=1) / self.lyapunov_.scale**2
-        r = float(self.stability_rate)
+        y2 = np.sum((X - self.attractor_) ** 2, axis=1) / np.float64(self.lyapunov_.scale) ** 2
+        r = float(self.stability_rate_)
         return (r + (float(self.stability_rate_far) - r) * (1.0 - w)
-                + float(self.stability_rate_attractor) * np.exp(-y2 / (2.0 * float(self.att_radius) ** 2)))
+                + float(self.stability_rate_attractor) * np.exp(-y2 / (2.0 * np.float64(self.att_radius) ** 2)))
 
     def _velocity(self, X: np.ndarray) -> np.ndarray:
         F, m2 = self._base(X)
@@ -457,9 +474,12 @@ class CLFDM(FirstOrderDS):
         check_is_fitted(self, "n_dims_")
         params = {name: (int(getattr(self, name)) if name in ("n_components", "n_terms", "n_init", "max_iter")
                          else float(getattr(self, name)))
-                  for name in ("n_components", "n_terms", "stability_rate", "stability_rate_far",
+                  for name in ("n_components", "n_terms", "stability_rate_far",
                                "stability_rate_attractor", "att_radius", "blend_radius",
                                "blend_gain", "reg_covar", "n_init", "shape_penalty", "min_cos", "max_iter")}
+        params["stability_rate"] = (self.stability_rate if isinstance(self.stability_rate, str)
+                                    else float(self.stability_rate))
+        params["stability_rate_in_force"] = float(self.stability_rate_)
         params["extrap_clip"] = None if self.extrap_clip is None else float(self.extrap_clip)
         params["n_dims"] = int(self.n_dims_)
         arrays = {"priors": self.gmm_.priors, "means": self.gmm_.means, "covs": self.gmm_.covs,
@@ -469,18 +489,72 @@ class CLFDM(FirstOrderDS):
 
     @classmethod
     def from_dict(cls, params: dict, arrays: dict[str, np.ndarray]) -> CLFDM:
+        """Rebuild a saved model, re-checking what :meth:`fit` guarantees.
+
+        Shapes and finiteness, priors on the simplex, SPD covariances, and a positive definite
+        Lyapunov function: ``P0`` symmetric positive definite, every ``P_l`` symmetric positive
+        semidefinite (the weights of the asymmetric terms, >= 0) and ``scale > 0``.  A broken
+        condition raises ``ValueError`` naming it.
+        """
+        from lfdkit.core.validation import check_param, check_simplex, check_spd
+        from lfdkit.ds.base import check_model_params
         from lfdkit.stats.gmm import GMMParams
 
-        model = cls(**{k: v for k, v in params.items() if k != "n_dims"})
-        d = int(params["n_dims"])
-        gmm = GMMParams(arrays["priors"], arrays["means"], arrays["covs"])
-        if gmm.n_dims != 2 * d:
-            raise ValueError(f"CLFDM file: the mixture has {gmm.n_dims} dimensions, expected {2 * d}")
-        model.gmm_ = gmm
-        model.lyapunov_ = WSAQFParams(np.asarray(arrays["P0"], float), np.asarray(arrays["P"], float).reshape(-1, d, d),
-                                      np.asarray(arrays["mu"], float).reshape(-1, d),
-                                      float(np.asarray(arrays["scale"]).ravel()[0]))
-        model.attractor_ = np.asarray(arrays["attractor"], float)
+        def rate(v):
+            if isinstance(v, str):
+                if v != "auto":
+                    raise ValueError(f"CLFDM parameter 'stability_rate' must be a number > 0 or 'auto', got {v!r:.100}")
+                return v
+            return check_param({"stability_rate": v}, "stability_rate", "positive", "CLFDM")
+
+        spec: dict[str, Any] = {"n_components": "int", "n_terms": "int", "n_init": "int", "max_iter": "int",
+                                "stability_rate": rate, "extrap_clip": "float_or_none", "n_dims": "int",
+                                "stability_rate_in_force": ("positive", None)}
+        for name in ("stability_rate_far", "stability_rate_attractor", "att_radius", "blend_radius", "blend_gain",
+                     "reg_covar", "shape_penalty", "min_cos"):
+            spec[name] = "nonnegative"
+        p = check_model_params(params, spec, "CLFDM")
+        d = p.pop("n_dims")
+        rate_in_force = p.pop("stability_rate_in_force")
+        if d < 1:
+            raise ValueError(f"CLFDM parameter n_dims must be >= 1, got {d}")
+        if rate_in_force is None:
+            if isinstance(p["stability_rate"], str):
+                raise ValueError("CLFDM parameter 'stability_rate_in_force' is missing (stability_rate is 'auto')")
+            rate_in_force = float(p["stability_rate"])
+        model = cls(**p)
+        model._check_params()
+        for key in ("priors", "means", "covs", "attractor", "P0", "P", "mu", "scale"):
+            if key not in arrays:
+                raise ValueError(f"CLFDM file: array {key!r} is missing")
+        priors = check_simplex(arrays["priors"], "priors")
+        k = priors.shape[0]
+        means = check_array(arrays["means"], "means", shape=(k, 2 * d))
+        covs = check_spd(arrays["covs"], "covs", shape=(k, 2 * d, 2 * d))
+        attractor = check_array(arrays["attractor"], "attractor", shape=(d,))
+        P0 = check_spd(arrays["P0"], "P0 (Lyapunov function: P0 > 0)", shape=(d, d))
+        P = check_array(arrays["P"], "P", shape=(None, d, d))
+        if P.shape[0] != model.n_terms:
+            raise ValueError(f"P must hold n_terms = {model.n_terms} matrices, got {P.shape[0]}")
+        mu = check_array(arrays["mu"], "mu", shape=(P.shape[0], d))
+        scale = check_array(arrays["scale"], "scale", shape=(1,))
+        if not scale[0] > 0:
+            raise ValueError(f"scale must be > 0, got {float(scale[0])!r}")
+        for i, Pl in enumerate(P):
+            norm = float(np.abs(Pl).max())
+            if float(np.abs(Pl - Pl.T).max()) > 1e-8 * norm:
+                raise ValueError(f"P[{i}] (Lyapunov function: asymmetric term weight) must be symmetric")
+            low = float(np.linalg.eigvalsh(0.5 * (Pl + Pl.T))[0]) if norm > 0 else 0.0
+            if low < -1e-9 * norm:
+                raise ValueError(f"P[{i}] (Lyapunov function: asymmetric term weight) must be positive semidefinite, "
+                                 f"got smallest eigenvalue {low:.3g}")
+        model.gmm_ = GMMParams(priors, means, covs)
+        model.lyapunov_ = WSAQFParams(P0, P, mu, float(scale[0]))
+        model.attractor_ = attractor
+        model.stability_rate_ = rate_in_force
         model.n_dims_ = d
         model._prepare()
         return model
+
+    def _lyapunov(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return wsaqf(X, self.lyapunov_, self.attractor_)

@@ -52,7 +52,9 @@ def stop_velocity_tol(demos: DemoSet) -> float:
 def default_candidates() -> tuple[FirstOrderDS, ...]:
     """The unfitted candidates of :func:`select_stable_ds`.
 
-    * ``CLFDM(n_components=10, n_terms=4)`` (rate 0.05 /s on the data);
+    * ``CLFDM(n_components=10, n_terms=4, stability_rate=0.05, shape_penalty=1e-4)``: CLF-DM with an
+      absolute rate of 0.05 /s on the data and a light curvature bound, so it follows the demonstrations
+      closely (CLF-DM's own defaults trade some of that accuracy for reaching the attractor quickly);
     * ``LPVDS(lyapunov="pqlf", stability_rate=2e-3)``: P-QLF LPV-DS, K = 12, with a small
       absolute rate, so the local matrices follow slowly converging demonstrations closely;
     * ``LPVDS(lyapunov="poly", poly_degree=2, poly_grid=0, stability_rate=0.05)``: the polynomial
@@ -63,7 +65,7 @@ def default_candidates() -> tuple[FirstOrderDS, ...]:
     from lfdkit.ds.clfdm import CLFDM
 
     return (
-        CLFDM(n_components=10, n_terms=4),
+        CLFDM(n_components=10, n_terms=4, stability_rate=0.05, shape_penalty=1e-4),
         LPVDS(lyapunov="pqlf", n_components=12, stability_rate=2e-3),
         LPVDS(lyapunov="poly", poly_degree=2, poly_grid=0, stability_rate=0.05),
         LPVDS(),
