@@ -1,7 +1,7 @@
 """``lfdkit fit seds``: a globally stable SEDS dynamical system (Khansari-Zadeh & Billard 2011).
 
 Parses the options, calls :class:`lfdkit.ds.seds.SEDS` (which differentiates, shifts
-demonstrations to a common end and chooses K by BIC itself) and prints a summary.  Options
+demonstrations to a common end and chooses K by its training rollouts itself) and prints a summary.  Options
 left out keep the estimator's defaults, so ``lfdkit fit seds DATA`` fits the same model as
 ``SEDS(rng=0).fit(demos)`` in Python.
 """

@@ -19,7 +19,7 @@ with ``b_k = -A_k xi* = 0`` and ``A_k + A_k^T`` negative definite: then
 * :mod:`~lfdkit.ds.seds.gauss_newton`: direct MSE cost, gradient and Gauss-Newton matrix;
 * :mod:`~lfdkit.ds.seds.solvers`: Levenberg-Marquardt, IPOPT and trust-constr;
 * :mod:`~lfdkit.ds.seds.restarts`: one run from a GMM initialisation;
-* :mod:`~lfdkit.ds.seds.selection`: K by BIC and the automatic stability rate;
+* :mod:`~lfdkit.ds.seds.selection`: K by the training rollouts or by BIC, and the automatic stability rate;
 * :func:`khansari2011_preprocessing`: the published pre-processing pipeline.
 """
 
