@@ -22,6 +22,7 @@ from pathlib import Path
 
 from lfdkit.cli import options
 from lfdkit.cli.options import positive_float, positive_int
+from lfdkit.core.interrupt import interrupt_behind
 from lfdkit.datasets import load_demos
 
 FIT_PLUGINS: dict[str, str] = {
@@ -249,12 +250,7 @@ def main(argv: list[str] | None = None) -> int:
         sys.stderr.close()
         return 0
     except Exception as exc:  # noqa: BLE001 - the one place where every failure becomes a message
-        cause = exc
-        for _ in range(100):  # numba reports Ctrl-C inside compiled code as a SystemError caused by it
-            if cause is None or isinstance(cause, KeyboardInterrupt):
-                break
-            cause = cause.__cause__ or cause.__context__
-        if isinstance(cause, KeyboardInterrupt):
+        if interrupt_behind(exc):  # numba reports Ctrl-C inside compiled code as a SystemError caused by it
             print("interrupted", file=sys.stderr)
             return 130
         if debug:

@@ -14,30 +14,29 @@ frame.  Higher reference signals (acceleration, jerk, snap) come from
 from __future__ import annotations
 
 import math
-import signal
-import sys
-import threading
 import time
 import warnings
-from functools import partial, wraps
+from functools import partial
 from typing import Any
 
 import numpy as np
 
 from lfdkit.core.demonstration import DemoSet
+from lfdkit.core.interrupt import interruptible
 from lfdkit.core.serialization import register_model
 from lfdkit.core.validation import (
     ConvergenceWarning,
     check_array,
     check_finite_output,
     check_is_fitted,
-    check_param,
     check_positive,
     check_rng,
 )
 from lfdkit.ds.base import FirstOrderDS
 from lfdkit.ds.seds import model as _m
-from lfdkit.ds.seds.restarts import check_eig_bounds, fit_one, resolve_solver, speed_weights
+from lfdkit.ds.seds.persistence import seds_from_dict, seds_to_dict
+from lfdkit.ds.seds.preparation import check_int, prepare_demos, seds_hyperparameters
+from lfdkit.ds.seds.restarts import fit_one, speed_weights
 from lfdkit.ds.seds.selection import (
     AUTO_RATES,
     ROLLOUT_COMPONENTS,
@@ -54,107 +53,6 @@ count as different ends (each demonstration is then shifted to end at the origin
 
 DEFAULT_RIDGE = 1e-4
 """Default weight of the ridge term ``sum_k |A_k|_F^2`` (normalised units)."""
-
-
-def _check_int(value: Any, name: str, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    return int(value)
-
-
-def _interrupt_behind(exc: BaseException | None) -> bool:
-    """Whether a ``KeyboardInterrupt`` is in the chain of causes of ``exc``."""
-    for _ in range(100):
-        if exc is None:
-            return False
-        if isinstance(exc, KeyboardInterrupt):
-            return True
-        exc = exc.__cause__ or exc.__context__
-    return False
-
-
-INTERRUPT_RESEND_S = 0.2
-"""Seconds after which a Ctrl-C that did not stop :meth:`SEDS.fit` is delivered again."""
-
-
-class _SigintGuard:
-    """Ctrl-C handling of a fit in the main thread: an interrupt is never lost.
-
-    numba calls back into Python while it compiles or loads its cache; a ``KeyboardInterrupt``
-    raised in such a callback is printed as "Exception ignored" and dropped, and the fit runs
-    on.  While installed, the first SIGINT starts a thread that delivers SIGINT again every
-    :data:`INTERRUPT_RESEND_S` seconds until the interrupt has stopped the fit, and the dropped
-    interrupts are not printed.
-    """
-
-    def __init__(self) -> None:
-        self.pressed = threading.Event()
-        self._done = threading.Event()
-        self._thread: threading.Thread | None = None
-        self._old_handler = signal.signal(signal.SIGINT, self._on_sigint)
-        self._old_hook = sys.unraisablehook
-        sys.unraisablehook = self._unraisable
-
-    @classmethod
-    def install(cls) -> _SigintGuard | None:
-        """A guard, or None outside the main thread or when SIGINT has a handler of the caller's."""
-        if threading.current_thread() is not threading.main_thread() \
-                or signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
-            return None
-        return cls()
-
-    def _on_sigint(self, signum: int, frame: Any) -> None:
-        if not self.pressed.is_set():
-            self.pressed.set()
-            self._thread = threading.Thread(target=self._resend, name="lfdkit-sigint", daemon=True)
-            self._thread.start()
-        raise KeyboardInterrupt
-
-    def _resend(self) -> None:
-        while not self._done.wait(INTERRUPT_RESEND_S):
-            signal.raise_signal(signal.SIGINT)
-
-    def _unraisable(self, info: Any) -> None:
-        if not (self.pressed.is_set() and isinstance(info.exc_value, KeyboardInterrupt)):
-            self._old_hook(info)
-
-    def remove(self) -> None:
-        """Stop resending and restore the previous SIGINT handler and unraisable hook."""
-        self._done.set()
-        try:
-            if self._thread is not None:
-                self._thread.join()
-        finally:
-            signal.signal(signal.SIGINT, self._old_handler)
-            sys.unraisablehook = self._old_hook
-
-
-def _interruptible(fit: Any) -> Any:
-    """Make Ctrl-C during ``fit`` surface as ``KeyboardInterrupt``, within about a second.
-
-    An interrupt that arrives while numba's compiled kernels run reaches Python as a
-    ``SystemError`` (a function "returned a result with an exception set") caused by the
-    ``KeyboardInterrupt``; it is raised as the ``KeyboardInterrupt`` it is.  One that numba
-    drops (raised in a callback while it compiles) is delivered again (:class:`_SigintGuard`).
-    """
-
-    @wraps(fit)
-    def wrapper(self: Any, *args: Any, **kwargs: Any) -> Any:
-        guard = _SigintGuard.install()
-        try:
-            out = fit(self, *args, **kwargs)
-        except SystemError as exc:
-            if not _interrupt_behind(exc):
-                raise
-            raise KeyboardInterrupt() from None
-        finally:
-            if guard is not None:
-                guard.remove()
-        if guard is not None and guard.pressed.is_set():  # the fit ended before a resent interrupt landed
-            raise KeyboardInterrupt()
-        return out
-
-    return wrapper
 
 
 def _clip_eigs(S: np.ndarray, lower: float | None, upper: float | None) -> np.ndarray:
@@ -302,86 +200,9 @@ class SEDS(FirstOrderDS):
 
     # ------------------------------------------------------------------ fitting
     def _check_hyperparameters(self) -> dict[str, Any]:
-        if self.n_components in ("bic", "rollout"):
-            K = self.n_components
-        elif isinstance(self.n_components, str):
-            raise ValueError(f"n_components must be an integer >= 1, 'bic' or 'rollout', got {self.n_components!r}")
-        else:
-            K = _check_int(self.n_components, "n_components", 1)
-        kmax = _check_int(self.max_components, "max_components", 1)
-        if self.objective not in ("mse", "likelihood"):
-            raise ValueError(f"objective must be 'mse' or 'likelihood', got {self.objective!r}")
-        bounds = check_eig_bounds(self.eig_bounds)
-        n_init = _check_int(self.n_init, "n_init", 1)
-        if self.solver not in ("auto", "lm", "ipopt", "trust-constr"):
-            raise ValueError(f"solver must be 'auto', 'lm', 'ipopt' or 'trust-constr', got {self.solver!r}")
-        max_iter = None if self.max_iter is None else _check_int(self.max_iter, "max_iter", 1)
-        if self.solver_options is not None and not isinstance(self.solver_options, dict):
-            raise ValueError(f"solver_options must be a dict or None, got {type(self.solver_options).__name__}")
-        if self.solver_options and {"max_iter", "maxiter"} & set(self.solver_options):
-            raise ValueError("pass the iteration cap as SEDS(max_iter=...), not in solver_options")
-        if isinstance(self.stability_rate, str):
-            if self.stability_rate != "auto":
-                raise ValueError(f"stability_rate must be a positive float or 'auto', got {self.stability_rate!r}")
-            rate = "auto"
-        else:
-            rate = check_positive(self.stability_rate, "stability_rate")
-        ridge = check_positive(self.ridge, "ridge", strict=False)
-        tol = check_positive(self.attractor_tol, "attractor_tol")
-        sw = self.speed_weighting
-        if isinstance(sw, bool) or not isinstance(sw, (int, float, np.floating, np.integer)) or not 0.0 <= sw <= 1.0:
-            raise ValueError(f"speed_weighting must be a number in [0, 1], got {sw!r}")
-        if sw > 0 and resolve_solver(self.solver, self.objective, bounds or (None, None)) != "lm":
-            raise ValueError(
-                "speed_weighting > 0 needs the Levenberg-Marquardt solver (objective 'mse', no eig_bounds, "
-                f"solver 'auto' or 'lm'), got objective={self.objective!r}, eig_bounds={self.eig_bounds}, "
-                f"solver={self.solver!r}")
-        return dict(K=K, kmax=kmax, bounds=bounds, n_init=n_init, max_iter=max_iter, rate=rate, ridge=ridge,
-                    tol=tol, sw=float(sw))
+        return seds_hyperparameters(self)
 
-    def _prepare(self, demos: DemoSet, attractor: Any, tol: float) -> tuple[DemoSet, np.ndarray, np.ndarray]:
-        """Velocities, common end point and frame: ``(demos, attractor, offset)``.
-
-        ``attractor`` is where the training demonstrations end (their frame); ``offset``
-        is added to it (and to the bounding box) to express the model in the data's frame.
-        """
-        from lfdkit.core.preprocessing import differentiate, shift_to_origin
-
-        if not isinstance(demos, DemoSet):
-            raise ValueError(f"demos must be a DemoSet, got {type(demos).__name__}")
-        self.differentiated_ = not demos.has_velocities
-        if self.differentiated_:
-            demos = differentiate(demos)
-        D = demos.n_dims
-        extent = float(np.max(np.ptp(demos.stacked("x"), axis=0))) or 1.0
-        self.shifted_to_origin_ = False
-        if attractor is None and demos.meta.get("attractor") is None and demos.end_spread() > tol * extent:
-            demos = shift_to_origin(demos)
-            self.shifted_to_origin_ = True
-        offset = np.zeros(D)
-        if attractor is None and demos.meta.get("origin_offsets") is not None:
-            # trained on demonstrations shifted to end at the origin: the model is expressed
-            # where the raw demonstrations end on average (a translation keeps stability)
-            offset = np.mean(np.asarray(demos.meta["origin_offsets"], dtype=np.float64), axis=0)
-        if attractor is None and demos.meta.get("attractor") is not None:
-            attractor = demos.meta["attractor"]
-        if attractor is None:
-            return demos, demos.attractor(), offset
-        # explicit attractor (e.g. after drop_near_attractor cut some demos short):
-        # at least one demonstration must reach it
-        attractor = check_array(attractor, "attractor", shape=(D,))
-        ends = np.array([d.x[-1] for d in demos])
-        spread = float(np.min(np.linalg.norm(ends - attractor, axis=1)))
-        if spread > tol * extent:
-            raise ValueError(
-                f"the demonstrations must reach the attractor: no end point is closer than {spread:.4g} to "
-                f"{np.array2string(np.asarray(attractor), precision=4)} (tolerance {tol:g} x extent "
-                f"{extent:.4g} = {tol * extent:.4g}); leave attractor=None to shift each demonstration to "
-                "end at the origin (lfdkit.core.preprocessing.shift_to_origin)"
-            )
-        return demos, np.asarray(attractor, dtype=np.float64), offset
-
-    @_interruptible
+    @interruptible
     def fit(self, demos: DemoSet, attractor: Any = None) -> SEDS:
         """Learn the model from demonstrations.
 
@@ -407,7 +228,8 @@ class SEDS(FirstOrderDS):
         """
         t_start = time.perf_counter()
         hp = self._check_hyperparameters()
-        demos, attractor, offset = self._prepare(demos, attractor, hp["tol"])
+        demos, attractor, offset, self.differentiated_, self.shifted_to_origin_ = prepare_demos(
+            demos, attractor, hp["tol"])
         if hp["K"] == "bic":
             K, self.bic_scores_ = bic_n_components(demos, hp["kmax"], rng=self.rng, progress=self.progress)
         else:
@@ -675,8 +497,8 @@ class SEDS(FirstOrderDS):
         box = self.workspace(check_positive(enlarge, "enlarge", strict=False))
         size = float(np.max(box[1] - box[0])) or 1.0
         tol = 0.01 * size if tol is None else check_positive(tol, "tol")
-        n = _check_int(n_starts, "n_starts", 1)
-        max_steps = _check_int(max_steps, "max_steps", 1)
+        n = check_int(n_starts, "n_starts", 1)
+        max_steps = check_int(max_steps, "max_steps", 1)
         X = check_rng(rng).uniform(box[0], box[1], size=(n, self.n_dims_)) - self.attractor_
         if dt is None:
             # well below the fastest local time constant 1 / |A_k|
@@ -722,36 +544,8 @@ class SEDS(FirstOrderDS):
 
     # ------------------------------------------------------------------ serialization
     def to_dict(self) -> tuple[dict, dict[str, np.ndarray]]:
-        check_is_fitted(self, "params_")
-        rate = self.stability_rate
-        params = {
-            "n_components": self.n_components if self.n_components in ("bic", "rollout") else int(self.n_components),
-            "max_components": int(self.max_components),
-            "objective": self.objective,
-            "eig_bounds": None if self.eig_bounds is None else [None if b is None else float(b) for b in self.eig_bounds],
-            "n_init": int(self.n_init),
-            "solver": self.solver,
-            "max_iter": None if self.max_iter is None else int(self.max_iter),
-            "stability_rate": rate if rate == "auto" else float(rate),
-            "ridge": float(self.ridge),
-            "speed_weighting": float(self.speed_weighting),
-            "attractor_tol": float(self.attractor_tol),
-            "n_components_": int(self.n_components_),
-            "bic_scores": None if self.bic_scores_ is None else {str(k): float(v) for k, v in self.bic_scores_.items()},
-            "rollout_scores": None if getattr(self, "rollout_scores_", None) is None
-            else {str(k): float(v) for k, v in self.rollout_scores_.items()},
-            "stability_rate_": float(self.stability_rate_),
-            "cost": float(self.cost_),
-            "converged": bool(self.converged_),
-            "solver_status": str(self.solver_status_),
-            "n_iter": int(self.n_iter_),
-            "fit_time": float(self.fit_time_),
-            "training_data": getattr(self, "training_data_", None),
-        }
-        p = self.params_
-        arrays = {"priors": p.priors, "means": p.means, "covs": p.covs, "A": p.A, "b": p.b,
-                  "attractor": self.attractor_, "bbox": self.bbox_}
-        return params, arrays
+        """JSON parameters and arrays for :func:`lfdkit.core.serialization.save_model`."""
+        return seds_to_dict(self)
 
     @classmethod
     def from_dict(cls, params: dict, arrays: dict[str, np.ndarray]) -> SEDS:
@@ -772,81 +566,4 @@ class SEDS(FirstOrderDS):
             Naming the broken condition (:func:`lfdkit.load` raises it as ``ModelFileError``
             naming the file).
         """
-        from lfdkit.ds.base import check_model_params
-
-        def n_components(v: Any) -> Any:
-            if isinstance(v, str):
-                return v
-            return check_param({"n_components": v}, "n_components", "int", "SEDS")
-
-        def stability_rate(v: Any) -> Any:
-            if isinstance(v, str):
-                return v
-            return check_param({"stability_rate": v}, "stability_rate", "positive", "SEDS")
-
-        def max_iter(v: Any) -> Any:
-            return None if v is None else check_param({"max_iter": v}, "max_iter", "int", "SEDS")
-
-        def eig_bounds(v: Any) -> Any:
-            if v is None:
-                return None
-            if not isinstance(v, list) or len(v) != 2:
-                raise ValueError(f"SEDS parameter 'eig_bounds' must be null or [lower, upper], got {v!r:.100}")
-            return tuple(check_param({"eig_bounds": b}, "eig_bounds", "float_or_none", "SEDS") for b in v)
-
-        def scores(key: str) -> Any:
-            def check(v: Any) -> Any:
-                if v is None:
-                    return None
-                if not isinstance(v, dict):
-                    raise ValueError(f"SEDS parameter {key!r} must be null or an object, got {v!r:.100}")
-                out = {}
-                for k, score in v.items():
-                    if not (isinstance(k, str) and k.isdigit()) or isinstance(score, bool) \
-                            or not isinstance(score, (int, float)):
-                        raise ValueError(f"SEDS parameter {key!r} must map each K to a number, got {k!r:.20}: "
-                                         f"{score!r:.40}")
-                    out[int(k)] = float(score)
-                return out
-            return check
-
-        def training_data(v: Any) -> Any:
-            if v is not None and not isinstance(v, dict):
-                raise ValueError(f"SEDS parameter 'training_data' must be null or an object, got {v!r:.100}")
-            return v
-
-        spec = {
-            "n_components": n_components, "max_components": "int", "objective": "str", "eig_bounds": eig_bounds,
-            "n_init": "int", "solver": "str", "max_iter": max_iter, "stability_rate": stability_rate,
-            "ridge": "nonnegative", "speed_weighting": "float", "attractor_tol": "positive",
-            "n_components_": "int", "bic_scores": scores("bic_scores"), "stability_rate_": "positive",
-            "cost": "float", "converged": "bool", "solver_status": "str", "n_iter": "int",
-            "fit_time": "nonnegative", "training_data": training_data,
-        }
-        if isinstance(params, dict) and "rollout_scores" in params:  # absent from files of older versions
-            spec["rollout_scores"] = scores("rollout_scores")
-        p = check_model_params(params, spec, "SEDS")
-        model = cls(**{k: p[k] for k in ("n_components", "max_components", "objective", "eig_bounds", "n_init",
-                                        "solver", "max_iter", "stability_rate", "ridge", "speed_weighting",
-                                        "attractor_tol")})
-        model._check_hyperparameters()
-        if p["n_iter"] < 0:
-            raise ValueError(f"SEDS parameter 'n_iter' must be >= 0, got {p['n_iter']}")
-        model.params_, model.attractor_, model.bbox_ = _m.check_seds_arrays(arrays)
-        K, D = model.params_.n_components, model.params_.n_dims
-        if p["n_components_"] != K:
-            raise ValueError(f"SEDS parameter 'n_components_' must be the number of priors {K}, got {p['n_components_']}")
-        model._terms = _m.precompute(model.params_)
-        model.n_dims_ = D
-        model.n_components_ = K
-        model.bic_scores_ = p["bic_scores"]
-        model.rollout_scores_ = p.get("rollout_scores")
-        model.stability_rate_ = p["stability_rate_"]
-        model.cost_ = p["cost"]
-        model.converged_ = p["converged"]
-        model.solver_status_ = p["solver_status"]
-        model.n_iter_ = p["n_iter"]
-        model.fit_time_ = p["fit_time"]
-        if p["training_data"] is not None:
-            model.training_data_ = p["training_data"]
-        return model
+        return seds_from_dict(cls, params, arrays)
