@@ -3,41 +3,21 @@ basis widths > 0, a network consistent with n_hidden and D): a file whose arrays
 checksum was recomputed raises ModelFileError naming the broken condition.  Rollouts are bounded in
 memory before they start, and a goal that does not match the starts names both arguments."""
 
-import json
 
 import numpy as np
 import pytest
 
 import lfdkit
 from lfdkit.core.demonstration import Demonstration, DemoSet
-from lfdkit.core.serialization import ModelFileError, _checksum
+from lfdkit.core.serialization import ModelFileError
 from lfdkit.dmp import DMP, ClosedLoopDMP
+from model_file_tools import rewrite
+from model_file_tools import set_entry as _set
 
 
 def _demos():
     t = np.linspace(0.0, 1.0, 60)
     return DemoSet(tuple(Demonstration(t=t, x=np.c_[np.sin(2 * t) + 0.02 * i, t**2 - 0.01 * i]) for i in range(3)))
-
-
-def rewrite(src, dst, arrays=None, params=None):
-    """Copy the model file ``src`` to ``dst`` with edited arrays/params and a recomputed, valid checksum."""
-    with np.load(src) as z:
-        members = {k: z[k] for k in z.files}
-    meta = json.loads(members.pop("__meta__").tobytes().decode("utf-8"))
-    for k, fn in (arrays or {}).items():
-        members[k] = fn(members[k].copy())
-    meta["params"].update(params or {})
-    header = {k: meta.get(k) for k in ("class", "params", "training_data")}
-    meta["arrays"], meta["checksum"] = sorted(members), _checksum(members, header)
-    np.savez(dst, __meta__=np.frombuffer(json.dumps(meta).encode("utf-8"), dtype=np.uint8), **members)
-    return dst
-
-
-def _set(index, value):
-    def edit(a):
-        a[index] = value
-        return a
-    return edit
 
 
 @pytest.fixture(scope="module")

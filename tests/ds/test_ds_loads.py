@@ -3,7 +3,6 @@ priors on the simplex, SPD covariances and each class's stability property), ``c
 counting non-finite derivatives and refusing boxes whose states overflow, and velocity queries beyond
 float64's range raising ValueError naming the row."""
 
-import json
 import warnings
 
 import numpy as np
@@ -11,34 +10,15 @@ import pytest
 
 import lfdkit
 from lfdkit.core.demonstration import DemoSet
-from lfdkit.core.serialization import ModelFileError, _checksum, save_model
+from lfdkit.core.serialization import ModelFileError, save_model
 from lfdkit.ds import GMRDS
 from lfdkit.ds.clfdm import CLFDM
 from lfdkit.ds.lpvds import LPVDS
 from lfdkit.ds.orientation import QuaternionDS, generate_orientation_demos
 from lfdkit.ds.orientation_demos import orientation_demoset
 from lfdkit.stats import quaternion as quat
-
-
-def rewrite(src, dst, arrays=None, params=None):
-    """Copy the model file ``src`` to ``dst`` with edited arrays/params and a recomputed, valid checksum."""
-    with np.load(src) as z:
-        members = {k: z[k] for k in z.files}
-    meta = json.loads(members.pop("__meta__").tobytes().decode("utf-8"))
-    for k, fn in (arrays or {}).items():
-        members[k] = fn(members[k].copy())
-    meta["params"].update(params or {})
-    header = {k: meta.get(k) for k in ("class", "params", "training_data")}
-    meta["arrays"], meta["checksum"] = sorted(members), _checksum(members, header)
-    np.savez(dst, __meta__=np.frombuffer(json.dumps(meta).encode("utf-8"), dtype=np.uint8), **members)
-    return dst
-
-
-def _set(index, value):
-    def edit(a):
-        a[index] = value
-        return a
-    return edit
+from model_file_tools import rewrite
+from model_file_tools import set_entry as _set
 
 
 def _position_demos():

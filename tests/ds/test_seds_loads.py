@@ -4,7 +4,6 @@ derivatives and refusing boxes whose states overflow, queries beyond float64's r
 ValueError naming the row, and Ctrl-C during a fit surfacing as KeyboardInterrupt (the CLI: exit 130,
 ``interrupted``, no file left)."""
 
-import json
 import os
 import signal
 import subprocess
@@ -17,38 +16,12 @@ import numpy as np
 import pytest
 
 import lfdkit
-from lfdkit.core.serialization import ModelFileError, _checksum
+from lfdkit.core.serialization import ModelFileError
 from lfdkit.datasets import load_lasa
 from lfdkit.ds.seds import SEDS
 from lfdkit.ds.seds import model as seds_model
-
-
-def rewrite(src, dst, arrays=None, params=None):
-    """Copy the model file ``src`` to ``dst`` with edited arrays/params and a recomputed, valid checksum."""
-    with np.load(src) as z:
-        members = {k: z[k] for k in z.files}
-    meta = json.loads(members.pop("__meta__").tobytes().decode("utf-8"))
-    for k, fn in (arrays or {}).items():
-        if fn is None:
-            del members[k]
-        else:
-            members[k] = fn(members[k].copy())
-    for k, v in (params or {}).items():
-        if v is KeyError:
-            del meta["params"][k]
-        else:
-            meta["params"][k] = v
-    header = {k: meta.get(k) for k in ("class", "params", "training_data")}
-    meta["arrays"], meta["checksum"] = sorted(members), _checksum(members, header)
-    np.savez(dst, __meta__=np.frombuffer(json.dumps(meta).encode("utf-8"), dtype=np.uint8), **members)
-    return dst
-
-
-def _set(index, value):
-    def edit(a):
-        a[index] = value
-        return a
-    return edit
+from model_file_tools import rewrite
+from model_file_tools import set_entry as _set
 
 
 @pytest.fixture(scope="module")

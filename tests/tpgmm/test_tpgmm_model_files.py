@@ -2,35 +2,15 @@
 positive definite, finite means and frames; a tampered file (checksum recomputed) raises
 ModelFileError naming the condition."""
 
-import json
 
 import numpy as np
 import pytest
 
 import lfdkit
-from lfdkit.core.serialization import ModelFileError, _checksum
+from lfdkit.core.serialization import ModelFileError
 from lfdkit.tpgmm import TPGMM
-
-
-def rewrite(src, dst, arrays=None, params=None):
-    """Copy the model file ``src`` to ``dst`` with edited arrays/params and a recomputed, valid checksum."""
-    with np.load(src) as z:
-        members = {k: z[k] for k in z.files}
-    meta = json.loads(members.pop("__meta__").tobytes().decode("utf-8"))
-    for k, fn in (arrays or {}).items():
-        members[k] = fn(members[k].copy())
-    meta["params"].update(params or {})
-    header = {k: meta.get(k) for k in ("class", "params", "training_data")}
-    meta["arrays"], meta["checksum"] = sorted(members), _checksum(members, header)
-    np.savez(dst, __meta__=np.frombuffer(json.dumps(meta).encode("utf-8"), dtype=np.uint8), **members)
-    return dst
-
-
-def _set(index, value):
-    def edit(a):
-        a[index] = value
-        return a
-    return edit
+from model_file_tools import rewrite
+from model_file_tools import set_entry as _set
 
 
 @pytest.fixture(scope="module")
