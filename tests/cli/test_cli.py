@@ -132,3 +132,40 @@ def test_subsample_must_be_positive(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["show", "lasa:Angle", "--plot", "x.png", "--subsample", "0"])
     assert exc.value.code == 2 and "--subsample" in capsys.readouterr().err
+
+
+def test_frames_on_a_model_that_is_not_a_tpgmm_is_a_message(tmp_path, capsys):
+    model = tmp_path / "g.npz"
+    assert main(["fit", "gmr", "lasa:Angle", "--subsample", "20", "--components", "2", "--out", str(model)]) == 0
+    capsys.readouterr()
+    assert main(["rollout", str(model), "--frames", "move:30,0,0"]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("lfdkit: error: --frames") and "GMRDS" in err and err.count("\n") == 1
+
+
+def test_a_full_disk_is_one_line_and_keeps_the_old_model(tmp_path):
+    """EFBIG from a file-size limit (as a full disk would): one line, status 1, the previous file intact."""
+    import subprocess
+    import sys
+
+    model = tmp_path / "m.npz"
+    assert main(["fit", "gmr", "lasa:Angle", "--subsample", "20", "--components", "2", "--out", str(model)]) == 0
+    before = model.read_bytes()
+    code = ("import resource, signal, sys; signal.signal(signal.SIGXFSZ, signal.SIG_IGN); "
+            "resource.setrlimit(resource.RLIMIT_FSIZE, (2048, 2048)); "
+            "from lfdkit.cli.main import main; sys.exit(main(sys.argv[1:]))")
+    out = subprocess.run([sys.executable, "-c", code, "fit", "gmr", "lasa:Angle", "--components", "6",
+                          "--out", str(model)], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 1, out.stderr
+    assert out.stderr.startswith("lfdkit: error: ") and out.stderr.count("\n") == 1 and "Traceback" not in out.stderr
+    assert "large" in out.stderr.lower() or "space" in out.stderr.lower()
+    assert model.read_bytes() == before and not list(tmp_path.glob(".m.npz.*"))
+
+
+@pytest.mark.parametrize("cmd", [["fit", "seds", "lasa:Angle", "--max-iter", "-1"],
+                                 ["fit", "cldmp", "lasa:Angle", "--refine", "-2"],
+                                 ["fit", "gmr", "lasa:Angle", "--n-init", "0"]])
+def test_fit_numbers_are_checked_when_parsed(cmd, tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(cmd + ["--out", str(tmp_path / "m.npz")])
+    assert exc.value.code == 2 and cmd[-2] in capsys.readouterr().err

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from lfdkit.cli.options import nonnegative_int, positive_int
 
 HELP = "closed-loop DMP: network forcing term of [g - x, xdot], Levenberg-Marquardt, Algorithm 2"
 
@@ -20,22 +21,22 @@ def _sizes(text: str) -> list[int]:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--hidden", type=_sizes, default=[10],
                         help="hidden sizes; several (e.g. 5-15) run Algorithm 2 (default 10)")
-    parser.add_argument("--n-init", type=int, default=1,
+    parser.add_argument("--n-init", type=positive_int, default=1,
                         help="random initialisations per hidden size (Algorithm 2 uses 5; default 1)")
     parser.add_argument("--stiffness", type=float, default=None, help="stiffness K; default chosen by Algorithm 1")
     parser.add_argument("--dead-zone", type=float, default=0.0, help="forcing off within this distance of the goal")
     parser.add_argument("--cutoff-hz", type=float, default=10.0, help="low-pass cut-off for targets (default 10)")
-    parser.add_argument("--max-iter", type=int, default=100, help="Levenberg-Marquardt iterations (default 100)")
-    parser.add_argument("--train-subsample", type=int, default=1, help="train on every n-th sample")
+    parser.add_argument("--max-iter", type=positive_int, default=100, help="Levenberg-Marquardt iterations (default 100)")
+    parser.add_argument("--train-subsample", type=positive_int, default=1, help="train on every n-th sample")
     parser.add_argument("--ridge", type=float, default=1e-2,
                         help="LM ridge penalty (weight decay) per target value, standardised units "
                              "(default 1e-2; 0 = plain LM)")
     parser.add_argument("--envelope", type=float, default=None,
                         help="safety envelope width (std units): fade the forcing term out away from the data")
-    parser.add_argument("--refine", type=int, default=0, metavar="ITERS",
+    parser.add_argument("--refine", type=nonnegative_int, default=0, metavar="ITERS",
                         help="rollout refinement: LM iterations on the multiple-shooting rollout error after "
                              "training (0 = off, default; 15 is the LASA setting)")
-    parser.add_argument("--refine-horizon", type=int, default=100,
+    parser.add_argument("--refine-horizon", type=positive_int, default=100,
                         help="samples per shooting segment of the refinement (default 100, of the series "
                              "subsampled by 4)")
     parser.add_argument("--jobs", type=int, default=-1, help="parallel jobs for Algorithm 2 (default all cores)")

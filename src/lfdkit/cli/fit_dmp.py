@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import argparse
+from lfdkit.cli.options import positive_int
 
 HELP = "classic DMP (one demo, or several by averaging/optimization as in the closed-loop DMP thesis, METU 2010)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--n-basis", type=int, default=30, help="Gaussian basis functions (default 30)")
+    parser.add_argument("--n-basis", type=positive_int, default=30, help="Gaussian basis functions (default 30)")
     parser.add_argument("--stiffness", type=float, default=None,
                         help="stiffness K; default chosen by Algorithm 1 (K in 2..60 minimising the forcing work)")
     parser.add_argument("--formulation", choices=["metu2010", "ijspeert2013"], default="metu2010",

@@ -5,14 +5,15 @@ from __future__ import annotations
 import argparse
 
 from lfdkit.core.demonstration import DemoSet
+from lfdkit.cli.options import positive_int
 
 HELP = "GMM/GMR velocity field xdot = E[xdot | x] (unconstrained baseline)"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--components", default="8", help="number of Gaussians K, or 'bic' (default 8)")
-    p.add_argument("--max-components", type=int, default=15, help="largest K tried with 'bic' (default 15)")
-    p.add_argument("--n-init", type=int, default=1, help="EM restarts (default 1)")
+    p.add_argument("--max-components", type=positive_int, default=15, help="largest K tried with 'bic' (default 15)")
+    p.add_argument("--n-init", type=positive_int, default=1, help="EM restarts (default 1)")
 
 
 def fit(demos: DemoSet, args: argparse.Namespace):

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 
 from lfdkit.core.demonstration import DemoSet
+from lfdkit.cli.options import positive_int
 
 HELP = ("globally stable DS: LPV-DS xdot = sum_k gamma_k(x) A_k (x - x*) (Figueroa & Billard 2018) or "
         "CLF-DM (Khansari-Zadeh & Billard 2014); default: the candidate chosen on the training demonstrations")
@@ -24,15 +25,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "and polynomial LPV-DS) with the smallest training/perturbed DTWD among those that reach "
                         "the attractor; or one model: qlf (V = |x - x*|^2), pqlf (V = (x - x*)^T P (x - x*)), "
                         "poly (learned polynomial V + run-time projection), clfdm (GMR + learned WSAQF)")
-    p.add_argument("--components", type=int, default=None,
+    p.add_argument("--components", type=positive_int, default=None,
                    help="local linear systems K (default 12), or GMR components for clfdm (default 10)")
     p.add_argument("--clustering", default=None, choices=["phase", "directional", "em"],
                    help="clustering of the LPV-DS mixing weights (default phase)")
     p.add_argument("--stability-rate", default=None,
                    help="guaranteed decay rate r of V, dV/dt <= -r V (1/s), or 'auto' (the default of LPV-DS "
                         "and CLF-DM: 2 / mean demonstration duration)")
-    p.add_argument("--poly-degree", type=int, default=None, help="monomial degree of the polynomial V (default 2)")
-    p.add_argument("--wsaqf-terms", type=int, default=None,
+    p.add_argument("--poly-degree", type=positive_int, default=None, help="monomial degree of the polynomial V (default 2)")
+    p.add_argument("--wsaqf-terms", type=positive_int, default=None,
                    help="asymmetric terms of the CLF-DM Lyapunov function (default 4)")
 
 

@@ -10,12 +10,13 @@ from __future__ import annotations
 import argparse
 
 from lfdkit.core.demonstration import DemoSet
+from lfdkit.cli.options import positive_int
 
 HELP = "orientation DS on unit quaternions: sphere GMM + A_k, P under the Lyapunov LMIs (4.43)"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--components", type=int, default=3, help="number of Gaussians K (default 3)")
+    p.add_argument("--components", type=positive_int, default=3, help="number of Gaussians K (default 3)")
     p.add_argument("--stability-rate", type=float, default=0.01,
                    help="required relative decrease r of V per step, V(q_next) <= (1 - r) V(q) (default 0.01)")
     p.add_argument("--shift", action="store_true", help="shift the demonstrations to a common end orientation")

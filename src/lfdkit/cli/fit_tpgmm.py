@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from lfdkit.core.demonstration import DemoSet
+from lfdkit.cli.options import positive_int
 
 HELP = "task-parameterized GMM over task frames (time-driven GMR reproduction, minimal intervention control)"
 
@@ -20,11 +21,11 @@ FRAMES_HELP = (
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--frames", default="start-end", metavar="SPEC", help=FRAMES_HELP)
     p.add_argument("--components", default="3", help="number of components K, or 'bic' (default 3)")
-    p.add_argument("--max-components", type=int, default=6, help="largest K tried with 'bic' (default 6)")
-    p.add_argument("--samples", type=int, default=100, help="resample each demo to this many points (default 100)")
+    p.add_argument("--max-components", type=positive_int, default=6, help="largest K tried with 'bic' (default 6)")
+    p.add_argument("--samples", type=positive_int, default=100, help="resample each demo to this many points (default 100)")
     p.add_argument("--reg-covar", type=float, default=1e-4,
                    help="covariance regularisation relative to each dimension's variance (default 1e-4)")
-    p.add_argument("--n-init", type=int, default=1, help="EM restarts, the best likelihood wins (default 1)")
+    p.add_argument("--n-init", type=positive_int, default=1, help="EM restarts, the best likelihood wins (default 1)")
     p.add_argument("--hold", type=float, default=0.1,
                    help="start-end frames: rest phase appended on each demo's last point, as a fraction of its "
                         "duration; it makes the end frame tight at the end so reproductions for moved start "

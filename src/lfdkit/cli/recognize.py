@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from lfdkit.cli.options import positive_int
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -24,7 +25,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="distance to the nearest imagined point (path, default) or the same-time point (time)")
     p.add_argument("--evidence", type=float, default=0.3,
                    help="accumulated-evidence threshold (unit-free, default 0.3); 0 uses the --margin rule")
-    p.add_argument("--predictive", type=int, default=0, metavar="H",
+    p.add_argument("--predictive", type=positive_int, default=0, metavar="H",
                    help="predictive rule: continuations of H samples from the current state (needs --sigma); 0 = off")
     p.add_argument("--sigma", type=float, default=None,
                    help="predictive rule: error scale per coordinate (data units; OnlineRecognizer.fit on training data "
@@ -36,7 +37,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         "scales from the models' own residuals (OnlineRecognizer.fit) instead of --sigma")
     p.add_argument("--calibrate-demos", default=None, metavar="DEMOS",
                    help="1-based demo indices of every --calibrate set, e.g. 1,2,3,4 (default: all)")
-    p.add_argument("--calibrate-subsample", type=int, default=1, metavar="N",
+    p.add_argument("--calibrate-subsample", type=positive_int, default=1, metavar="N",
                    help="keep every N-th sample of the --calibrate sets (default 1)")
     p.add_argument("--first-weight", type=float, default=0.0,
                    help="predictive rule: weight of the evidence of the path imagined from the first state "

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import os
 from pathlib import Path
+from lfdkit.cli.options import positive_int
 
 HELP = "learn a humanoid walk from human motion capture (eigenposes + NARX gyro predictor, Chalodhorn et al. 2007/2010)"
 
@@ -42,7 +43,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     lp.add_argument("--mode", choices=["online", "plan"], default="online", help="action selection with measured (online) or predicted (plan) gyro")
     lp.add_argument("--eps-r", type=float, default=0.0, help="search half-width in r (0 = motion-phase optimisation)")
     lp.add_argument("--eps-h", type=float, default=0.0, help="search half-width in h (0 = motion-phase optimisation)")
-    lp.add_argument("--components", type=int, default=None, help="eigenpose dimensions (>3: hyperdimensional embedding; default: the preset's)")
+    lp.add_argument("--components", type=positive_int, default=None, help="eigenpose dimensions (>3: hyperdimensional embedding; default: the preset's)")
     lp.add_argument("--retarget", choices=_preset_names(), default=_default_preset(), help=f"pipeline preset (default {_default_preset()})")
     lp.add_argument("--seed", type=int, default=0)
     lp.add_argument("--no-figures", action="store_true", help="skip the PNG figures and GIF")
