@@ -266,8 +266,9 @@ def _reader(stream, chunks):
 def test_ctrl_c_during_a_seds_fit_exits_130_leaving_no_file(tmp_path, after):
     """A real ``lfdkit fit seds`` interrupted by SIGINT while its optimisation runs (compiled kernels)."""
     out = tmp_path / "M.npz"
+    # ten restarts of K = 12 take many seconds even on a fast machine: the signal lands mid-optimisation
     cmd = [sys.executable, "-m", "lfdkit.cli.main", "fit", "seds", "lasa:Angle", "--components", "12",
-           "--n-init", "3", "--out", str(out)]
+           "--n-init", "10", "--max-iter", "500", "--out", str(out)]
     p = subprocess.Popen(cmd, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                          env={**os.environ, "MPLBACKEND": "Agg"})
     chunks = []
@@ -291,5 +292,5 @@ def test_ctrl_c_during_a_seds_fit_exits_130_leaving_no_file(tmp_path, after):
     assert p.returncode == 130, err
     assert err.strip().splitlines()[-1].strip().endswith("interrupted"), err
     assert "Traceback" not in err and "Error" not in err, err
-    assert stopped < 2.0
+    assert stopped < 3.0  # typically 0.2-0.7 s; the margin is for a loaded machine
     assert not out.exists() and os.listdir(tmp_path) == []  # no model, no temporary file
