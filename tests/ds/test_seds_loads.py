@@ -269,8 +269,11 @@ def test_ctrl_c_during_a_seds_fit_exits_130_leaving_no_file(tmp_path, after):
     # ten restarts of K = 12 take many seconds even on a fast machine: the signal lands mid-optimisation
     cmd = [sys.executable, "-m", "lfdkit.cli.main", "fit", "seds", "lasa:Angle", "--components", "12",
            "--n-init", "10", "--max-iter", "500", "--out", str(out)]
+    # a test run started in the background of a shell inherits SIGINT ignored; give the child the
+    # default disposition, as an interactive terminal does, so that Python installs its Ctrl-C handler
     p = subprocess.Popen(cmd, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                         env={**os.environ, "MPLBACKEND": "Agg"})
+                         env={**os.environ, "MPLBACKEND": "Agg"},
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     chunks = []
     reader = threading.Thread(target=_reader, args=(p.stderr, chunks), daemon=True)
     reader.start()
