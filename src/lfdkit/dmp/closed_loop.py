@@ -133,7 +133,9 @@ class ClosedLoopDMP(Estimator):
         not guaranteed).  None disables it.
     goal_fade : float or None, default 0.1
         Radius of the smooth goal fade of the forcing term as a fraction of the motion's
-        extent ``extent_`` (:mod:`lfdkit.dmp.shaping`).  None disables it.
+        extent ``extent_`` (:mod:`lfdkit.dmp.shaping`); the radius is never smaller than the
+        spread of the demonstrated goals ``goal_spread_``.  Both are relative to the data, so
+        the model is the same for demonstrations in millimetres or in metres.  None disables it.
     rest_clamp : float in [0, 1) or None, default 0.9
         At rest, the forcing term may cancel at most this fraction of the spring
         ``K (g - x)`` (:mod:`lfdkit.dmp.shaping`); None disables it (plain eq. 3.1).
@@ -152,8 +154,9 @@ class ClosedLoopDMP(Estimator):
     goal_offset_ : (D,) mean of goal - object over the training set (0 without objects);
     dt_ : float; duration_ : mean demonstration duration (s); loss_history_ : (n,) LM losses;
     z_lo_, z_hi_ : (2D,) box of the standardised training inputs (safety envelope);
-    extent_ : float, largest distance of a training sample to its goal; speed_scale_ : float,
-    mean training speed; n_dims_ : int; refine_loss_history_ : (n,) losses of the rollout
+    extent_ : float, largest distance of a training sample to its goal; goal_spread_ : float,
+    largest distance of a training demonstration's goal to the mean of those goals; speed_scale_ :
+    float, mean training speed; n_dims_ : int; refine_loss_history_ : (n,) losses of the rollout
     refinement (only with ``refine``).
     """
 
@@ -271,6 +274,8 @@ class ClosedLoopDMP(Estimator):
         self._Z, self._F = Z, F
         self.extent_ = float(max(np.linalg.norm(k.goal - k.x, axis=1).max() for k in kins))
         self.speed_scale_ = float(np.mean(np.linalg.norm(Z[:, d:], axis=1)))
+        ends = np.stack([k.goal for k in kins])
+        self.goal_spread_ = float(np.linalg.norm(ends - ends.mean(axis=0), axis=1).max())
         self.loss_history_ = None
         val = training_pairs(val_kins, self.stiffness_, self.damping_, int(self.subsample)) if val_kins else None
         self.net_ = self._train(net0, Z, F, int(self.max_iter), rng, val)
@@ -343,9 +348,15 @@ class ClosedLoopDMP(Estimator):
 
     # ------------------------------------------------------------ evaluation
     def _shaping(self) -> tuple[float | None, float | None, float]:
-        """(fade radius, clamp alpha, rest-gate width) in the data's units."""
+        """(fade radius, clamp alpha, rest-gate width) in the data's units.
+
+        The fade radius is ``max(goal_fade * extent_, goal_spread_)``: demonstrations that end at
+        different goals leave the network's forcing term, learnt relative to each one's own goal,
+        no reliable guide to any single goal inside that spread, so there the spring takes over.
+        """
         ext, spd = getattr(self, "extent_", None), getattr(self, "speed_scale_", None)
-        r = None if self.goal_fade is None or ext is None else float(self.goal_fade) * ext
+        spread = float(getattr(self, "goal_spread_", None) or 0.0)
+        r = None if self.goal_fade is None or ext is None else max(float(self.goal_fade) * ext, spread)
         a = None if self.rest_clamp is None or spd is None else float(self.rest_clamp)
         return r, a, float(self.rest_speed) * (spd if spd else 1.0)
 
@@ -516,6 +527,7 @@ class ClosedLoopDMP(Estimator):
             "goal_fade": None if self.goal_fade is None else float(self.goal_fade),
             "rest_clamp": None if self.rest_clamp is None else float(self.rest_clamp),
             "rest_speed": float(self.rest_speed), "extent": self.extent_, "speed_scale": self.speed_scale_,
+            "goal_spread": getattr(self, "goal_spread_", 0.0),
             "refine": None if self.refine is None else self.refine.to_dict(),
         }
         arrays = {
@@ -580,11 +592,12 @@ class ClosedLoopDMP(Estimator):
         m.n_dims_ = d
         m.dt_ = check_param(params, "dt", "positive", "ClosedLoopDMP")
         m.duration_ = check_param(params, "duration", "positive", "ClosedLoopDMP")
-        for key in ("extent", "speed_scale"):
+        for key in ("extent", "speed_scale", "goal_spread"):
             v = check_param(params, key, "float_or_none", "ClosedLoopDMP", None)
             if v is not None and v < 0:
                 raise ValueError(f"ClosedLoopDMP parameter {key!r} must be >= 0, got {v!r}")
         m.extent_, m.speed_scale_ = params.get("extent"), params.get("speed_scale")
+        m.goal_spread_ = float(params.get("goal_spread") or 0.0)  # files without it: the fade of goal_fade alone
         if params.get("training_data") is not None:
             m.training_data_ = params["training_data"]
         if "refine_loss_history" in f:

@@ -7,8 +7,10 @@ Neither is part of eq. 3.1 of the closed-loop DMP thesis (METU 2010); the
 Goal-side shaping (:func:`shape_forcing`, on by default): the network
 alone can cancel the spring at rest, ``f([e, 0]) = -e``, an equilibrium short of the goal, and
 ``f(0, 0) != 0`` makes the goal itself no equilibrium.  The forcing term is therefore
-(1) faded smoothly to 0 at the goal, ``f <- f (1 - exp(-|e|^2 / r^2))`` with ``r =
-goal_fade x`` the motion's extent (a smooth dead zone relative to the data scale), and (2) at
+(1) faded smoothly to 0 at the goal, ``f <- f (1 - exp(-|e|^2 / r^2))`` with ``r`` the larger
+of ``goal_fade x`` the motion's extent and the spread of the demonstrated goals (a smooth dead zone
+relative to the data scale; within the spread of the goals the forcing term, learnt relative to
+each demonstration's own goal, is no guide to any single goal), and (2) at
 rest its component against the spring is clamped, ``f <- f + w(xdot) relu(-<f, e_hat> -
 rest_clamp |e|) e_hat``, ``w = exp(-|xdot|^2 / (rest_speed s)^2)``, s the mean demonstration
 speed, so that at zero velocity the acceleration has a component ``>= (1 - rest_clamp) K |e|``
