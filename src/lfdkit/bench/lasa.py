@@ -87,7 +87,7 @@ def _fit_dmp(train, args: argparse.Namespace, seed: int):
 
 def _fit_cldmp(train, args: argparse.Namespace, seed: int):
     """Closed-loop DMP (the closed-loop DMP thesis, METU 2010), its Algorithm 2 on the reduced LASA grid,
-    K = 10, weight decay 1e-2, every candidate refined on its rollout error
+    stiffness 10, ridge 1e-2 (the library's), every candidate refined on its rollout error
     (:class:`~lfdkit.dmp.RolloutRefinement` defaults)."""
     from types import SimpleNamespace
 
@@ -100,8 +100,15 @@ METHODS: dict[str, Callable] = {"seds": _fit_seds, "lpvds": _fit_lpvds, "dmp": _
 """Method name -> ``fit(train, args, seed) -> model``."""
 
 DEFAULTS_ONLY = frozenset({"lpvds", "dmp", "cldmp"})
-"""Methods that take no command-line options: they always run with their library defaults (the
-others, SEDS, take every option that is not in :data:`PROTOCOL_OPTIONS`)."""
+"""Methods that take no command-line options (the others, SEDS, take every option that is not in
+:data:`PROTOCOL_OPTIONS`)."""
+
+FIXED_SETTINGS: dict[str, list[str]] = {
+    "dmp": ["multi='optimization' (the thesis's baseline; default 'averaging')"],
+    "cldmp": ["n_hidden by Algorithm 2 on a reduced grid", "stiffness=10", "refine=RolloutRefinement() "
+              "(default None)"],
+}
+"""Settings that a method's fit here fixes away from its library defaults (reported in the table)."""
 
 PROTOCOL_OPTIONS = frozenset({"method", "shapes", "repetitions", "n_starts", "jobs"})
 """Options of the evaluation protocol (they change no model)."""
@@ -113,7 +120,7 @@ def non_default_options(args: argparse.Namespace, method: str) -> list[str]:
     add_arguments(ref)
     defaults = vars(ref.parse_args([]))
     if method in DEFAULTS_ONLY:
-        return []
+        return list(FIXED_SETTINGS.get(method, []))
     return [f"--{k.replace('_', '-')} {getattr(args, k)}" for k in sorted(defaults)
             if k not in PROTOCOL_OPTIONS and hasattr(args, k) and getattr(args, k) != defaults[k]]
 
