@@ -14,11 +14,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
 
-from lfdkit.core.validation import check_array, check_positive
+from lfdkit.core.validation import check_array, check_finite_float, check_positive
 
-__all__ = ["Hold", "Push", "MoveGoal", "ForcePush", "finite_float"]
+__all__ = ["Hold", "Push", "MoveGoal", "ForcePush"]
 
 
 @dataclass(frozen=True)
@@ -36,7 +35,7 @@ class Hold:
     duration: float
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "t_start", finite_float(self.t_start, "Hold.t_start"))
+        object.__setattr__(self, "t_start", check_finite_float(self.t_start, "Hold.t_start"))
         object.__setattr__(self, "duration", check_positive(self.duration, "Hold.duration"))
 
 
@@ -54,7 +53,7 @@ class Push:
     velocity_offset: Any = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "t", finite_float(self.t, "Push.t"))
+        object.__setattr__(self, "t", check_finite_float(self.t, "Push.t"))
         object.__setattr__(self, "offset", check_array(self.offset, "Push.offset"))
         if self.velocity_offset is not None:
             object.__setattr__(
@@ -77,7 +76,7 @@ class MoveGoal:
     new_goal: Any
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "t", finite_float(self.t, "MoveGoal.t"))
+        object.__setattr__(self, "t", check_finite_float(self.t, "MoveGoal.t"))
         object.__setattr__(self, "new_goal", check_array(self.new_goal, "MoveGoal.new_goal"))
 
 
@@ -90,17 +89,6 @@ class ForcePush:
     duration: float = 0.1
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "t", finite_float(self.t, "ForcePush.t"))
+        object.__setattr__(self, "t", check_finite_float(self.t, "ForcePush.t"))
         object.__setattr__(self, "force", check_array(self.force, "ForcePush.force"))
         object.__setattr__(self, "duration", check_positive(self.duration, "ForcePush.duration"))
-
-
-def finite_float(value: Any, name: str) -> float:
-    """``value`` as a finite float, or ``ValueError`` naming ``name``."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
-    if not np.isfinite(v):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return v

@@ -43,8 +43,8 @@ from typing import Any
 
 import numpy as np
 
-from lfdkit.core.perturbations import ForcePush, Hold, MoveGoal, Push, finite_float as _finite
-from lfdkit.core.validation import check_array, check_positive, check_work_bytes
+from lfdkit.core.perturbations import ForcePush, Hold, MoveGoal, Push
+from lfdkit.core.validation import check_array, check_finite_float, check_positive, check_work_bytes
 
 __all__ = [
     "StopRule", "Hold", "Push", "MoveGoal", "ForcePush", "RolloutResult", "rollout", "MAX_ROLLOUT_BYTES",
@@ -267,7 +267,7 @@ def rollout(
     if isinstance(n_steps, bool) or not isinstance(n_steps, (int, np.integer)) or n_steps < 1:
         raise ValueError(f"n_steps must be an integer >= 1, got {n_steps!r}")
     n_steps = int(n_steps)
-    t0 = _finite(t0, "t0")
+    t0 = check_finite_float(t0, "t0")
     x = check_array(x0, "x0")
     if x.ndim == 1:
         x = x[None, :]

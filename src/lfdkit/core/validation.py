@@ -29,6 +29,7 @@ __all__ = [
     "check_time",
     "check_quaternions",
     "check_positive",
+    "check_finite_float",
     "check_rng",
     "check_indices",
     "check_simplex",
@@ -157,6 +158,17 @@ def check_quaternions(q: Any, name: str = "q", tol: float = QUATERNION_TOLERANCE
             f" ({int(bad.sum())} of {len(q)} rows are not unit)"
         )
     return q
+
+
+def check_finite_float(value: Any, name: str) -> float:
+    """Check a scalar is a finite number; returns it as a float."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    if not np.isfinite(v):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return v
 
 
 def check_positive(value: Any, name: str, strict: bool = True) -> float:

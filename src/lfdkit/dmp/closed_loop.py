@@ -22,10 +22,10 @@ import numpy as np
 
 from lfdkit.core.demonstration import DemoSet
 from lfdkit.core.estimator import Estimator
-from lfdkit.core.perturbations import Hold, MoveGoal, finite_float
+from lfdkit.core.perturbations import Hold, MoveGoal
 from lfdkit.core.rollout import RolloutResult
 from lfdkit.core.serialization import register_model
-from lfdkit.core.validation import check_array, check_is_fitted, check_param, check_positive, check_positive_array, check_rng
+from lfdkit.core.validation import check_array, check_finite_float, check_is_fitted, check_param, check_positive, check_positive_array, check_rng
 
 from lfdkit.dmp import _kernels
 from lfdkit.core.rollout import MAX_ROLLOUT_BYTES
@@ -473,8 +473,8 @@ class ClosedLoopDMP(Estimator):
             x0, v0, goals, mask, float(dt), self.stiffness_, self.damping_,
             np.ascontiguousarray(self.net_.W1), self.net_.b1, np.ascontiguousarray(self.net_.W2), self.net_.b2,
             self.z_mean_, self.z_scale_, self.f_mean_, self.f_scale_, float(dz),
-            check_obstacles(obstacles, d), finite_float(obstacle_gain, "obstacle_gain"),
-            finite_float(obstacle_beta, "obstacle_beta"),
+            check_obstacles(obstacles, d), check_finite_float(obstacle_gain, "obstacle_gain"),
+            check_finite_float(obstacle_beta, "obstacle_beta"),
             self.z_lo_, self.z_hi_, -1.0 if self.envelope is None else float(self.envelope),
             -1.0 if fr is None else fr * fr, -1.0 if ca is None else ca, vs * vs,
         )

@@ -37,10 +37,10 @@ import scipy.linalg
 
 from lfdkit.core.demonstration import DemoSet
 from lfdkit.core.estimator import Estimator
-from lfdkit.core.perturbations import Hold, MoveGoal, finite_float
+from lfdkit.core.perturbations import Hold, MoveGoal
 from lfdkit.core.rollout import RolloutResult
 from lfdkit.core.serialization import register_model
-from lfdkit.core.validation import check_array, check_is_fitted, check_param, check_positive, check_positive_array
+from lfdkit.core.validation import check_array, check_finite_float, check_is_fitted, check_param, check_positive, check_positive_array
 
 from lfdkit.dmp import _kernels
 from lfdkit.core.rollout import MAX_ROLLOUT_BYTES
@@ -343,7 +343,7 @@ class DMP(Estimator):
         g = self.goal_ if goal is None else broadcast_rows(goal, "goal", X.shape)
         tau = self.tau_ if tau is None else check_positive(tau, "tau")
         kappa = self._kappa(tau)
-        s = np.exp(-self.alpha_ * finite_float(t, "t") / tau)
+        s = np.exp(-self.alpha_ * check_finite_float(t, "t") / tau)
         f = (forcing_features(np.array([s]), self.centers_, self.widths_) @ self.weights_.T)[0]
         if self.formulation == "metu2010":
             scale = self.stiffness_
@@ -441,7 +441,7 @@ class DMP(Estimator):
         X, V, A = _kernels.integrate_phase_dmp(
             x0, v0, goals, mask, float(dt), float(kappa), self.stiffness_, self.damping_, float(self.alpha_ / tau),
             self.centers_, self.widths_, np.ascontiguousarray(self.weights_), np.ascontiguousarray(scale),
-            obst, finite_float(obstacle_gain, "obstacle_gain"), finite_float(obstacle_beta, "obstacle_beta"),
+            obst, check_finite_float(obstacle_gain, "obstacle_gain"), check_finite_float(obstacle_beta, "obstacle_beta"),
         )
         return dmp_result(dt, X, V, A, goals, tol)
 
