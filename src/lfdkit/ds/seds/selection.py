@@ -26,7 +26,7 @@ import numpy as np
 from lfdkit.core.demonstration import DemoSet
 from lfdkit.ds.seds import model as _m
 
-__all__ = ["AUTO_RATES", "AUTO_HORIZON", "AUTO_CHECK_STARTS", "ROLLOUT_COMPONENTS", "STOP_SPEED_FRACTION",
+__all__ = ["AUTO_RATES", "AUTO_HORIZON", "AUTO_CHECK_STARTS", "ROLLOUT_COMPONENTS",
            "bic_n_components", "reach_fraction", "reaches", "rollout_score"]
 
 AUTO_RATES = (1e-3, 1e-2, 0.02, 0.05, 0.1, 0.2)
@@ -43,16 +43,13 @@ AUTO_CHECK_STARTS = 1000
 ROLLOUT_COMPONENTS = (4, 6, 8, 11)
 """Candidate K of ``n_components="rollout"`` (those up to ``max_components`` and the number of samples)."""
 
-STOP_SPEED_FRACTION = 0.0045
-"""Scoring rollouts stop once every velocity component stays below this fraction of the
-demonstrations' median speed (0.1 mm/s, the ds-opt stop rule, on the LASA shapes)."""
-
 
 def rollout_score(velocity: Any, demos: DemoSet) -> tuple[float, bool]:
     """Training-data score of ``n_components="rollout"`` (lower is better) and whether it is admissible.
 
     Rollouts (explicit Euler, dt = 0.01, at most 3000 steps, stopped once every velocity component
-    has stayed below :data:`STOP_SPEED_FRACTION` times the median demonstrated speed for 4 steps)
+    has stayed below :func:`lfdkit.ds.lpvds.selection.stop_velocity_tol`, a fixed fraction of the
+    median demonstrated speed, for 4 steps)
     start from sample 20 of every demonstration (its last sample if shorter) and from those starts
     displaced by ``+-r`` along each axis, ``r`` half the largest side of the starts' bounding box.
     The score is the mean of the mean DTW distance (summed along the warping path) of the undisplaced
@@ -74,6 +71,7 @@ def rollout_score(velocity: Any, demos: DemoSet) -> tuple[float, bool]:
     """
     from lfdkit.core.dtw import dtw_distance
     from lfdkit.core.rollout import StopRule, rollout
+    from lfdkit.ds.lpvds.selection import stop_velocity_tol
     from lfdkit.eval.lasa_protocol import DSOPT_DT, DSOPT_MAX_STEPS, DSOPT_PATIENCE, DSOPT_START_SAMPLE
 
     x0 = np.stack([d.x[min(DSOPT_START_SAMPLE, d.n_samples) - 1] for d in demos])
@@ -84,9 +82,7 @@ def rollout_score(velocity: Any, demos: DemoSet) -> tuple[float, bool]:
     dirs = np.vstack([np.eye(D), -np.eye(D)])
     starts = np.vstack([x0, (x0[:, None, :] + r * dirs[None]).reshape(-1, D)])
     refs = [d.x for d in demos] + [d.x for d in demos for _ in dirs]
-    speed = np.linalg.norm(demos.stacked("xdot"), axis=1)
-    tol = STOP_SPEED_FRACTION * max(float(np.median(speed)), 1e-300)
-    stop = StopRule(velocity_tol=tol, patience=DSOPT_PATIENCE)
+    stop = StopRule(velocity_tol=stop_velocity_tol(demos), patience=DSOPT_PATIENCE)
     res = rollout(lambda x, t: velocity(x), starts, dt=DSOPT_DT, n_steps=DSOPT_MAX_STEPS, method="euler", stop=stop)
     dist = np.array([dtw_distance(a, b) for a, b in zip(res.trajectories("x"), refs)])
     n = len(demos)
