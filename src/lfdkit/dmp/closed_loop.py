@@ -452,10 +452,11 @@ class ClosedLoopDMP(Estimator):
         dt = self.dt_ if dt is None else check_positive(dt, "dt")
         if n_steps is None:
             dur = 1.5 * self.duration_ if duration is None else check_positive(duration, "duration")
-            check_rollout_memory(steps_for(dur, dt, "round"), n, d, max_bytes)
-            n_steps = int(steps_for(dur, dt, "round"))
-        T = check_n_steps(n_steps) + 1
-        check_rollout_memory(n_steps, n, d, max_bytes)
+            steps = steps_for(dur, dt, "round")
+        else:
+            steps = check_n_steps(n_steps)
+        check_rollout_memory(steps, n, d, max_bytes)
+        T = int(steps) + 1
         goals, mask = schedule(goal, n, d, T, dt, perturbations)
         X, V, A = self._integrate(x0, v0, goals, mask, dt, dead_zone, obstacles, obstacle_gain, obstacle_beta)
         ext = getattr(self, "extent_", None)

@@ -426,10 +426,9 @@ class DMP(Estimator):
         n = x0.shape[0]
         tau = self.tau_ if tau is None else check_positive(tau, "tau")
         dt = self.dt_ if dt is None else check_positive(dt, "dt")
-        check_rollout_memory(steps_for(tau, dt) if n_steps is None else check_n_steps(n_steps), n, d, max_bytes)
-        if n_steps is None:
-            n_steps = int(steps_for(tau, dt))
-        T = check_n_steps(n_steps) + 1
+        steps = steps_for(tau, dt) if n_steps is None else check_n_steps(n_steps)
+        check_rollout_memory(steps, n, d, max_bytes)
+        T = int(steps) + 1
         goals, mask = schedule(self.goal_ if goal is None else goal, n, d, T, dt, perturbations)
         obst = check_obstacles(obstacles, d)
         tol = CONVERGENCE_TOL * self.extent_ if goal_tol is None else goal_tol
