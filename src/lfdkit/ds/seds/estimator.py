@@ -435,12 +435,9 @@ class SEDS(FirstOrderDS):
         return h[0] if single else h
 
     # ------------------------------------------------------------------ verification
-    def workspace(self, enlarge: float = 0.5) -> np.ndarray:
-        """The training positions' bounding box enlarged by ``enlarge`` of its size on each axis, (2, D)."""
-        check_is_fitted(self, "params_")
-        lo, hi = self.bbox_
-        pad = 0.5 * enlarge * (hi - lo)
-        return np.stack([lo - pad, hi + pad])
+    def _position_box(self) -> np.ndarray:
+        """The training positions' bounding box ``bbox_`` (2, D): the box :meth:`workspace` enlarges."""
+        return self.bbox_
 
     def check_stability(self, n_samples: int = 100_000, box: Any = None, rng: Any = 0) -> dict:
         """Evaluate the Lyapunov derivative of ``V = |x - x*|^2`` on random states.
