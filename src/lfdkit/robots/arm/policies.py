@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from lfdkit.core.validation import check_array, check_positive
-from lfdkit.stats.quaternion import quat_conjugate, quat_from_rotvec, quat_multiply, quat_to_matrix
+from lfdkit.stats.quaternion import quat_conjugate, quat_multiply
 
 __all__ = ["DSPolicy", "AccelerationPolicy", "PosePolicy", "policy_for", "flow_derivatives_fd", "orientation_error_deg"]
 
@@ -172,6 +172,33 @@ class AccelerationPolicy:
         return [self._v.copy(), a, j][:order]
 
 
+# Unchecked quaternion kernels (w, x, y, z) for the per-control-period path of PosePolicy: the same
+# maths as lfdkit.stats.quaternion's quat_multiply / quat_from_rotvec / quat_to_matrix, without their
+# input validation and scipy Rotation objects (about 0.5 ms per period at 1 kHz on states that are
+# already unit quaternions from the simulator).
+def _qmul(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Hamilton products ``p (x) q`` (..., 4), broadcasting over leading axes."""
+    pw, px, py, pz = p[..., 0], p[..., 1], p[..., 2], p[..., 3]
+    qw, qx, qy, qz = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    return np.stack([pw * qw - px * qx - py * qy - pz * qz, pw * qx + px * qw + py * qz - pz * qy,
+                     pw * qy - px * qz + py * qw + pz * qx, pw * qz + px * qy - py * qx + pz * qw], axis=-1)
+
+
+def _qexp(r: np.ndarray) -> np.ndarray:
+    """Unit quaternions (..., 4) of rotation vectors ``r (..., 3)``."""
+    a = np.linalg.norm(r, axis=-1, keepdims=True)
+    k = np.where(a > 1e-12, np.sin(0.5 * a) / np.maximum(a, 1e-300), 0.5)
+    return np.concatenate([np.cos(0.5 * a), k * r], axis=-1)
+
+
+def _qrotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``R(q) v`` for unit quaternions (..., 4) and vectors (..., 3)."""
+    w, x, y, z = q[..., 0:1], q[..., 1:2], q[..., 2:3], q[..., 3:4]
+    a, b, c = v[..., 0:1], v[..., 1:2], v[..., 2:3]
+    t0, t1, t2 = 2.0 * (y * c - z * b), 2.0 * (z * a - x * c), 2.0 * (x * b - y * a)  # t = 2 u x v
+    return np.concatenate([a + w * t0 + y * t2 - z * t1, b + w * t1 + z * t0 - x * t2, c + w * t2 + x * t1 - y * t0], axis=-1)
+
+
 def orientation_error_deg(q: Any, goal: Any) -> np.ndarray:
     """Rotation angle (degrees) between orientations ``q (..., 4)`` and ``goal (4,)``: ``2 acos |q . goal|``."""
     q = np.asarray(q, dtype=float)
@@ -239,8 +266,8 @@ class PosePolicy:
 
     def angular_velocity(self, Q: np.ndarray) -> np.ndarray:
         """World-frame angular-velocity references (n, 3) at orientations ``Q (n, 4)``."""
-        wb = np.asarray(self.orientation.angular_velocity(quat_multiply(self._C, Q)), dtype=float).reshape(-1, 3)
-        return np.einsum("nij,nj->ni", quat_to_matrix(Q).reshape(-1, 3, 3), self.c_rot * wb)
+        wb = np.asarray(self.orientation.angular_velocity(_qmul(self._C, Q)), dtype=float).reshape(-1, 3)
+        return _qrotate(Q, self.c_rot * wb)
 
     def rotation_derivatives(self, quat: np.ndarray, order: int) -> list[np.ndarray]:
         """``[omega, omega_dot, 0][:order]`` (3,) along the orientation flow at ``quat (4,)``.
@@ -256,7 +283,7 @@ class PosePolicy:
             return [self.angular_velocity(Q)[0]]
         W0 = self.angular_velocity(Q)[0]  # sets the difference step
         s = self.h / max(float(np.linalg.norm(W0)), 1e-12)
-        W = self.angular_velocity(np.vstack([Q, quat_multiply(quat_from_rotvec(s * W0), quat), quat_multiply(quat_from_rotvec(-s * W0), quat)]))
+        W = self.angular_velocity(np.vstack([Q, _qmul(_qexp(s * W0), quat), _qmul(_qexp(-s * W0), quat)]))
         out = [W[0], (W[1] - W[2]) / (2.0 * s)]
         if order == 3:
             out.append(np.zeros(3))
