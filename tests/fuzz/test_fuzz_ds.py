@@ -13,11 +13,11 @@ import warnings
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from lfdkit.core.demonstration import DemoSet
+from fuzz_tools import ARRAY, FLOATS, SPECIAL, check_rollout_and_stability, fuzz_settings, spiral_demos
 from lfdkit.ds import GMRDS
 from lfdkit.ds.clfdm import CLFDM
 from lfdkit.ds.lpvds import LPVDS
@@ -25,23 +25,8 @@ from lfdkit.ds.orientation import QuaternionDS, generate_orientation_demos
 from lfdkit.ds.orientation_demos import orientation_demoset
 from lfdkit.stats import quaternion as quat
 
-FUZZ = settings(
-    max_examples=20,
-    derandomize=True,
-    database=None,
-    deadline=5000,
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.function_scoped_fixture],
-)
-
-SPECIAL = st.sampled_from([np.nan, np.inf, -np.inf, 0.0, -1.0, 1e300, -1e300, 1e-300, 5e-324])
+FUZZ = fuzz_settings(20)
 NAMES = ["LPVDS", "LPVDS-poly", "CLFDM", "GMRDS", "QuaternionDS"]
-
-
-def _demos():
-    t = np.linspace(0.0, 1.0, 60)
-    xs = [np.c_[(2.0 + 0.2 * i) * np.cos(2.0 * t) * (1 - t) ** 2, (1.0 - 0.1 * i) * np.sin(3.0 * t) * (1 - t) ** 2]
-          for i in range(3)]
-    return DemoSet.from_arrays(xs, dt=t[1], velocities=[np.gradient(x, t[1], axis=0) for x in xs])
 
 
 def _qdemos():
@@ -54,7 +39,7 @@ def _qdemos():
 
 @pytest.fixture(scope="module")
 def fitted():
-    demos = _demos()
+    demos = spiral_demos()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         models = {
@@ -73,14 +58,6 @@ def _query(model):
         return model.angular_velocity(model.q_att_[None] * 0.0 + np.array([1.0, 0.0, 0.0, 0.0]))
     X = np.array([[0.5, 0.2], [-1.0, 0.3]])
     return np.concatenate([model.velocity(X).ravel(), model.rollout(X, dt=0.05, n_steps=20).x.ravel()])
-
-
-ARRAY = hnp.arrays(
-    dtype=st.sampled_from(["<f8", "<f4", "<i8", "|b1"]),
-    shape=hnp.array_shapes(min_dims=0, max_dims=4, min_side=0, max_side=4),
-)
-FLOATS = hnp.arrays("<f8", hnp.array_shapes(min_dims=0, max_dims=4, min_side=0, max_side=4),
-                    elements=st.floats(allow_nan=True, allow_infinity=True, width=64))
 
 
 def _check(cls, params, arrays):
@@ -158,19 +135,7 @@ def test_velocity_rollout_and_stability_check_with_random_inputs(fitted, name, X
             assert np.all(np.isfinite(model.velocity(X)))
         except ValueError:
             pass
-        try:
-            res = model.rollout(X, dt=dt, n_steps=n_steps)
-        except ValueError:
-            pass
-        else:
-            assert np.all(np.isfinite(res.x[~res.diverged]))
-        try:
-            box = np.sort(np.atleast_2d(X)[:2], axis=0) if np.ndim(X) == 2 and len(X) >= 2 else X
-            res = model.check_stability(50, box=box)
-        except ValueError:
-            pass
-        else:
-            assert res["n_violations"] >= res["n_nonfinite"] >= 0
+    check_rollout_and_stability(model, X, dt, n_steps)
 
 
 @FUZZ

@@ -13,36 +13,21 @@ import warnings
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from lfdkit.core.demonstration import DemoSet
+from fuzz_tools import ARRAY, FLOATS, SPECIAL, check_rollout_and_stability, fuzz_settings, spiral_demos
 from lfdkit.ds.seds import SEDS
 
-FUZZ = settings(
-    max_examples=60,
-    derandomize=True,
-    database=None,
-    deadline=5000,
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.function_scoped_fixture],
-)
-
-SPECIAL = st.sampled_from([np.nan, np.inf, -np.inf, 0.0, -1.0, 1e300, -1e300, 1e-300, 5e-324])
-
-
-def _demos():
-    t = np.linspace(0.0, 1.0, 60)
-    xs = [np.c_[(2.0 + 0.2 * i) * np.cos(2.0 * t) * (1 - t) ** 2, (1.0 - 0.1 * i) * np.sin(3.0 * t) * (1 - t) ** 2]
-          for i in range(3)]
-    return DemoSet.from_arrays(xs, dt=t[1], velocities=[np.gradient(x, t[1], axis=0) for x in xs])
+FUZZ = fuzz_settings(60)
 
 
 @pytest.fixture(scope="module")
 def fitted():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        model = SEDS(n_components=2, progress=False, rng=0).fit(_demos())
+        model = SEDS(n_components=2, progress=False, rng=0).fit(spiral_demos())
     return model, model.to_dict()
 
 
@@ -53,14 +38,6 @@ def _query(model):
     assert not res.diverged.any()
     return np.concatenate([model.velocity(X).ravel(), model.velocity(X[0]), res.x.ravel(),
                            np.ravel(model.derivatives(X, order=4))])
-
-
-ARRAY = hnp.arrays(
-    dtype=st.sampled_from(["<f8", "<f4", "<i8", "|b1"]),
-    shape=hnp.array_shapes(min_dims=0, max_dims=4, min_side=0, max_side=4),
-)
-FLOATS = hnp.arrays("<f8", hnp.array_shapes(min_dims=0, max_dims=4, min_side=0, max_side=4),
-                    elements=st.floats(allow_nan=True, allow_infinity=True, width=64))
 
 
 def _check(params, arrays):
@@ -145,19 +122,4 @@ def test_queries_with_random_inputs(fitted, X, order):
 @FUZZ
 @given(X=STATES, n_steps=st.integers(-1, 30), dt=st.sampled_from([0.05, 1e-3, 0.0, -1.0, np.nan, 10.0, 1e300]))
 def test_rollout_and_stability_check_with_random_inputs(fitted, X, n_steps, dt):
-    model = fitted[0]
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        try:
-            res = model.rollout(X, dt=dt, n_steps=n_steps)
-        except ValueError:
-            pass
-        else:
-            assert np.all(np.isfinite(res.x[~res.diverged]))
-        try:
-            box = np.sort(np.atleast_2d(X)[:2], axis=0) if np.ndim(X) == 2 and len(X) >= 2 else X
-            rep = model.check_stability(50, box=box)
-        except ValueError:
-            pass
-        else:
-            assert rep["n_violations"] >= rep["n_nonfinite"] >= 0
+    check_rollout_and_stability(fitted[0], X, dt, n_steps)
