@@ -128,12 +128,8 @@ def rollout_positions(model, method: str, demos, horizon: float) -> list[np.ndar
     dt = float(demos.dt)
     n_steps = int(np.ceil(horizon * max(d.duration for d in demos) / dt))
     x0 = np.stack([d.x[0] for d in demos])
-    if method in SECOND_ORDER:
-        goal = np.repeat(demos.attractor()[None], len(demos), axis=0)
-        res = model.rollout(x0=x0, goal=goal, dt=dt, n_steps=n_steps)
-        return [res.x[i] for i in range(len(demos))]
-    res = model.rollout(x0, dt=dt, n_steps=n_steps)
-    return [res.x[i] for i in range(len(demos))]
+    goal = {"goal": np.repeat(demos.attractor()[None], len(demos), axis=0)} if method in SECOND_ORDER else {}
+    return list(model.rollout(x0, dt=dt, n_steps=n_steps, **goal).x)
 
 
 def score_rollouts(trajs: list[np.ndarray], demos, attractor: np.ndarray) -> dict:
