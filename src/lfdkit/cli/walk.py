@@ -107,9 +107,10 @@ def cmd_play(args: argparse.Namespace) -> int:
     status = f"fell at {ep.fall_time:.2f} s" if ep.fell else "stable"
     print(f"played {args.dir} at scale {ep.scale:.3f}: {status}, distance {ep.distance:.3f} m, gyro RMS {ep.gyro_rms:.4f} rad/s")
     if args.gif:
-        from lfdkit.viz.subspace import render_walk_frames, save_gif
+        from lfdkit.viz.render import save_gif
+        from lfdkit.viz.subspace import render_walk_frames
 
         p = walk_playback(args.dir, scale=args.scale)
         frames, how = render_walk_frames(p.sim, p.gait, p.controller, min(args.duration, 10.0), every=5, ramp_s=p.ramp_s)
-        print(f"wrote {save_gif(frames, args.gif)} ({len(frames)} {how} frames)")
+        print(f"wrote {save_gif(frames, args.gif, fps=10)} ({len(frames)} {how} frames)")
     return 0

@@ -17,6 +17,8 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from lfdkit.viz.render import save_gif
+
 __all__ = [
     "plot_eigenpose_trajectories",
     "plot_scaling",
@@ -24,7 +26,6 @@ __all__ = [
     "plot_gyro_comparison",
     "plot_learning_curve",
     "render_walk_frames",
-    "save_gif",
     "write_walk_figures",
 ]
 
@@ -206,19 +207,6 @@ def _stick_frame(pos: dict, t: float, size) -> np.ndarray:
     ax.set_title(f"t = {t:.1f} s", fontsize=8)
     canvas.draw()
     return np.asarray(canvas.buffer_rgba())[..., :3].copy()
-
-
-def save_gif(frames: Sequence[np.ndarray], path: str | Path, fps: float = 10.0) -> Path:
-    """Write frames (H, W, 3 uint8) as an animated GIF with Pillow."""
-    from PIL import Image
-
-    if not frames:
-        raise ValueError("save_gif needs at least one frame, got none")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    imgs = [Image.fromarray(np.asarray(f, dtype=np.uint8)) for f in frames]
-    imgs[0].save(path, save_all=True, append_images=imgs[1:], duration=int(1000 / fps), loop=0)
-    return path
 
 
 def write_walk_figures(result: Any, out: str | Path) -> list[Path]:
