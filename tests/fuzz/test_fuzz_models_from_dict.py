@@ -11,24 +11,16 @@ import warnings
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given
 from hypothesis import strategies as st
-from hypothesis.extra import numpy as hnp
 
 from lfdkit.core.demonstration import Demonstration, DemoSet
 from lfdkit.dmp import DMP, ClosedLoopDMP
 from lfdkit.stats.gmm import GMM
 from lfdkit.tpgmm import TPGMM
+from fuzz_tools import ARRAY, FLOATS, SPECIAL, check_from_dict, fuzz_settings
 
-FUZZ = settings(
-    max_examples=50,
-    derandomize=True,
-    database=None,
-    deadline=5000,
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.function_scoped_fixture],
-)
-
-SPECIAL = st.sampled_from([np.nan, np.inf, -np.inf, 0.0, -1.0, 1e300, -1e300, 1e-300, 5e-324])
+FUZZ = fuzz_settings(50)
 
 
 def _demos():
@@ -84,30 +76,6 @@ def _numeric_keys(params):
     return sorted(k for k, v in params.items() if isinstance(v, (int, float)) and not isinstance(v, bool))
 
 
-ARRAY = hnp.arrays(
-    dtype=st.sampled_from(["<f8", "<f4", "<i8", "|b1"]),
-    shape=hnp.array_shapes(min_dims=0, max_dims=4, min_side=0, max_side=4),
-)
-FLOATS = hnp.arrays("<f8", hnp.array_shapes(min_dims=0, max_dims=4, min_side=0, max_side=4),
-                    elements=st.floats(allow_nan=True, allow_infinity=True, width=64))
-
-
-def _check(cls, params, arrays):
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            model = cls.from_dict(params, arrays)
-    except ValueError:
-        return
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            out = _query(model)
-    except ValueError:
-        return
-    assert np.all(np.isfinite(out))
-
-
 @pytest.mark.parametrize("name", ["GMM", "DMP", "ClosedLoopDMP", "TPGMM"])
 @FUZZ
 @given(data=st.data())
@@ -117,7 +85,7 @@ def test_from_dict_with_a_replaced_array(fitted, name, data):
     key = data.draw(st.sampled_from(sorted(k for k, v in arrays.items() if v is not None)))
     arrays = dict(arrays)
     arrays[key] = data.draw(st.one_of(ARRAY, FLOATS))
-    _check(classes[name], dict(params), arrays)
+    check_from_dict(classes[name].from_dict, dict(params), arrays, _query)
 
 
 @pytest.mark.parametrize("name", ["GMM", "DMP", "ClosedLoopDMP", "TPGMM"])
@@ -143,4 +111,4 @@ def test_from_dict_with_an_edited_entry_or_parameter(fitted, name, data):
         keys = _numeric_keys(params)
         key = data.draw(st.sampled_from(keys))
         params[key] = data.draw(st.one_of(SPECIAL, st.integers(-3, 100), st.just(None)))
-    _check(classes[name], params, arrays)
+    check_from_dict(classes[name].from_dict, params, arrays, _query)

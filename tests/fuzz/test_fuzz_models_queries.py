@@ -10,7 +10,7 @@ import warnings
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
@@ -21,14 +21,9 @@ from lfdkit.stats.gmm import GMM
 from lfdkit.stats.gmr import gmr, gmr_mean, precompute_gmr, responsibilities
 from lfdkit.tpgmm import TPGMM
 from lfdkit.tpgmm.frames import FrameSet
+from fuzz_tools import fuzz_settings
 
-FUZZ = settings(
-    max_examples=40,
-    derandomize=True,
-    database=None,
-    deadline=5000,
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.function_scoped_fixture],
-)
+FUZZ = fuzz_settings(40)
 
 VALUES = st.one_of(
     st.floats(allow_nan=True, allow_infinity=True, width=64),

@@ -9,21 +9,16 @@ import warnings
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from lfdkit.core.demonstration import Demonstration, DemoSet
 from lfdkit.dmp import ClosedLoopDMP
 from lfdkit.recognition import OnlineRecognizer
+from fuzz_tools import fuzz_settings
 
-FUZZ = settings(
-    max_examples=30,
-    derandomize=True,
-    database=None,
-    deadline=5000,
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.function_scoped_fixture],
-)
+FUZZ = fuzz_settings(30)
 VALUES = st.one_of(st.floats(allow_nan=True, allow_infinity=True, width=64), st.floats(-2, 2),
                    st.sampled_from([0.0, 1e300, -1e300, 1e154, 1e-300]))
 
