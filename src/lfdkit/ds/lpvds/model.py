@@ -43,7 +43,7 @@ import numpy as np
 from lfdkit.core.demonstration import DemoSet
 from lfdkit.ds.base import FirstOrderDS
 from lfdkit.core.serialization import register_model
-from lfdkit.core.validation import check_is_fitted, check_positive, check_rng
+from lfdkit.core.validation import check_array, check_is_fitted, check_positive, check_rng
 from lfdkit.stats.gmm import GMMParams
 from lfdkit.ds.lpvds.clustering import CLUSTERINGS, cluster_demonstrations, gmm_from_labels, mixing_weights
 from lfdkit.ds.lpvds.optimization import (
@@ -292,7 +292,6 @@ class LPVDS(FirstOrderDS):
         ``r(x) = r + (r_far - r) (1 - w(x))`` (``r = stability_rate_``, ``r_far = stability_rate_far``) with ``w = max_k exp(-m_k(x)^2 / 50)``,
         ``m_k`` the Mahalanobis distance to cluster k (w > 0.6 within 5 sigma of a cluster).
         """
-        from lfdkit.core.validation import check_array
         from lfdkit.stats.gaussian import component_logpdf
 
         check_is_fitted(self, "n_dims_")
@@ -318,21 +317,12 @@ class LPVDS(FirstOrderDS):
     def mixing(self, X: Any) -> np.ndarray:
         """Mixing weights ``gamma_k(x)``, shape (n, K)."""
         check_is_fitted(self, "n_dims_")
-        from lfdkit.core.validation import check_array
-
         return mixing_weights(self.gmm_, check_array(X, "X", shape=(None, self.n_dims_)))
 
     def lyapunov_value(self, X: Any) -> np.ndarray:
         """The Lyapunov function: ``(x - x*)^T P (x - x*)`` or the polynomial one, shape (n,)."""
         check_is_fitted(self, "n_dims_")
-        from lfdkit.core.validation import check_array
-
-        X = check_array(X, "X", shape=(None, self.n_dims_))
-        if self.poly_ is not None:
-            Q, E, scale = self.poly_
-            return polynomial_lyapunov(X, Q, E, scale, self.attractor_)[0]
-        Xt = X - self.attractor_
-        return np.einsum("ni,ij,nj->n", Xt, self.P_, Xt)
+        return self._lyapunov(check_array(X, "X", shape=(None, self.n_dims_)))[0]
 
     # --- serialization -------------------------------------------------------
     def to_dict(self) -> tuple[dict, dict[str, np.ndarray]]:
