@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -231,6 +231,7 @@ def run_episode(
     duration_s: float = 20.0,
     ramp_s: float = 2.0,
     record_postures: bool = False,
+    hooks: Sequence[Any] = (),
 ) -> EpisodeRecord:
     """Execute one episode on the black-box simulator and record it.
 
@@ -247,6 +248,12 @@ def run_episode(
     controller : NominalController or PredictiveController
     scale : float
         Recorded in the result (the controller's ``g`` already carries it).
+    hooks : sequence, optional
+        Objects that take part in every step, each with any of the methods
+        ``reset(sim)`` (after the robot is reset), ``command(t, q, gyro) -> q``
+        (adjusts the posture command (J,) at step t; ``gyro`` (3,) is the last
+        reading; e.g. a heading feedback) and ``before_step(t, sim)`` (e.g. a
+        push applied to the robot).
     """
     check_positive(duration_s, "duration_s")
     n = int(round(duration_s / sim.control_dt))
@@ -263,12 +270,22 @@ def run_episode(
     XY[0] = sim.torso_xy()
     if has_heading:
         HD[0] = sim.torso_heading()
+    hooks = tuple(hooks)
+    for h in hooks:
+        if hasattr(h, "reset"):
+            h.reset(sim)
+    commands = [h for h in hooks if hasattr(h, "command")]
+    perturbs = [h for h in hooks if hasattr(h, "before_step")]
     a_prev = None
     fell, fall_time, T = False, None, n
     for t in range(n):
         ramp = min(1.0, (t + 1) * sim.control_dt / ramp_s) if ramp_s > 0 else 1.0
         a = controller.act(t, s_t, s_prev, a_prev, ramp)
         q = gait.posture(a[None, :])[0]
+        for h in commands:
+            q = h.command(t, q, s_t)
+        for h in perturbs:
+            h.before_step(t, sim)
         gyro = sim.step(q)
         A[t], G[t], H[t], tilt[t], XY[t + 1] = a, gyro, sim.torso_height(), sim.torso_tilt(), sim.torso_xy()
         if P is not None:
