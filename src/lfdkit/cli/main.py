@@ -68,6 +68,7 @@ BENCH_PLUGINS: dict[str, str] = {
     "tpgmm-mic": "lfdkit.bench.tpgmm_mic",
     "tpgmm-speed": "lfdkit.bench.tpgmm_speed",
     "walk": "lfdkit.bench.walk",
+    "walk-learning": "lfdkit.bench.walk_learning",
     "quat-ds": "lfdkit.bench.quat_ds",
     "latency": "lfdkit.bench.latency",
     "dsopt": "lfdkit.bench.dsopt",

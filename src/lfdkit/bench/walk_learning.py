@@ -1,0 +1,347 @@
+"""``lfdkit bench walk-learning``: what the learning loop of Chalodhorn et al. (2007, 2010) buys a humanoid walk.
+
+Every seed runs the whole experiment independently (the seed drives the
+action sampling and the predictor's k-means; the simulator is deterministic):
+
+* **Literal pipeline** (3 eigenposes on the leading PCA plane, the cylindrical
+  embedding ``[r, h] = g(phi)``, direct retargeting): ``unoptimised_max_stable_scale``
+  is the largest scale at which the *unoptimised* pattern survives a whole
+  episode, found by fresh nominal episodes at 0.3, 0.4, ..., 1.0 that stop at
+  the first fall above a survival; ``learned_max_stable_scale`` is the learning
+  loop's (the largest scale of an episode that did not fall).
+* **Balanced pipeline** at scale 1.0: ``gyro_rms_unoptimised`` is a fresh
+  nominal episode, ``gyro_rms_learned`` a fresh episode of the learned
+  controller after the loop (the final NARX predictor choosing
+  ``a*_t = argmin_a Gamma(F(s_t, s_{t-1}, a, a_{t-1}))`` around the learned
+  embedding at full scale); ``episodes`` and ``falls_learned`` count the
+  learning episodes of the balanced run and the falls among them.  That fresh
+  episode (``--walk-s`` long, 20 s by default) also gives ``walk_forward_m``
+  (displacement along the starting heading) and ``walk_heading_change_deg``
+  (unwrapped torso yaw, start to end).
+* **NARX quality**: ``narx_error_ratio`` is the one-step gyro prediction RMS
+  of the final predictor on that held-out episode (it trained on the episodes
+  before it) divided by the RMS of the persistence predictor
+  ``s_{t+1} = s_t`` on the same episode; 1 = no better than persistence.
+* **Turning**: the balanced pipeline learns the ``turn_left0`` clip and its
+  learned controller walks ``--walk-s`` s at scale 1.0;
+  ``turn_heading_change_deg`` is its heading change, beside the human's
+  (``turn_human_heading_change_deg``: the clip's heading change per cycle times
+  the number of cycles in ``--walk-s``).
+* **Pushes**: ``--pushes`` random lateral pushes on the balanced walk at scale
+  1.0, the same pushes for the unoptimised pattern and for the learned
+  controller; ``push_survival_*`` are the fractions survived.
+
+Top-level figures are medians over the seeds (the walk's heading change as
+the median of its magnitude); ``targets`` checks every floor of the task:
+literal learned scale >= 0.8 and >= 0.2 above the unoptimised one, balanced
+learned gyro RMS >= 25 % below the unoptimised with at most 1 fall in 10
+learning episodes, ``narx_error_ratio <= 0.5``, heading change <= 15 degrees
+with >= 2.5 m forward, push survival of the learned gait >= 0.2 above the
+unoptimised, the whole bench under 30 minutes.  ``wall_s`` is the bench's
+wall time; ``wall_s_parts`` the time of each part summed over the seeds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from functools import partial
+from typing import Any
+
+import numpy as np
+
+from lfdkit.cli.options import add_jobs_arguments, positive_float, positive_int
+
+HELP = "what learning buys a humanoid walk (Chalodhorn et al. 2007/2010): stable scale, gyro RMS, NARX error, heading, pushes"
+
+WALK_CLIP = "walk"
+TURN_CLIP = "turn_left0"
+SCAN_SCALES = tuple(round(0.1 * k, 1) for k in range(3, 11))
+"""Scales of the unoptimised scan (0.3 .. 1.0)."""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--seeds", default="0,1,2", help="comma-separated integer seeds, one independent run each (default 0,1,2)")
+    parser.add_argument("--episodes", type=positive_int, default=30, help="learning-episode budget of each learning run (default 30)")
+    parser.add_argument("--episode-s", type=positive_float, default=20.0, help="duration of a learning / scan episode (default 20 s)")
+    parser.add_argument("--walk-s", type=positive_float, default=20.0,
+                        help="duration of the evaluation walks at scale 1.0: gyro RMS, heading, distance, pushes (default 20 s)")
+    parser.add_argument("--pushes", type=positive_int, default=20, help="pushes per controller (default 20)")
+    parser.add_argument("--plots", default=None, metavar="DIR", help="write the PNG figures into this folder")
+    add_jobs_arguments(parser, help="seeds run at once (default -1: every core)")
+
+
+def parse_seeds(text: str) -> list[int]:
+    """The seeds of ``--seeds`` (comma-separated integers, no repeats)."""
+    try:
+        seeds = [int(s) for s in str(text).split(",") if s.strip()]
+    except ValueError:
+        raise ValueError(f"--seeds must be comma-separated integers such as 0,1,2, got {text!r}") from None
+    if not seeds:
+        raise ValueError(f"--seeds must list at least one integer, got {text!r}")
+    if len(set(seeds)) != len(seeds):
+        raise ValueError(f"--seeds must not repeat a seed, got {text!r}")
+    return seeds
+
+
+def literal_preset() -> str:
+    """The preset that stands for the literal pipeline (``"literal"``, else ``"sway"``: 3 eigenposes, leading plane)."""
+    from lfdkit.subspace.walk import PRESETS
+
+    return "literal" if "literal" in PRESETS else "sway"
+
+
+# --- the parts of one seed ----------------------------------------------------------------
+def _nominal(sim: Any, gait: Any, scale: float, duration_s: float, hooks=()) -> Any:
+    from lfdkit.subspace.learning import NominalController, run_episode
+
+    ctrl = NominalController(lambda p: scale * gait.embedding.g(p), gait.phase_rate * sim.control_dt, clock=gait.clock)
+    return run_episode(sim, gait, ctrl, scale, duration_s, 2.0, hooks=hooks)
+
+
+def unoptimised_scan(sim: Any, gait: Any, duration_s: float, scales=SCAN_SCALES) -> tuple[float, list[dict]]:
+    """Largest scale at which the unoptimised pattern survives ``duration_s``.
+
+    Fresh nominal episodes at ``scales`` (ascending) stop at the first fall above
+    a survival; returns ``(scale, rows)`` with ``scale = 0`` when none survived.
+    """
+    best, rows = 0.0, []
+    for s in scales:
+        ep = _nominal(sim, gait, float(s), duration_s)
+        rows.append({"scale": float(s), "fell": bool(ep.fell), "fall_time": ep.fall_time, "gyro_rms": ep.gyro_rms})
+        if not ep.fell:
+            best = float(s)
+        elif best > 0:
+            break
+    return best, rows
+
+
+def learned_controller(res: Any, sim: Any, scale: float, rng: Any) -> Any:
+    """The controller the loop learned, at ``scale``: the final NARX predictor's action selection around the learned embedding."""
+    from lfdkit.subspace.learning import LearningConfig, PredictiveController
+    from lfdkit.subspace.walk import preset_space
+
+    lr, gait = res.learning, res.gait
+    emb = lr.embedding if lr.embedding is not None else gait.embedding
+    space = preset_space(gait, res.preset, sim.control_dt)
+    return PredictiveController(lr.predictor, lambda p: scale * emb.g(p), space, gait.phase_rate * sim.control_dt, rng,
+                                LearningConfig().mode, clock=gait.clock)
+
+
+def _learn(clip: str, preset: str, episodes: int, episode_s: float, seed: int, progress: bool) -> Any:
+    from lfdkit.subspace.learning import LearningConfig
+    from lfdkit.subspace.walk import learn_walk
+
+    return learn_walk(clip, None, LearningConfig(max_episodes=episodes, episode_s=episode_s), rng=seed, progress=progress, retarget=preset)
+
+
+def _learned_episode(res: Any, scale: float, duration_s: float, seed: int, hooks=()) -> Any:
+    from lfdkit.robots.humanoid import HumanoidSim
+    from lfdkit.subspace.learning import run_episode
+
+    sim = HumanoidSim(res.spec)
+    ctrl = learned_controller(res, sim, scale, np.random.default_rng([seed, 1]))
+    return run_episode(sim, res.gait, ctrl, scale, duration_s, 2.0, hooks=hooks)
+
+
+def human_heading_change_deg(clip: str, duration_s: float, period_s: float) -> float:
+    """The human's heading change over ``duration_s`` repeating the clip's cycle of ``period_s`` (degrees, + = left).
+
+    The clip's heading is the unwrapped yaw of its root (pelvis) orientation about the vertical.
+    """
+    from scipy.spatial.transform import Rotation
+
+    from lfdkit.datasets.mocap import DEEPMIMIC_TO_Z_UP as C
+    from lfdkit.datasets.mocap import load_deepmimic_clip
+
+    mocap = load_deepmimic_clip(clip)
+    R = np.einsum("ij,tjk,lk->til", C, Rotation.from_quat(mocap.root_rot, scalar_first=True).as_matrix(), C)
+    yaw = np.unwrap(np.arctan2(R[:, 1, 0], R[:, 0, 0]))
+    T = len(yaw)
+    per_cycle = (yaw[-1] - yaw[0]) * T / (T - 1)
+    return float(np.rad2deg(per_cycle) * duration_s / period_s)
+
+
+def _push_survival(res: Any, n_pushes: int, seed: int) -> dict:
+    """Survival of the unoptimised and the learned balanced walk under the same ``n_pushes`` pushes."""
+    from lfdkit.robots.humanoid import HumanoidSim
+    from lfdkit.subspace.learning import NominalController
+    from lfdkit.subspace.pushes import push_trials
+
+    sim = HumanoidSim(res.spec)
+    gait = res.gait
+    step = gait.phase_rate * sim.control_dt
+    out = {}
+    for name, make in (
+        ("unoptimised", lambda: NominalController(lambda p: gait.embedding.g(p), step, clock=gait.clock)),
+        ("learned", lambda: learned_controller(res, sim, 1.0, np.random.default_rng([seed, 2]))),
+    ):
+        out[name] = push_trials(sim, gait, make, 1.0, n_pushes=n_pushes, seed=seed)
+    return out
+
+
+def run_seed(seed: int, episodes: int, episode_s: float, walk_s: float, n_pushes: int, progress: bool = False) -> dict:
+    """Every part of the bench for one seed: the record (JSON-ready) and, under ``"plot"``, the arrays of the figures."""
+    from lfdkit.robots.humanoid import HumanoidSim
+    from lfdkit.subspace.narx import episode_regressors, persistence_rmse
+
+    wall: dict[str, float] = {}
+    rec: dict[str, Any] = {"seed": int(seed)}
+    plot: dict[str, Any] = {}
+
+    # literal pipeline: the loop's largest stable scale vs the unoptimised pattern's
+    lit = literal_preset()
+    t0 = time.perf_counter()
+    res_lit = _learn(WALK_CLIP, lit, episodes, episode_s, seed, progress)
+    wall["literal_learning"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    unopt, scan = unoptimised_scan(HumanoidSim(res_lit.spec), res_lit.gait, episode_s)
+    wall["literal_unoptimised_scan"] = time.perf_counter() - t0
+    rec.update(literal_preset=lit, unoptimised_max_stable_scale=unopt, learned_max_stable_scale=float(res_lit.learning.max_stable_scale),
+               literal_episodes=len(res_lit.learning.episodes), literal_falls=int(sum(e.fell for e in res_lit.learning.episodes)),
+               unoptimised_scan=scan)
+
+    # balanced pipeline at full scale
+    t0 = time.perf_counter()
+    res_bal = _learn(WALK_CLIP, "balanced", episodes, episode_s, seed, progress)
+    wall["balanced_learning"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    nominal = _nominal(HumanoidSim(res_bal.spec), res_bal.gait, 1.0, walk_s)
+    learned = _learned_episode(res_bal, 1.0, walk_s, seed)
+    wall["balanced_evaluation"] = time.perf_counter() - t0
+    lr = res_bal.learning
+    rec.update(gyro_rms_unoptimised=nominal.gyro_rms, unoptimised_fell=bool(nominal.fell), gyro_rms_learned=learned.gyro_rms,
+               learned_fell=bool(learned.fell), balanced_max_stable_scale=float(lr.max_stable_scale), episodes=len(lr.episodes),
+               falls_learned=int(sum(e.fell for e in lr.episodes)), walk_heading_change_deg=learned.heading_change_deg,
+               walk_forward_m=learned.forward_distance)
+
+    # NARX one-step error on the held-out learned episode vs persistence
+    held = [(learned.gyro, learned.actions)]
+    narx = lr.predictor.rmse_on(held)
+    pers = persistence_rmse(held)
+    rec.update(narx_rmse=narx, persistence_rmse=pers, narx_error_ratio=narx / pers)
+    z, s_t, s_next = episode_regressors(learned.gyro, learned.actions)
+    plot.update(log_literal=res_lit.learning.log, log_balanced=lr.log, control_dt=learned.control_dt,
+                gyro_measured=s_next, gyro_predicted=lr.predictor.predict(z, s_t, warn=False),
+                walk_xy_learned=learned.xy, walk_xy_unoptimised=nominal.xy)
+
+    # turning clip
+    t0 = time.perf_counter()
+    res_turn = _learn(TURN_CLIP, "balanced", episodes, episode_s, seed, progress)
+    turn = _learned_episode(res_turn, 1.0, walk_s, seed)
+    wall["turn"] = time.perf_counter() - t0
+    rec.update(turn_heading_change_deg=turn.heading_change_deg, turn_fell=bool(turn.fell), turn_period_s=float(res_turn.gait.period_s))
+    plot.update(turn_xy_learned=turn.xy)
+
+    # pushes
+    t0 = time.perf_counter()
+    try:
+        reports = _push_survival(res_bal, n_pushes, seed)
+    except ImportError:
+        reports = None
+    wall["pushes"] = time.perf_counter() - t0
+    if reports is None:
+        rec.update(push_survival_unoptimised=None, push_survival_learned=None)
+    else:
+        rec.update(push_survival_unoptimised=float(reports["unoptimised"].survival), push_survival_learned=float(reports["learned"].survival),
+                   pushes={k: r.to_dict() for k, r in reports.items()})
+        plot.update(pushes={k: r.to_dict() for k, r in reports.items()})
+    rec["wall_s"] = wall
+    rec["log_literal"] = res_lit.learning.log
+    rec["log_balanced"] = lr.log
+    rec["plot"] = plot
+    return rec
+
+
+def _run_job(seed: int, **kwargs: Any) -> dict:
+    return run_seed(seed, **kwargs)
+
+
+# --- summary --------------------------------------------------------------------------------
+def _median(values) -> float | None:
+    v = [float(x) for x in values if x is not None]
+    return float(np.median(v)) if v else None
+
+
+def summarise(records: list[dict], human_turn_deg: float | None, wall_s: float) -> dict:
+    """Top-level medians over the seeds and the task's ``targets``."""
+    med = {k: _median(r[k] for r in records) for k in (
+        "unoptimised_max_stable_scale", "learned_max_stable_scale", "gyro_rms_unoptimised", "gyro_rms_learned",
+        "narx_error_ratio", "walk_forward_m", "turn_heading_change_deg", "push_survival_unoptimised", "push_survival_learned")}
+    heading = _median(None if r["walk_heading_change_deg"] is None else abs(r["walk_heading_change_deg"]) for r in records)
+    gain = _median(r["learned_max_stable_scale"] - r["unoptimised_max_stable_scale"] for r in records)
+    gyro_ratio = _median(r["gyro_rms_learned"] / r["gyro_rms_unoptimised"] for r in records)
+    fall_rate = _median(r["falls_learned"] / max(1, r["episodes"]) for r in records)
+    push_gain = _median(None if r["push_survival_learned"] is None else r["push_survival_learned"] - r["push_survival_unoptimised"] for r in records)
+    parts: dict[str, float] = {}
+    for r in records:
+        for k, v in r["wall_s"].items():
+            parts[k] = parts.get(k, 0.0) + v
+    targets = {
+        "literal_learned_scale_at_least_0.8": med["learned_max_stable_scale"] >= 0.8,
+        "literal_learned_0.2_above_unoptimised": gain is not None and gain >= 0.2 - 1e-9,
+        "balanced_gyro_rms_25pct_lower": gyro_ratio is not None and gyro_ratio <= 0.75,
+        "balanced_at_most_1_fall_in_10": fall_rate is not None and fall_rate <= 0.1 + 1e-9,
+        "narx_error_ratio_at_most_0.5": med["narx_error_ratio"] is not None and med["narx_error_ratio"] <= 0.5,
+        "walk_heading_at_most_15_deg": heading is not None and heading <= 15.0,
+        "walk_forward_at_least_2.5_m": med["walk_forward_m"] is not None and med["walk_forward_m"] >= 2.5,
+        "push_survival_0.2_above": push_gain is not None and push_gain >= 0.2 - 1e-9,
+        "under_30_min": wall_s < 1800.0,
+    }
+    return {
+        "seeds": records,
+        **{k: med[k] for k in ("narx_error_ratio", "walk_forward_m", "turn_heading_change_deg", "push_survival_unoptimised", "push_survival_learned")},
+        "walk_heading_change_deg": heading,
+        "turn_human_heading_change_deg": human_turn_deg,
+        "medians": {**med, "walk_heading_change_deg": heading, "learned_minus_unoptimised_scale": gain, "gyro_rms_ratio": gyro_ratio,
+                    "falls_per_episode": fall_rate, "push_survival_gain": push_gain},
+        "targets": targets,
+        "wall_s": wall_s,
+        "wall_s_parts": parts,
+    }
+
+
+def _table(record: dict) -> None:
+    f = lambda v, w=8, p=3: f"{'-':>{w}s}" if v is None else f"{v:{w}.{p}f}"  # noqa: E731
+    print(f"{'seed':>4s} {'unopt s':>8s} {'learn s':>8s} {'gyro un':>8s} {'gyro ln':>8s} {'eps':>4s} {'falls':>5s} {'narx/p':>8s} "
+          f"{'head':>8s} {'fwd [m]':>8s} {'turn':>8s} {'push un':>8s} {'push ln':>8s} {'wall [s]':>8s}")
+    for r in record["seeds"]:
+        print(f"{r['seed']:4d} {f(r['unoptimised_max_stable_scale'])} {f(r['learned_max_stable_scale'])} {f(r['gyro_rms_unoptimised'])} "
+              f"{f(r['gyro_rms_learned'])} {r['episodes']:4d} {r['falls_learned']:5d} {f(r['narx_error_ratio'])} {f(r['walk_heading_change_deg'], 8, 1)} "
+              f"{f(r['walk_forward_m'])} {f(r['turn_heading_change_deg'], 8, 1)} {f(r['push_survival_unoptimised'], 8, 2)} "
+              f"{f(r['push_survival_learned'], 8, 2)} {sum(r['wall_s'].values()):8.1f}")
+    m = record["medians"]
+    print(f"{'med':>4s} {f(m['unoptimised_max_stable_scale'])} {f(m['learned_max_stable_scale'])} {f(m['gyro_rms_unoptimised'])} "
+          f"{f(m['gyro_rms_learned'])} {'':4s} {'':5s} {f(m['narx_error_ratio'])} {f(m['walk_heading_change_deg'], 8, 1)} {f(m['walk_forward_m'])} "
+          f"{f(m['turn_heading_change_deg'], 8, 1)} {f(m['push_survival_unoptimised'], 8, 2)} {f(m['push_survival_learned'], 8, 2)}")
+    print(f"(scales: literal pipeline '{record['seeds'][0]['literal_preset']}'; gyro, heading |deg|, forward, pushes: balanced at scale 1.0; "
+          f"human turn {f(record['turn_human_heading_change_deg'], 1, 1)} deg)")
+    print("wall per part [s]:", ", ".join(f"{k} {v:.1f}" for k, v in record["wall_s_parts"].items()), f"| total {record['wall_s']:.1f}")
+    print("targets:", ", ".join(f"{k}={'yes' if v else 'NO'}" for k, v in record["targets"].items()))
+
+
+def run(args: argparse.Namespace) -> dict:
+    from lfdkit.cli.options import cluster_from_args
+    from lfdkit.core.parallel import sweep
+
+    seeds = parse_seeds(args.seeds)
+    if args.plots is not None:
+        from lfdkit.core.files import check_output_path
+
+        check_output_path(f"{args.plots}/learning.png")
+    t0 = time.perf_counter()
+    serial = args.jobs == 1 or len(seeds) == 1
+    job = partial(_run_job, episodes=args.episodes, episode_s=args.episode_s, walk_s=args.walk_s, n_pushes=args.pushes, progress=serial)
+    with cluster_from_args(args):
+        records = sweep(job, seeds, n_jobs=args.jobs, desc="walk-learning seeds", backend=getattr(args, "backend", None))
+    plots = [r.pop("plot") for r in records]
+    human = human_heading_change_deg(TURN_CLIP, args.walk_s, records[0]["turn_period_s"])
+    record = summarise(records, human, time.perf_counter() - t0)
+    record["settings"] = {"episodes": args.episodes, "episode_s": args.episode_s, "walk_s": args.walk_s, "pushes": args.pushes,
+                          "walk_clip": WALK_CLIP, "turn_clip": TURN_CLIP}
+    if args.plots is not None:
+        from lfdkit.viz.walk_learning import write_walk_learning_figures
+
+        record["plots"] = [str(p) for p in write_walk_learning_figures(records, plots, args.plots)]
+    _table(record)
+    return record
