@@ -57,6 +57,9 @@ class HumanoidSim:
         self._sadr = {n: (int(s.adr[0]), int(s.dim[0])) for n, s in sens.items()}
         self._torso = self.model.body("torso").id
         self._feet = (self.model.body("left_foot").id, self.model.body("right_foot").id)
+        self.mass = float(self.model.body_subtreemass[self._torso])
+        self._push_force = np.zeros(3)
+        self._push_left = 0
         self.time = 0.0
         self.reset()
         self.standing_height = self.torso_height()
@@ -69,7 +72,8 @@ class HumanoidSim:
     def reset(self, posture: np.ndarray | None = None, settle_s: float = 0.3) -> np.ndarray:
         """Put the robot in ``posture`` with both soles on the floor, hold it ``settle_s`` s, return the gyro."""
         m, d = self.model, self.data
-        self._mj.mj_resetData(m, d)
+        self._mj.mj_resetData(m, d)  # also clears data.xfrc_applied
+        self._push_left = 0
         q = np.zeros(self.n_joints) if posture is None else self._check_posture(posture)
         q = self.clip_posture(q)
         d.qpos[self._qadr] = q
@@ -115,10 +119,33 @@ class HumanoidSim:
         a, n = self._sadr["gyro"]
         acc = np.zeros(3)
         for _ in range(self.n_substeps):
-            self._mj.mj_step(self.model, self.data)
+            if self._push_left:  # a force from push() acts during this physics step
+                self.data.xfrc_applied[self._torso, :3] = self._push_force
+                self._push_left -= 1
+                self._mj.mj_step(self.model, self.data)
+                if not self._push_left:
+                    self.data.xfrc_applied[self._torso, :3] = 0.0
+            else:
+                self._mj.mj_step(self.model, self.data)
             acc += self.data.sensordata[a : a + n]
         self.time += self.n_substeps * self.model.opt.timestep
         return acc / self.n_substeps
+
+    def push(self, force: np.ndarray, duration: float) -> float:
+        """Apply a constant force (3,) in newtons, world frame, at the torso's centre of mass.
+
+        The force acts during the next ``round(duration / timestep)`` physics
+        steps (at least one), over as many :meth:`step` calls as that takes; a
+        new push replaces one still acting, :meth:`reset` cancels it.  Returns the
+        duration actually applied (s), so the impulse is ``force * returned``.
+        """
+        from lfdkit.core.validation import check_array, check_positive
+
+        f = check_array(force, "force", shape=(3,))
+        check_positive(duration, "duration")
+        self._push_force = f.copy()
+        self._push_left = max(1, int(round(float(duration) / self.model.opt.timestep)))
+        return self._push_left * float(self.model.opt.timestep)
 
     # -- observations (for judging, not for the learner) --------------------------------
     def gyro(self) -> np.ndarray:
@@ -145,6 +172,11 @@ class HumanoidSim:
         """Yaw of the torso's forward axis (radians)."""
         R = self.data.xmat[self._torso].reshape(3, 3)
         return float(np.arctan2(R[1, 0], R[0, 0]))
+
+    def com_velocity(self) -> np.ndarray:
+        """Velocity (3,) of the whole robot's centre of mass, world frame (m/s)."""
+        self._mj.mj_subtreeVel(self.model, self.data)
+        return self.data.subtree_linvel[self._torso].copy()
 
     def joint_positions(self) -> np.ndarray:
         return self.data.qpos[self._qadr].copy()
