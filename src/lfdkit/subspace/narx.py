@@ -15,7 +15,8 @@ so a zero network is the persistence baseline ``s_{t+1} = s_t``.
   centres ``c_k`` by k-means, one width ``sigma`` from the centre spacing.
 * Linear readout ``x``: the raw NARX input (:func:`narx_features`), the phase
   harmonics ``cos m phi_t, sin m phi_t`` (m = 1..M) and their products with
-  ``s_t`` and ``s_t - s_{t-1}`` (a phase-varying linear response), standardised.
+  ``s_t``, ``s_t - s_{t-1}`` and ``(r_t, h_t)`` (a phase-varying linear response
+  whose phase-locked part grows with the motion's amplitude), standardised.
 * ``w``, ``V``, ``b`` by ridge least squares.  When ``ridge`` or
   ``n_harmonics`` lists several values, the pair with the lowest one-step error
   on a held-out part of the training data (the last episode, or the last
@@ -280,7 +281,9 @@ class NARXPredictor(Estimator):
         self.u_mul_ = self.u_weight_ / self.u_scale_
         self.u_off_ = self.u_mean_ * self.u_mul_
         M, F = self.n_harmonics_, self.n_features_
-        self.interaction_weights_ = self.linear_weights_[F + 2 * M :].reshape(2 * M, 6, 3).transpose(1, 0, 2).reshape(6, 6 * M)
+        Wi = self.linear_weights_[F + 2 * M :].reshape(2 * M, 6 + (F - 11) // 2, 3)  # (harmonic, [s_t, ds, r_t, h_t..], axis)
+        self.interaction_weights_ = Wi[:, :6].transpose(1, 0, 2).reshape(6, 6 * M)
+        self.action_interaction_weights_ = Wi[:, 6:].reshape(-1, 3)
         self.center_sq_v_ = (self.centers_[:, _VARYING_U] ** 2).sum(axis=1)
         F, d1 = self.n_features_, (self.n_features_ - 11) // 2
         self.z_varying_ = np.r_[6 : 8 + d1, F - 1]  # cos phi_t, sin phi_t, r_t, h_t.., dphi
@@ -301,7 +304,8 @@ class NARXPredictor(Estimator):
         if M == 0:
             return z
         H = _harmonics(z[:, 6], z[:, 7], M)
-        L = np.hstack([z[:, :3], z[:, :3] - z[:, 3:6]])
+        d1 = (z.shape[1] - 11) // 2
+        L = np.hstack([z[:, :3], z[:, :3] - z[:, 3:6], z[:, 8 : 8 + d1]])
         inter = (H[:, :, None] * L[:, None, :]).reshape(z.shape[0], -1)
         return np.hstack([z, H, inter])
 
@@ -311,7 +315,7 @@ class NARXPredictor(Estimator):
         idx = list(range(K + F))
         idx += [K + F + j for j in range(2 * m)]
         base = K + F + 2 * Mx
-        idx += [base + j for j in range(2 * m * 6)]
+        idx += [base + j for j in range(2 * m * (6 + (F - 11) // 2))]
         return np.asarray(idx)
 
     def _kernels(self, Us: np.ndarray) -> np.ndarray:
@@ -384,7 +388,8 @@ class NARXPredictor(Estimator):
             F = self.n_features_
             L = np.concatenate([z_sh[:3], z_sh[:3] - z_sh[3:6]])
             WH = self.linear_weights_[F : F + 2 * M] + (L @ self.interaction_weights_).reshape(2 * M, 3)
-            out += _harmonics(zv[:, 0], zv[:, 1], M) @ WH
+            H = _harmonics(zv[:, 0], zv[:, 1], M)
+            out += H @ WH + (H[:, :, None] * zv[:, None, 2:-1]).reshape(len(zv), -1) @ self.action_interaction_weights_
         return out
 
     def predict_sequence(self, s_t: np.ndarray, s_prev: np.ndarray, actions: Any, a_prev: np.ndarray, warn: bool = True) -> np.ndarray:
