@@ -438,13 +438,9 @@ class NARXPredictor(Estimator):
 
 
 def _harmonics(c: np.ndarray, s: np.ndarray, M: int) -> np.ndarray:
-    """``[cos phi, sin phi, cos 2 phi, sin 2 phi, ..]`` (n, 2 M) from ``c = cos phi``, ``s = sin phi`` ((c + i s)^m by recursion)."""
-    H = np.empty((c.shape[0], 2 * M))
-    ck, sk = c, s
-    for m in range(M):
-        H[:, 2 * m], H[:, 2 * m + 1] = ck, sk
-        ck, sk = ck * c - sk * s, sk * c + ck * s
-    return H
+    """``[cos phi, sin phi, cos 2 phi, sin 2 phi, ..]`` (n, 2 M) of ``phi = atan2(s, c)``."""
+    kphi = np.arctan2(s, c)[:, None] * np.arange(1, M + 1)
+    return np.stack([np.cos(kphi), np.sin(kphi)], axis=2).reshape(len(c), 2 * M)
 
 
 def _sq(A: np.ndarray, B: np.ndarray) -> np.ndarray:
