@@ -96,6 +96,7 @@ def retarget_deepmimic(
     fold_pelvis_yaw: bool = False,
     hip_yaw: str = "clip",
     smooth_harmonics: int | None = None,
+    turn: str | float = "trend",
 ) -> RetargetedMotion:
     """Map a DeepMimic clip (y-up) onto the robot's hinge joints.
 
@@ -167,6 +168,14 @@ def retarget_deepmimic(
         harmonics of every joint angle (after levelling, before clipping): the
         footstep cleaning leaves frame-to-frame jumps of up to 30 degrees that
         torque-limited servos cannot follow.
+    turn : {"trend", "robust"} or float, default "trend"
+        With ``fold_pelvis_yaw``: the heading change per cycle (rad, + = left)
+        that the smoothed heading ``psi_0 + turn * t / T`` (frame ``t`` of ``T``)
+        and the clean footholds keep (``psi_0``: the mean of ``psi_t - turn t / T``).
+        ``"trend"``: the slope of the least-squares line through the root yaw
+        ``psi_t``; ``"robust"``: :func:`lfdkit.subspace.heading.clip_turn_per_cycle`
+        (DeepMimic's ``walk`` restarts its pelvis yaw at a seam, which the
+        line reads as a 7 degree turn per cycle); a number sets it.
 
     Notes
     -----
@@ -208,10 +217,12 @@ def retarget_deepmimic(
     # robot's pelvis stays level while its soles must meet the floor as the human's do
     root = Rotation.from_matrix(np.einsum("ij,tjk,lk->til", C, Rotation.from_quat(clip.root_rot, scalar_first=True).as_matrix(), C))
     yaw = np.unwrap(root.as_euler("ZYX")[:, 0])
+    turn_per_cycle = _turn_per_cycle(turn, clip, yaw)
     if fold_pelvis_yaw and T > 2:  # the smoothed heading (a linear trend): the yaw wobble goes to the hips
-        yaw = np.polyval(np.polyfit(np.arange(T), yaw, 1), np.arange(T))
+        ramp = turn_per_cycle * np.arange(T) / T
+        yaw = ramp + np.mean(yaw - ramp)
     heading = Rotation.from_euler("Z", yaw[:, None])
-    turn = float((yaw[-1] - yaw[0]) * T / (T - 1)) if (fold_pelvis_yaw and T > 2) else 0.0
+    turn = turn_per_cycle if (fold_pelvis_yaw and T > 2) else 0.0
     tilt = (heading.inv() * root).as_matrix()
     for cname, values in clip.joints.items():
         parts = cname.split("_", 1)
@@ -286,6 +297,21 @@ def retarget_deepmimic(
     scale = (spec.thigh_length + spec.shin_length + spec.ankle_height) / _HUMAN_LEG_LENGTH
     root = (clip.root_pos @ C.T) * scale
     return RetargetedMotion(clip.t, clipped, JOINT_NAMES, clip.frame_dt, clip.loop, root, unmapped, residual, frac, offsets)
+
+
+def _turn_per_cycle(turn: str | float, clip: Any, yaw: np.ndarray) -> float:
+    """The heading change per cycle (rad) that ``turn`` of :func:`retarget_deepmimic` names."""
+    if turn == "trend":
+        return float(np.polyfit(np.arange(yaw.size), yaw, 1)[0] * yaw.size) if yaw.size > 2 else 0.0
+    if turn == "robust":
+        from lfdkit.subspace.heading import clip_turn_per_cycle
+
+        return clip_turn_per_cycle(clip)
+    if isinstance(turn, str) or turn is None:
+        raise ValueError(f"turn must be 'trend', 'robust' or a number (rad per cycle), got {turn!r}")
+    from lfdkit.core.validation import check_finite_float
+
+    return check_finite_float(turn, "turn")
 
 
 def lipm_sway(zmp: np.ndarray, period_s: float, com_height: float, gravity: float = 9.81) -> np.ndarray:
