@@ -5,7 +5,8 @@ import pytest
 
 from lfdkit.robots.humanoid import HumanoidSim
 from lfdkit.subspace.learning import NominalController, run_episode
-from lfdkit.subspace.pushes import LateralPush, PushReport, push_trials
+from lfdkit.robots.humanoid import JOINT_NAMES
+from lfdkit.subspace.pushes import LateralPush, PushReport, RollFeedback, push_trials
 from lfdkit.subspace.walk import make_spec, prepare_gait
 
 
@@ -100,7 +101,7 @@ def test_big_push_makes_it_fall_and_reset_cancels_a_push(walk):
 
 def test_same_seed_same_pushes(walk):
     sim, gait, mk = walk
-    kw = dict(impulse_range=(0.2, 0.5), time_range=(0.2, 0.6), after_s=0.4)
+    kw = dict(impulse_range=(0.2, 0.5), time_range=(0.05, 0.2), after_s=0.2)
     a = push_trials(sim, gait, mk, 1.0, n_pushes=3, seed=7, **kw)
     b = push_trials(sim, gait, mk, 1.0, n_pushes=3, seed=7, **kw)
     c = push_trials(sim, gait, mk, 1.0, n_pushes=2, seed=7, **kw)
@@ -110,7 +111,7 @@ def test_same_seed_same_pushes(walk):
     assert [(p.impulse, p.t, p.direction) for p in c.pushes] == [(p.impulse, p.t, p.direction) for p in a.pushes[:2]]
     assert [p.impulse for p in d.pushes] != [p.impulse for p in c.pushes]
     for p in a.pushes:
-        assert 0.2 <= p.impulse <= 0.5 and 0.2 <= p.t <= 0.6 and p.direction in (1, -1)
+        assert 0.2 <= p.impulse <= 0.5 and 0.05 <= p.t <= 0.2 and p.direction in (1, -1)
     rec = a.to_dict()
     assert rec["n_pushes"] == 3 and rec["mass_kg"] == pytest.approx(sim.mass)
     assert rec["survival"] == pytest.approx(np.mean([p["survived"] for p in rec["pushes"]]))
@@ -121,6 +122,35 @@ def test_big_pushes_give_zero_survival(walk):
     sim, gait, mk = walk
     r = push_trials(sim, gait, mk, 1.0, n_pushes=1, impulse_range=(6.0, 6.0), time_range=(1.0, 1.0), after_s=2.0)
     assert r.survival == 0.0 and r.pushes[0].fall_time > 1.0 and not r.pushes[0].survived
+
+
+def test_roll_feedback_adds_the_roll_rate_to_the_ankle_rolls(walk):
+    sim, _, _ = walk
+    fb = RollFeedback(gain=0.2, start_s=1.0)
+    fb.reset(sim)
+    q = np.linspace(-0.3, 0.3, len(JOINT_NAMES))
+    gyro = np.array([0.5, -0.7, 0.9])
+    np.testing.assert_array_equal(fb.command(49, q, gyro), q)  # before start_s
+    out = fb.command(50, q, gyro)
+    cols = [JOINT_NAMES.index("left_ankle_roll"), JOINT_NAMES.index("right_ankle_roll")]
+    np.testing.assert_allclose(out[cols] - q[cols], 0.2 * 0.5)
+    np.testing.assert_array_equal(np.delete(out, cols), np.delete(q, cols))
+
+
+def test_roll_feedback_survives_a_push_the_pattern_falls_from(walk):
+    # the same push (1.2-1.7 N s at 3.2 s give the same two outcomes) with and without the ankle feedback
+    sim, gait, mk = walk
+    push = LateralPush(1.4, 3.2, 0.1, -1)
+    plain = run_episode(sim, gait, mk(), 1.0, 7.2, hooks=[push])
+    damped = run_episode(sim, gait, mk(), 1.0, 7.2, hooks=[RollFeedback(), push])
+    assert plain.fell and plain.fall_time > 3.2
+    assert not damped.fell
+
+
+@pytest.mark.parametrize("kwargs", [dict(gain=-0.1), dict(gain=float("inf")), dict(start_s=-1.0)])
+def test_roll_feedback_refuses_bad_input(kwargs):
+    with pytest.raises(ValueError, match="RollFeedback"):
+        RollFeedback(**kwargs)
 
 
 @pytest.mark.parametrize(

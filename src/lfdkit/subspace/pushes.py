@@ -8,11 +8,12 @@ robot's left).  A free-floating robot of mass ``m`` would gain the lateral
 centre-of-mass velocity ``J / m``; with a foot on the floor, friction takes part
 of the impulse.
 
-:func:`push_trials` runs one episode per push (the push-recovery protocol of
-humanoid balance studies, e.g. Pratt et al. 2006, Stephens & Atkeson 2010:
-random impulses at random times, survival = no fall until the end) and draws
-every push from ``numpy.random.default_rng(seed)``, so two controllers compared
-with the same seed meet exactly the same pushes.
+:func:`push_trials` runs one episode per push, as push-recovery studies of
+humanoid balance do (e.g. Pratt et al. 2006; Stephens & Atkeson 2010): random
+impulses at random times, survival = no fall until the end.  Every push is
+drawn from ``numpy.random.default_rng(seed)``, so two controllers compared with
+the same seed meet exactly the same pushes.  :class:`RollFeedback` is a
+gyro feedback (ankle strategy) that raises the survival of a walk.
 """
 
 from __future__ import annotations
@@ -23,8 +24,9 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from lfdkit.core.validation import check_finite_float, check_positive
+from lfdkit.robots.humanoid import JOINT_NAMES
 
-__all__ = ["LateralPush", "PushRecord", "PushReport", "push_trials", "DEFAULT_IMPULSE_RANGE", "DEFAULT_TIME_RANGE"]
+__all__ = ["LateralPush", "RollFeedback", "PushRecord", "PushReport", "push_trials", "DEFAULT_IMPULSE_RANGE", "DEFAULT_TIME_RANGE"]
 
 DEFAULT_IMPULSE_RANGE = (0.5, 2.5)
 """Impulses (N s) of :func:`push_trials` (see its docstring for the calibration)."""
@@ -83,6 +85,54 @@ class LateralPush:
             force = unit * (self.impulse / applied)
             sim.push(force, applied)
         self.applied_t, self.force = now, force
+
+
+class RollFeedback:
+    """Ankle-roll damping of the torso's roll rate (a :func:`run_episode` hook).
+
+    Both ankle rolls get ``gain`` times the last torso gyro roll-rate reading
+    ``omega_x`` (rad/s, the robot's own IMU; no model):
+    ``q_ankle_roll += gain * omega_x`` for every command from ``start_s`` on.
+    The stance ankle then turns the sole against the torso's roll, which
+    moves the centre of pressure towards the side the body falls to (the ankle
+    strategy of balance, Horak & Nashner 1986; Stephens & Atkeson 2010); the
+    swing ankle's offset does not matter.  It is a feedback term a learned
+    controller can carry on top of its pattern.
+
+    On the unoptimised ``balanced`` walk at scale 1.0 under the default pushes
+    of :func:`push_trials` it raises survival from 55/45/35 % to 65/60/75 %
+    (seeds 0, 1, 2; 45/35/35 % to 65/65/70 % with the gyro heading feedback of
+    :class:`lfdkit.subspace.heading.HeadingFeedback` on both): every push below
+    1.5 N s is survived, against 74 % without it.  Gains 0.05-0.3 give the
+    same figures within a push or two; 0.1 is the best measured.
+
+    Parameters
+    ----------
+    gain : float, default 0.1
+        rad of ankle roll per rad/s of torso roll rate (>= 0; 0 = off).
+    start_s : float, default 2.0
+        Seconds from the episode start before the feedback acts (the ramp-up of the pattern).
+    """
+
+    def __init__(self, gain: float = 0.1, start_s: float = 2.0):
+        self.gain = check_positive(gain, "RollFeedback.gain", strict=False)
+        self.start_s = check_positive(start_s, "RollFeedback.start_s", strict=False)
+        self._cols = [JOINT_NAMES.index(n) for n in ("left_ankle_roll", "right_ankle_roll")]
+        self.dt = 0.02
+
+    def __repr__(self) -> str:
+        return f"RollFeedback(gain={self.gain!r}, start_s={self.start_s!r})"
+
+    def reset(self, sim: Any) -> None:
+        self.dt = check_positive(sim.control_dt, "sim.control_dt")
+
+    def command(self, t: int, q: np.ndarray, gyro: np.ndarray) -> np.ndarray:
+        """The posture command (J,) with ``gain * gyro[0]`` added to both ankle rolls from ``start_s`` on."""
+        if t * self.dt < self.start_s - 1e-9 or self.gain == 0.0:
+            return q
+        q = np.array(q, dtype=np.float64, copy=True)
+        q[self._cols] += self.gain * float(gyro[0])
+        return q
 
 
 @dataclass(frozen=True)
@@ -186,7 +236,9 @@ def push_trials(
     ramp-up; 0.8-3.2 gait cycles of 1.27 s).  That walk survives 55, 45 and
     35 % of 20 pushes (seeds 0, 1, 2); fixed impulses of 0.5, 1.0, 1.5, 2.0 and
     2.5 N s it survives 97, 67, 30, 10 and 0 % of the time (30 pushes each), so
-    over this range the outcome depends on the controller.  While a foot is
+    over this range the outcome depends on the controller.  With the heading
+    feedback of :class:`lfdkit.subspace.heading.HeadingFeedback` it survives
+    45, 35 and 35 %.  While a foot is
     on the floor, friction takes 5-30 % of the impulse (the centre of mass
     gains 0.7-0.95 ``J / m`` sideways).
 
