@@ -1,0 +1,511 @@
+"""Pattern refinement: learn, episode by episode, a periodic correction of ``g`` that lowers the gyro.
+
+Chalodhorn et al. (2007, 2010) learn a predictive model of the gyro signals
+from the robot's own episodes, choose actions ``a = (phi, r, h)`` that
+minimise ``Gamma = sum_i lambda_i omega_i^2`` of the prediction, refit the
+embedding ``g`` to the optimised actions and "scale up the trajectory of the
+optimisation result".  On a walk whose gyro signal is mostly a repeatable,
+phase-locked rocking of the torso, a per-step choice can only react to it;
+this module learns a correction of the *pattern* instead (an iterative
+learning control in the frequency domain, Arimoto et al. 1984; Bristow et al.
+2006), from the same black-box data (posture commands in, gyro out).
+
+The pattern.  With the clock phase ``theta_t = theta_0 + t dtheta`` advancing
+uniformly, the commanded action is
+
+    a_t = (theta_t + u_0(theta_t),  s g(theta_t) + u_{1:}(theta_t)) + e_t,
+
+where ``u(theta) = sum_{k=1..K} U_k^c cos(k theta) + U_k^s sin(k theta)``
+(d-vectors) is the learned correction (``u_0`` shifts the phase, ``u_{1:}``
+offsets ``r, h``) and ``e_t`` a small smooth dither (low-pass filtered Gaussian
+noise) that excites the robot around the pattern.
+
+The predictive model (:func:`fit_gyro_response`).  The gyro of an episode is
+a phase-locked part plus a linear finite-impulse response to the dither,
+
+    omega_t = sum_m [alpha_m cos(m theta_t) + beta_m sin(m theta_t)] + sum_{j=0}^{L-1} H_j e_{t-j} + noise,
+
+fitted by ridge-regularised least squares (the phase-locked coefficients
+belong to each episode, the impulse response ``H_j`` (3, d) is shared by the
+recent episodes).  Its frequency response at harmonic ``k`` is
+``Hhat_k = sum_j H_j exp(-i k j dtheta)``.
+
+The action choice (:func:`refine_correction`).  A periodic change ``dU_k``
+(complex, ``U^c - i U^s``) of the correction moves the gyro's harmonic
+``C_k = alpha_k - i beta_k`` to ``C_k + Hhat_k dU_k``, so the cycle mean of
+Gamma (harmonics 1..K) is
+
+    Gamma(dU) = 1/2 sum_k (C_k + Hhat_k dU_k)^H Lambda (C_k + Hhat_k dU_k),
+
+minimised subject to a trust region ``1/2 sum_k |D dU_k|^2 <= delta^2``
+(``D = diag(1 / w)``, ``w`` the spread of each action coordinate):
+``dU_k = -(Hhat_k^H Lambda Hhat_k + rho D^2)^{-1} Hhat_k^H Lambda C_k`` with the
+multiplier ``rho`` found by bisection.  Each episode retrains the model and
+takes one step; the scale grows by ``scale_step`` per stable episode from
+``start_scale`` and the correction's ``r, h`` part grows with it
+(``(phi, r, h) -> (phi, s r, s h)``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+import scipy.linalg
+import scipy.signal
+
+from lfdkit.core.validation import check_array, check_positive, check_rng
+from lfdkit.subspace.cylindrical import fourier_basis
+
+__all__ = [
+    "PatternCorrection",
+    "PatternController",
+    "GyroResponseModel",
+    "fit_gyro_response",
+    "refine_correction",
+    "RefinementConfig",
+    "RefinementResult",
+    "refine_pattern",
+]
+
+
+@dataclass(frozen=True)
+class PatternCorrection:
+    """A periodic action offset ``u(theta)`` (see the module docstring).
+
+    Attributes
+    ----------
+    coef : ndarray, shape (2K + 1, d)
+        Fourier coefficients ``[U_0, U_1^c..U_K^c, U_1^s..U_K^s]`` (the layout of
+        :func:`~lfdkit.subspace.cylindrical.fourier_basis`; ``U_0`` is kept 0).
+    """
+
+    coef: np.ndarray
+
+    @classmethod
+    def zeros(cls, n_harmonics: int, n_dims: int) -> "PatternCorrection":
+        return cls(np.zeros((2 * int(n_harmonics) + 1, int(n_dims))))
+
+    @property
+    def n_harmonics(self) -> int:
+        return (self.coef.shape[0] - 1) // 2
+
+    def offset(self, theta: Any) -> np.ndarray:
+        """``u(theta)``, shape (n,) -> (n, d)."""
+        return fourier_basis(np.atleast_1d(np.asarray(theta, dtype=np.float64)), self.n_harmonics) @ self.coef
+
+    def complex_harmonics(self) -> np.ndarray:
+        """``U_k = U_k^c - i U_k^s``, k = 1..K, shape (K, d)."""
+        K = self.n_harmonics
+        return self.coef[1 : K + 1] - 1j * self.coef[K + 1 :]
+
+    def add(self, dU: np.ndarray) -> "PatternCorrection":
+        """The correction plus complex harmonic changes ``dU`` (K, d)."""
+        K = self.n_harmonics
+        coef = self.coef.copy()
+        coef[1 : K + 1] += dU.real
+        coef[K + 1 :] -= dU.imag
+        return PatternCorrection(coef)
+
+    def scaled(self, factor: float) -> "PatternCorrection":
+        """``(u_0, u_{1:}) -> (u_0, factor u_{1:})``: the scaling of the pattern's ``r, h``."""
+        coef = self.coef.copy()
+        coef[:, 1:] *= float(factor)
+        return PatternCorrection(coef)
+
+    def rms(self, weights: np.ndarray) -> float:
+        """Cycle RMS of ``u(theta) / w`` summed over the coordinates."""
+        W = self.coef / np.asarray(weights, dtype=np.float64)[None, :]
+        return float(np.sqrt(0.5 * np.sum(W[1:] ** 2)))
+
+
+def smooth_dither(n_steps: int, n_dims: int, dt: float, cutoff_hz: float, rng: Any) -> np.ndarray:
+    """Gaussian noise low-pass filtered (4th-order Butterworth, zero phase), unit RMS per column, shape (n_steps, n_dims)."""
+    rng = check_rng(rng)
+    pad = int(round(1.0 / (cutoff_hz * dt))) * 4
+    E = rng.standard_normal((n_steps + 2 * pad, n_dims))
+    sos = scipy.signal.butter(4, cutoff_hz, fs=1.0 / dt, output="sos")
+    E = scipy.signal.sosfiltfilt(sos, E, axis=0)[pad : pad + n_steps]
+    return E / np.sqrt(np.mean(E**2, axis=0, keepdims=True))
+
+
+class PatternController:
+    """Plays ``a_t = (theta_t + u_0, s g(theta_t) + u_{1:}) + e_t`` (the module docstring), ramped in.
+
+    Parameters
+    ----------
+    g : callable
+        ``g(phi (n,)) -> (n, d - 1)`` at scale 1 (the embedding's ``g``).
+    scale : float
+        ``s``.
+    phase_step : float
+        ``dtheta`` per control step.
+    correction : PatternCorrection
+        ``u`` at this scale.
+    dither : ndarray, shape (n_steps, d), optional
+        ``e_t`` (zero when None or past its end); multiplied by the ramp.
+    phi0 : float
+    """
+
+    mode = "pattern"
+
+    def __init__(self, g: Callable[[np.ndarray], np.ndarray], scale: float, phase_step: float, correction: PatternCorrection, dither: np.ndarray | None = None, phi0: float = 0.0):
+        self.g, self.scale, self.phase_step, self.correction = g, float(scale), float(phase_step), correction
+        self.dither, self.phi0 = dither, float(phi0)
+        self.theta: list[float] = []
+        self.applied: list[np.ndarray] = []
+
+    def act(self, t: int, s_t, s_prev, a_prev, ramp: float) -> np.ndarray:
+        theta = self.phi0 + t * self.phase_step
+        u = self.correction.offset(theta)[0]
+        e = np.zeros_like(u) if self.dither is None or t >= len(self.dither) else ramp * self.dither[t]
+        a = np.concatenate([[theta + ramp * u[0]], ramp * (self.scale * self.g(np.array([theta]))[0] + u[1:])]) + e
+        self.theta.append(theta)
+        self.applied.append(e)
+        return a
+
+
+@dataclass
+class GyroResponseModel:
+    """The fitted model of :func:`fit_gyro_response`.
+
+    Attributes
+    ----------
+    impulse : ndarray, shape (L, 3, d)
+        ``H_j``.
+    phase_locked : list of ndarray, each (2M + 1, 3)
+        Each episode's phase-locked gyro in the layout of ``fourier_basis``.
+    phase_step : float
+    residual_rms : ndarray, shape (3,)
+    dither_explained : float
+        Fraction of the non-phase-locked gyro variance the impulse response explains.
+    """
+
+    impulse: np.ndarray
+    phase_locked: list
+    phase_step: float
+    residual_rms: np.ndarray
+    dither_explained: float
+
+    def frequency_response(self, k: int) -> np.ndarray:
+        """``Hhat_k = sum_j H_j exp(-i k j dtheta)``, shape (3, d) complex."""
+        j = np.arange(self.impulse.shape[0])
+        return np.tensordot(np.exp(-1j * k * j * self.phase_step), self.impulse, axes=(0, 0))
+
+    def gyro_harmonics(self, episode: int = -1, n_harmonics: int | None = None) -> np.ndarray:
+        """``C_k = alpha_k - i beta_k``, k = 1..K, of one episode's phase-locked gyro, shape (K, 3)."""
+        P = self.phase_locked[episode]
+        M = (P.shape[0] - 1) // 2
+        K = M if n_harmonics is None else min(int(n_harmonics), M)
+        return P[1 : K + 1] - 1j * P[M + 1 : M + 1 + K]
+
+
+def _lagged(E: np.ndarray, n_lags: int) -> np.ndarray:
+    """``[e_t, e_{t-1}, .., e_{t-L+1}]`` (zeros before the start), shape (T, d) -> (T, L d)."""
+    T, d = E.shape
+    X = np.zeros((T, n_lags * d))
+    for j in range(n_lags):
+        X[j:, j * d : (j + 1) * d] = E[: T - j]
+    return X
+
+
+def fit_gyro_response(
+    episodes: list,
+    phase_step: float,
+    n_lags: int = 20,
+    n_harmonics: int = 10,
+    ridge: float = 1e-3,
+    skip: int = 150,
+) -> GyroResponseModel:
+    """Fit the phase-locked + impulse-response gyro model to episodes (the module docstring).
+
+    Parameters
+    ----------
+    episodes : list of (theta (T,), dither (T, d), gyro (T, 3))
+        The clock phase, the dither applied and the gyro read at each step.
+    phase_step : float
+        ``dtheta`` per step.
+    n_lags : int
+        ``L``.
+    n_harmonics : int
+        ``M``, harmonics of the phase-locked part.
+    ridge : float
+        Penalty on ``H`` relative to the mean diagonal of its normal matrix.
+    skip : int
+        Steps dropped at each episode's start (the ramp and the first transient).
+
+    Returns
+    -------
+    GyroResponseModel
+    """
+    check_positive(phase_step, "phase_step")
+    if not episodes:
+        raise ValueError("fit_gyro_response needs at least one episode, got none")
+    rows, blocks, Y = [], [], []
+    d = None
+    for i, ep in enumerate(episodes):
+        if len(ep) != 3:
+            raise ValueError(f"episode {i} must be (theta, dither, gyro), got {len(ep)} items")
+        theta = check_array(ep[0], f"episode {i} theta", ndim=1)
+        E = check_array(ep[1], f"episode {i} dither", shape=(len(theta), None))
+        G = check_array(ep[2], f"episode {i} gyro", shape=(len(theta), 3))
+        if d is None:
+            d = E.shape[1]
+        elif E.shape[1] != d:
+            raise ValueError(f"episode {i} dither has {E.shape[1]} columns, episode 0 has {d}")
+        keep = slice(min(skip, len(theta)), len(theta))
+        if len(theta) - keep.start < 2 * (2 * n_harmonics + 1):
+            raise ValueError(f"episode {i} has {len(theta)} steps; need more than skip={skip} + {2 * (2 * n_harmonics + 1)}")
+        rows.append(_lagged(E, n_lags)[keep])
+        blocks.append(fourier_basis(theta[keep], n_harmonics))
+        Y.append(G[keep])
+    nb = blocks[0].shape[1]
+    n_ep = len(episodes)
+    X = np.vstack(rows)
+    B = scipy.linalg.block_diag(*blocks)
+    Y = np.vstack(Y)
+    A = np.hstack([B, X])
+    N = A.T @ A
+    pen = np.zeros(A.shape[1])
+    nh = X.shape[1]
+    trace_h = float(np.trace(N[n_ep * nb :, n_ep * nb :])) / max(nh, 1)
+    pen[n_ep * nb :] = ridge * trace_h if trace_h > 0 else 1.0  # no dither: H is not identifiable, keep it 0
+    pen[: n_ep * nb] = 1e-10 * float(np.trace(N[: n_ep * nb, : n_ep * nb])) / (n_ep * nb)
+    coef = scipy.linalg.solve(N + np.diag(pen), A.T @ Y, assume_a="pos")
+    res = Y - A @ coef
+    locked = Y - B @ coef[: n_ep * nb]
+    explained = 1.0 - float(np.sum(res**2)) / max(float(np.sum((locked - locked.mean(0)) ** 2)), np.finfo(float).tiny)
+    H = coef[n_ep * nb :].reshape(n_lags, d, 3).transpose(0, 2, 1)
+    return GyroResponseModel(H, [coef[i * nb : (i + 1) * nb] for i in range(n_ep)], float(phase_step), np.sqrt(np.mean(res**2, axis=0)), explained)
+
+
+def refine_correction(
+    model: GyroResponseModel,
+    correction: PatternCorrection,
+    weights: Any,
+    radius: float,
+    lambdas: Any = (1.0, 1.0, 1.0),
+    episode: int = -1,
+) -> tuple[PatternCorrection, float, float]:
+    """One trust-region step on the correction's harmonics (the module docstring).
+
+    Parameters
+    ----------
+    model : GyroResponseModel
+    correction : PatternCorrection
+        The correction the model's ``episode`` ran with (at its scale).
+    weights : array-like, shape (d,)
+        ``w``: the spread of each action coordinate.
+    radius : float
+        ``delta``: the largest cycle RMS of ``dU / w`` (summed over coordinates).
+    lambdas : array-like, shape (3,)
+    episode : int
+        Which episode's phase-locked gyro to lower.
+
+    Returns
+    -------
+    new : PatternCorrection
+    gamma_now, gamma_predicted : float
+        Cycle mean of Gamma over harmonics 1..K before and after (predicted).
+    """
+    w = check_array(weights, "weights", ndim=1)
+    lam = check_array(lambdas, "lambdas", shape=(3,))
+    if np.any(w <= 0) or np.any(lam < 0):
+        raise ValueError(f"weights must be > 0 and lambdas >= 0, got {w} and {lam}")
+    check_positive(radius, "radius")
+    K, d = correction.n_harmonics, correction.coef.shape[1]
+    if w.shape[0] != d or model.impulse.shape[2] != d:
+        raise ValueError(f"weights ({w.shape[0]}), correction ({d}) and model ({model.impulse.shape[2]}) must have the same action dimension")
+    C = model.gyro_harmonics(episode, K)
+    K = C.shape[0]
+    Hs = [model.frequency_response(k) for k in range(1, K + 1)]
+    Lam = np.diag(lam)
+    D2 = np.diag(1.0 / w**2)
+
+    def step(rho: float) -> np.ndarray:
+        return np.array([-scipy.linalg.solve(H.conj().T @ Lam @ H + rho * D2, H.conj().T @ Lam @ c, assume_a="her") for H, c in zip(Hs, C)])
+
+    def size(dU: np.ndarray) -> float:
+        return float(np.sqrt(0.5 * np.sum(np.abs(dU / w) ** 2)))
+
+    scale = max(float(np.max([np.linalg.norm(H.conj().T @ Lam @ H, 2) for H in Hs])), np.finfo(float).tiny) * float(np.max(w**2))
+    lo, hi = 1e-8 * scale, 1e4 * scale
+    dU = step(lo)
+    if size(dU) > radius:
+        for _ in range(60):
+            mid = np.sqrt(lo * hi)
+            if size(step(mid)) > radius:
+                lo = mid
+            else:
+                hi = mid
+        dU = step(hi)
+    gamma = lambda dU_: float(0.5 * sum(np.real(np.conj(c + H @ u) @ Lam @ (c + H @ u)) for H, c, u in zip(Hs, C, dU_)))
+    dU_full = np.zeros((correction.n_harmonics, d), dtype=complex)
+    dU_full[:K] = dU
+    return correction.add(dU_full), gamma(np.zeros_like(dU)), gamma(dU)
+
+
+# --- the loop ---------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class RefinementConfig:
+    """Settings of :func:`refine_pattern`.
+
+    Attributes
+    ----------
+    n_episodes : int
+        Learning episodes (all of them dithered; falls count).
+    start_scale, scale_step, max_scale : float
+        The scaling schedule: ``start_scale`` first, ``+ scale_step`` after each stable episode.
+    n_harmonics : int
+        ``K`` of the correction.
+    dither : float
+        RMS of the dither ``e_t`` of ``r, h`` as a fraction of ``w``.
+    phase_dither : float
+        RMS of the phase dither (rad).
+    cutoff_hz : float
+        Bandwidth of the dither.
+    phase_spread : float
+        ``w_0`` (rad): the spread used for the phase coordinate.
+    radius, max_radius : float
+        Initial and largest trust-region radius (RMS of ``dU / w``).
+    n_lags, history, ridge, skip :
+        :func:`fit_gyro_response` settings (``history``: episodes pooled).
+    lambdas : tuple
+        ``lambda_i`` of Gamma.
+    episode_s, ramp_s : float
+    """
+
+    n_episodes: int = 10
+    start_scale: float = 0.3
+    scale_step: float = 0.1
+    max_scale: float = 1.0
+    n_harmonics: int = 3
+    dither: float = 0.05
+    cutoff_hz: float = 4.0
+    phase_spread: float = 0.1
+    phase_dither: float = 0.005
+    radius: float = 0.05
+    max_radius: float = 0.1
+    n_lags: int = 20
+    history: int = 3
+    ridge: float = 1e-3
+    skip: int = 150
+    lambdas: tuple = (1.0, 1.0, 1.0)
+    episode_s: float = 20.0
+    ramp_s: float = 2.0
+
+
+@dataclass
+class RefinementResult:
+    """What :func:`refine_pattern` learned.
+
+    Attributes
+    ----------
+    correction : PatternCorrection
+        The accepted correction at ``scale``.
+    scale : float
+        The scale reached.
+    episodes : list of EpisodeRecord
+    log : list of dict
+        Per episode: scale, fell, gyro RMS, the phase-locked Gamma measured and the one predicted for the next step.
+    """
+
+    correction: PatternCorrection
+    scale: float
+    episodes: list = field(default_factory=list)
+    log: list = field(default_factory=list)
+
+    @property
+    def falls(self) -> int:
+        return int(sum(e.fell for e in self.episodes))
+
+
+def refine_pattern(sim: Any, gait: Any, config: RefinementConfig | None = None, rng: Any = None, log: Callable[[dict], None] | None = None) -> RefinementResult:
+    """Learn a pattern correction on a black-box robot: execute, retrain, step, scale up (module docstring).
+
+    Each episode plays the current correction plus a fresh dither, the gyro
+    model is refitted to the last ``history`` episodes, and the trust-region
+    step of :func:`refine_correction` gives the next correction.  When an
+    episode at the same scale measures a larger phase-locked Gamma than the
+    one before it, its step is rejected (the previous correction is kept) and
+    the radius halved; an accepted step grows the radius by 1.5 (up to
+    ``max_radius``).  A fall rejects the step and keeps the scale.
+
+    Parameters
+    ----------
+    sim : HumanoidSim-like
+        See :func:`lfdkit.subspace.learning.run_episode`.
+    gait : GaitModel
+    config : RefinementConfig, optional
+    rng : int or Generator, optional
+        Drives the dither.
+    log : callable, optional
+        Called with each episode's log entry.
+
+    Returns
+    -------
+    RefinementResult
+    """
+    from lfdkit.subspace.learning import run_episode
+
+    cfg = config or RefinementConfig()
+    rng = check_rng(rng)
+    if cfg.n_episodes < 1:
+        raise ValueError(f"n_episodes must be >= 1, got {cfg.n_episodes}")
+    for name in ("start_scale", "max_scale", "dither", "cutoff_hz", "phase_spread", "radius", "max_radius", "episode_s"):
+        check_positive(getattr(cfg, name), name)
+    dt = sim.control_dt
+    step = gait.phase_rate * dt
+    emb = gait.embedding
+    d = emb.n_dims_
+    n_steps = int(round(cfg.episode_s / dt))
+    spread = emb.g(np.linspace(0.0, 2.0 * np.pi, 256, endpoint=False)).std(axis=0)
+    scale = min(float(cfg.start_scale), float(cfg.max_scale))
+    accepted = PatternCorrection.zeros(cfg.n_harmonics, d)
+    trial = accepted
+    radius = float(cfg.radius)
+    data: list = []
+    result = RefinementResult(accepted, scale)
+    last_gamma: float | None = None
+    acc_idx = -1
+    for i in range(cfg.n_episodes):
+        w = np.concatenate([[cfg.phase_spread], scale * spread])
+        E = smooth_dither(n_steps, d, dt, cfg.cutoff_hz, rng) * np.concatenate([[cfg.phase_dither], cfg.dither * w[1:]])
+        ctrl = PatternController(emb.g, scale, step, trial, E)
+        ep = run_episode(sim, gait, ctrl, scale, cfg.episode_s, cfg.ramp_s)
+        result.episodes.append(ep)
+        entry = {"episode": i, "scale": scale, "fell": bool(ep.fell), "gyro_rms": ep.gyro_rms}
+        T = len(ep.gyro)
+        if T > cfg.skip + 4 * (2 * 10 + 1):
+            data.append((np.asarray(ctrl.theta[:T]), np.asarray(ctrl.applied[:T]), ep.gyro))
+        if not data:
+            result.log.append(entry)
+            if log is not None:
+                log(entry)
+            continue
+        model = fit_gyro_response(data[-cfg.history :], step, cfg.n_lags, 10, cfg.ridge, cfg.skip)
+        lam = np.diag(np.asarray(cfg.lambdas, dtype=np.float64))
+        C = model.gyro_harmonics(-1, cfg.n_harmonics)
+        gamma = float(0.5 * np.sum(np.real(np.einsum("ki,ij,kj->k", C.conj(), lam, C)))) if not ep.fell else None
+        ok = gamma is not None
+        if ok:
+            accepted, acc_idx = trial, len(data) - 1
+            radius = min(cfg.max_radius, 1.5 * radius)
+        else:
+            radius *= 0.5
+        entry.update({"gamma": gamma, "accepted": bool(ok), "radius": radius})
+        pos = acc_idx - (len(data) - len(model.phase_locked))  # the accepted correction's episode in the pool
+        trial, predicted = accepted, None
+        if acc_idx >= 0 and pos >= 0:
+            trial, _, predicted = refine_correction(model, accepted, w, radius, cfg.lambdas, pos)
+        entry["gamma_predicted"] = predicted
+        if not ep.fell and scale < cfg.max_scale - 1e-9:
+            new_scale = min(float(cfg.max_scale), round(scale + cfg.scale_step, 6))
+            accepted, trial = accepted.scaled(new_scale / scale), trial.scaled(new_scale / scale)
+            scale, last_gamma = new_scale, None
+        result.log.append(entry)
+        if log is not None:
+            log(entry)
+    result.correction, result.scale = accepted, scale
+    return result

@@ -1,0 +1,126 @@
+"""Pattern refinement on a synthetic periodic plant (no MuJoCo).
+
+The plant's gyro is a phase-locked disturbance ``c(theta)`` plus a known
+finite-impulse response to the commanded action offset, plus white noise:
+``omega_t = c(theta_t) + sum_j H_j (a_t - a_nom(theta_t))_{t-j} + sigma n_t``.
+A pattern correction ``u`` with ``Hhat_k U_k = -C_k`` cancels the disturbance
+exactly, so the best cycle cost is known.
+"""
+
+import numpy as np
+import pytest
+
+from lfdkit.subspace.cylindrical import fourier_basis
+from lfdkit.subspace.refinement import (
+    PatternController,
+    PatternCorrection,
+    fit_gyro_response,
+    refine_correction,
+    smooth_dither,
+)
+
+STEP = 2.0 * np.pi / 50  # 50 steps a cycle
+D = 3  # action dims (phase, r, h)
+SIGMA = 0.01
+
+
+def g(phi):
+    phi = np.atleast_1d(phi)
+    return np.column_stack([1.0 + 0.2 * np.cos(phi), 0.3 * np.sin(2 * phi)])
+
+
+def make_plant(seed=0):
+    r = np.random.default_rng(seed)
+    lags = np.arange(6)
+    H = np.exp(-lags / 2.0)[:, None, None] * r.normal(size=(1, 3, D))  # (L, 3, d), decaying
+    c = np.zeros((2 * 3 + 1, 3))
+    c[1], c[4], c[2] = [0.3, -0.2, 0.1], [0.1, 0.25, -0.1], [0.0, 0.2, 0.05]  # harmonics 1 (cos, sin) and 2 (cos)
+    return H, c
+
+
+def run_plant(H, c, ctrl, n_steps, seed):
+    """Drive the plant with a PatternController; returns (theta, dither, gyro)."""
+    A = np.array([ctrl.act(t, None, None, None, 1.0) for t in range(n_steps)])
+    th = np.asarray(ctrl.theta)
+    offs = A - np.column_stack([th, ctrl.scale * g(th)])
+    G = fourier_basis(th, 3) @ c + np.random.default_rng(seed).normal(scale=SIGMA, size=(n_steps, 3))
+    for j in range(H.shape[0]):
+        G[j:] += offs[: n_steps - j] @ H[j].T
+    return th, np.asarray(ctrl.applied), G
+
+
+def test_fit_recovers_impulse_response_and_disturbance():
+    H, c = make_plant()
+    E = smooth_dither(2000, D, 0.02, 20.0, 1) * 0.1
+    data = run_plant(H, c, PatternController(g, 1.0, STEP, PatternCorrection.zeros(3, D), E), 2000, 2)
+    m = fit_gyro_response([data], STEP, n_lags=8, n_harmonics=5, ridge=1e-8, skip=20)
+    # noise 0.01 against a dither response of ~0.1-0.3: coefficients within a few per cent
+    assert np.max(np.abs(m.impulse[:6] - H)) < 0.05 * np.max(np.abs(H))
+    assert np.max(np.abs(m.impulse[6:])) < 0.05 * np.max(np.abs(H))
+    P = m.phase_locked[0]  # layout [1, cos 1..5, sin 1..5]
+    assert np.max(np.abs(P[[0, 1, 2, 3, 6, 7, 8]] - c)) < 0.01
+    assert np.max(np.abs(P[[4, 5, 9, 10]])) < 0.01
+    assert np.allclose(m.residual_rms, SIGMA, rtol=0.15)
+
+
+def test_refinement_lowers_the_cycle_cost_to_the_noise_floor():
+    H, c = make_plant()
+    w = np.array([0.1, 0.2, 0.3])
+    corr = PatternCorrection.zeros(3, D)
+    rng = np.random.default_rng(3)
+    costs = []
+    data = []
+    for ep in range(5):
+        E = smooth_dither(1000, D, 0.02, 20.0, rng) * (0.05 * w)
+        data.append(run_plant(H, c, PatternController(g, 1.0, STEP, corr, E), 1000, 10 + ep))
+        m = fit_gyro_response(data[-3:], STEP, n_lags=8, n_harmonics=5, skip=20)
+        corr, gamma_now, gamma_pred = refine_correction(m, corr, w, radius=1.0)
+        costs.append(gamma_now)
+        assert gamma_pred <= gamma_now + 1e-12
+    # the disturbance's cycle Gamma: 0.5 sum |C_k|^2
+    gamma0 = 0.5 * np.sum(c[1:] ** 2)
+    assert costs[0] == pytest.approx(gamma0, rel=0.1)
+    # what is left after the last step: a fresh, undithered run measures it
+    _, _, G = run_plant(H, c, PatternController(g, 1.0, STEP, corr, None), 1000, 99)
+    m = fit_gyro_response([(np.arange(1000) * STEP, np.zeros((1000, D)), G)], STEP, n_lags=1, n_harmonics=5, skip=20)
+    C = m.gyro_harmonics(0, 3)
+    left = 0.5 * np.sum(np.abs(C) ** 2)
+    # the noise floor of a harmonic estimate: sigma^2 * 2 / n per coefficient, 18 coefficients; margin x 50
+    assert left < 50 * 18 * SIGMA**2 * 2 / 980 + 1e-3 * gamma0
+    assert np.sqrt(np.mean(G[20:] ** 2)) < 1.5 * SIGMA
+
+
+def test_trust_region_bounds_the_step():
+    H, c = make_plant()
+    E = smooth_dither(1000, D, 0.02, 20.0, 4) * 0.05
+    data = run_plant(H, c, PatternController(g, 1.0, STEP, PatternCorrection.zeros(3, D), E), 1000, 5)
+    m = fit_gyro_response([data], STEP, n_lags=8, n_harmonics=5, skip=20)
+    w = np.ones(D)
+    new, g0, g1 = refine_correction(m, PatternCorrection.zeros(3, D), w, radius=0.01)
+    assert new.rms(w) == pytest.approx(0.01, rel=1e-3)
+    assert g1 < g0
+
+
+def test_scaled_keeps_the_phase_offset():
+    corr = PatternCorrection(np.arange(21.0).reshape(7, 3))
+    s = corr.scaled(2.0)
+    assert np.array_equal(s.coef[:, 0], corr.coef[:, 0]) and np.array_equal(s.coef[:, 1:], 2.0 * corr.coef[:, 1:])
+
+
+def test_bad_inputs_are_refused():
+    theta = np.arange(400) * STEP
+    with pytest.raises(ValueError, match="at least one episode"):
+        fit_gyro_response([], STEP)
+    with pytest.raises(ValueError, match="gyro"):
+        fit_gyro_response([(theta, np.zeros((400, D)), np.zeros((400, 2)))], STEP)
+    with pytest.raises(ValueError, match="steps"):
+        fit_gyro_response([(theta[:100], np.zeros((100, D)), np.zeros((100, 3)))], STEP)
+    with pytest.raises(ValueError, match="phase_step"):
+        fit_gyro_response([(theta, np.zeros((400, D)), np.zeros((400, 3)))], -1.0)
+    m = fit_gyro_response([(theta, np.random.default_rng(0).normal(size=(400, D)), np.random.default_rng(1).normal(size=(400, 3)))], STEP, skip=10)
+    with pytest.raises(ValueError, match="weights"):
+        refine_correction(m, PatternCorrection.zeros(3, D), np.ones(2), 0.1)
+    with pytest.raises(ValueError, match="radius"):
+        refine_correction(m, PatternCorrection.zeros(3, D), np.ones(D), 0.0)
+    with pytest.raises(ValueError, match="weights"):
+        refine_correction(m, PatternCorrection.zeros(3, D), -np.ones(D), 0.1)
