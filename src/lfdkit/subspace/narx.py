@@ -49,6 +49,7 @@ __all__ = ["ExtrapolationWarning", "narx_features", "episode_regressors", "NARXP
 
 _FLOOR = 1e-2  # scale floor relative to a feature's mean magnitude
 _VARYING_U = np.array([0, 1, 8])  # kernel inputs that depend on a_t: cos phi_t, sin phi_t, dphi
+_VARYING_Z = np.array([0, 1, -1])  # the same three in the candidates' part of z
 _MARGIN = 0.1  # linear inputs are clipped to their training range widened by this share of it
 
 
@@ -139,7 +140,7 @@ class NARXPredictor(Estimator):
         Kernel width sigma = width_factor * median distance between a centre and its nearest other centre.
     ridge : float or sequence of float, default (1e-4, 1e-3, 1e-2, 1e-1)
         Ridge penalty (scaled by the number of rows); several values: chosen by held-out validation.
-    n_harmonics : int or sequence of int, default (0, 4)
+    n_harmonics : int or sequence of int, default (0, 4, 8)
         Phase harmonics M of the linear readout; several values: chosen by held-out validation.
     phase_weight : float, default 3.0
         Weight of the standardised (cos phi, sin phi) pair in the kernel distance.
@@ -166,7 +167,7 @@ class NARXPredictor(Estimator):
         n_kernels: int = 40,
         width_factor: float = 1.5,
         ridge: Any = (1e-4, 1e-3, 1e-2, 1e-1),
-        n_harmonics: Any = (0, 4),
+        n_harmonics: Any = (0, 4, 8),
         phase_weight: float = 3.0,
         validation_fraction: float = 0.2,
         extrapolation_factor: float = 4.0,
@@ -285,6 +286,7 @@ class NARXPredictor(Estimator):
         self.interaction_weights_ = Wi[:, :6].transpose(1, 0, 2).reshape(6, 6 * M)
         self.action_interaction_weights_ = Wi[:, 6:].reshape(-1, 3)
         self.center_sq_v_ = (self.centers_[:, _VARYING_U] ** 2).sum(axis=1)
+        self.centers_v_ = -2.0 * self.centers_[:, _VARYING_U].T
         F, d1 = self.n_features_, (self.n_features_ - 11) // 2
         self.z_varying_ = np.r_[6 : 8 + d1, F - 1]  # cos phi_t, sin phi_t, r_t, h_t.., dphi
         self.z_shared_ = np.r_[0:6, 8 + d1 : F - 1]  # s_t, s_prev, cos phi_prev, sin phi_prev, r_prev, h_prev..
@@ -370,18 +372,22 @@ class NARXPredictor(Estimator):
                 f"predict_step needs s_t, s_prev of shape (3,), a_t of shape (n, {d}) and a_prev of shape ({d},), "
                 f"got {s_t.shape}, {s_prev.shape}, {a_t.shape}, {a_prev.shape}"
             )
-        c, sn, dphi = np.cos(a_t[:, 0]), np.sin(a_t[:, 0]), a_t[:, 0] - a_prev[0]
-        # kernels: the candidates differ only in (cos phi, sin phi, dphi)
-        Uv = np.column_stack([c, sn, dphi]) * self.u_mul_[_VARYING_U] - self.u_off_[_VARYING_U]
+        n = a_t.shape[0]
+        zv = np.empty((n, d + 2))  # the candidates' part of z: cos phi_t, sin phi_t, r_t, h_t.., dphi
+        zv[:, 0], zv[:, 1], zv[:, 2:-1], zv[:, -1] = np.cos(a_t[:, 0]), np.sin(a_t[:, 0]), a_t[:, 1:], a_t[:, 0] - a_prev[0]
+        # kernels: the candidates differ only in (cos phi_t, sin phi_t, dphi)
+        Uv = zv[:, _VARYING_Z] * self.u_mul_[_VARYING_U] - self.u_off_[_VARYING_U]
         u_sh = np.concatenate([s_t, s_t - s_prev]) * self.u_mul_[2:8] - self.u_off_[2:8]
-        d2 = np.maximum((Uv * Uv).sum(axis=1)[:, None] - 2.0 * Uv @ self.centers_[:, _VARYING_U].T + self.center_sq_v_ + ((u_sh - self.centers_[:, 2:8]) ** 2).sum(axis=1), 0.0)
+        d2 = (Uv * Uv).sum(axis=1)[:, None] + Uv @ self.centers_v_ + (self.center_sq_v_ + ((u_sh - self.centers_[:, 2:8]) ** 2).sum(axis=1))
+        np.maximum(d2, 0.0, out=d2)
         if warn:
             self._warn_far(d2, stacklevel=2)
         # linear readout on the clipped NARX input
-        lo, hi = self.z_low_, self.z_high_
-        zv = np.clip(np.column_stack([c, sn, a_t[:, 1:], dphi]), lo[self.z_varying_], hi[self.z_varying_])
-        z_sh = np.clip(np.concatenate([s_t, s_prev, [np.cos(a_prev[0]), np.sin(a_prev[0])], a_prev[1:]]), lo[self.z_shared_], hi[self.z_shared_])
-        out = np.exp(d2 * (-0.5 / self.sigma_**2)) @ self.kernel_weights_ + zv @ self.linear_weights_[self.z_varying_]
+        np.minimum(np.maximum(zv, self.z_low_[self.z_varying_], out=zv), self.z_high_[self.z_varying_], out=zv)
+        z_sh = np.concatenate([s_t, s_prev, [np.cos(a_prev[0]), np.sin(a_prev[0])], a_prev[1:]])
+        z_sh = np.minimum(np.maximum(z_sh, self.z_low_[self.z_shared_]), self.z_high_[self.z_shared_])
+        np.multiply(d2, -0.5 / self.sigma_**2, out=d2)
+        out = np.exp(d2, out=d2) @ self.kernel_weights_ + zv @ self.linear_weights_[self.z_varying_]
         out += z_sh @ self.linear_weights_[self.z_shared_] + self.offset_ + s_t
         M = self.n_harmonics_
         if M:
@@ -389,7 +395,7 @@ class NARXPredictor(Estimator):
             L = np.concatenate([z_sh[:3], z_sh[:3] - z_sh[3:6]])
             WH = self.linear_weights_[F : F + 2 * M] + (L @ self.interaction_weights_).reshape(2 * M, 3)
             H = _harmonics(zv[:, 0], zv[:, 1], M)
-            out += H @ WH + (H[:, :, None] * zv[:, None, 2:-1]).reshape(len(zv), -1) @ self.action_interaction_weights_
+            out += H @ WH + (H[:, :, None] * zv[:, None, 2:-1]).reshape(n, -1) @ self.action_interaction_weights_
         return out
 
     def predict_sequence(self, s_t: np.ndarray, s_prev: np.ndarray, actions: Any, a_prev: np.ndarray, warn: bool = True) -> np.ndarray:
