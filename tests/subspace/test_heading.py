@@ -71,21 +71,21 @@ def test_feedback_sign_saturation_and_reset():
     fb = HeadingFeedback(target_rate=0.5, gain=0.5, integral_gain=0.0, max_yaw=0.15)
     fb.reset(_Sim())
     # the robot stands still while the target turns left: steering grows positive, then saturates
-    u = [fb.steering(t, 0.0) for t in range(100)]
+    u = [fb.steering(t, np.zeros(3)) for t in range(100)]
     assert u[0] == 0.0 and u[1] == pytest.approx(0.5 * 0.5 * 0.02)
     assert np.all(np.diff(u) >= 0.0) and max(u) == pytest.approx(0.15)
     # turning left faster than the target: steering negative (to the right)
     fb.reset(_Sim())
-    u = [fb.steering(t, 1.0) for t in range(10)]
+    u = [fb.steering(t, np.array([0.0, 0.0, 1.0])) for t in range(10)]
     assert np.all(np.array(u[1:]) < 0.0)
     assert fb.heading_[-1] == pytest.approx(1.0 * 9 * 0.02)
     # reset clears heading, integral and the recorded history
     fb.reset(_Sim())
-    assert fb.heading_.size == 0 and fb.steering(0, 3.0) == 0.0
+    assert fb.heading_.size == 0 and fb.steering(0, np.array([0.0, 0.0, 3.0])) == 0.0
     # the integral removes a steady error that the proportional term leaves
     fb = HeadingFeedback(gain=0.0, integral_gain=1.0, max_yaw=1.0)
     fb.reset(_Sim())
-    u = [fb.steering(t, -0.1) for t in range(11)]
+    u = [fb.steering(t, np.array([0.0, 0.0, -0.1])) for t in range(11)]
     e = 0.1 * 0.02 * np.arange(11)
     assert u[-1] == pytest.approx(0.02 * e.sum())
     with pytest.raises(ValueError, match="max_yaw"):
@@ -170,3 +170,21 @@ def test_retargeting_turn_option_sets_the_footholds_heading_change():
     for bad in ("left", float("inf"), None):
         with pytest.raises(ValueError, match="turn must be"):
             retarget_deepmimic(clip, warn=False, turn=bad)
+
+
+def test_heading_estimate_is_the_yaw_of_the_integrated_attitude():
+    # a torso that yaws at 0.3 rad/s while it rolls and pitches like a walk: R_t = Rz(psi) Ry(theta) Rx(phi)
+    n, dt = 400, 0.02
+    t = np.arange(n + 1) * dt
+    psi, theta, phi = 0.3 * t, 0.15 * np.sin(2 * np.pi * t / 1.27 + 1.0), 0.2 * np.sin(2 * np.pi * t / 1.27)
+    R = Rotation.from_euler("ZYX", np.column_stack([psi, theta, phi]))
+    R = R[0].inv() * R  # start at the identity, as the estimate does
+    gyro = (R[:-1].inv() * R[1:]).as_rotvec() / dt  # body-frame angular velocity, constant over each step
+    fb = HeadingFeedback()
+    fb.reset(_Sim())
+    for k in range(n + 1):
+        fb.steering(k, gyro[k - 1] if k else np.zeros(3))
+    truth = np.unwrap(R.as_euler("ZYX")[:, 0])
+    np.testing.assert_allclose(fb.heading_, truth, atol=1e-9)
+    # integrating the body z rate alone does not give the heading
+    assert abs(np.sum(gyro[:, 2]) * dt - truth[-1]) > 0.01

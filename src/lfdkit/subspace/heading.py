@@ -1,14 +1,14 @@
 """Heading of a walk: the human clip's turn rate and a gyro-based heading feedback for the robot.
 
 The subspace learner (Chalodhorn et al. 2007, 2010) treats the robot as a black
-box that takes postures and returns gyro readings.  Its pattern cannot hold a
-heading by itself: servo lag, foot slip about the vertical and small asymmetries
-of the pattern make an open-loop gait turn slowly.  :class:`HeadingFeedback`
-closes that loop with the robot's own gyroscope and no dynamic model, in the
-spirit of the sensory feedback added to the learned gait of Chalodhorn et al.:
-the heading is the integral of the measured yaw rate and the hip yaws steer the
-next footholds.  :func:`turn_rate_of_clip` gives the rate a clip's human turned
-at, the target for a turning clip.
+box that takes postures and returns gyro readings.  An open-loop pattern does
+not hold a heading by itself: the footholds of an asymmetric pattern, servo
+lag and sole slip about the vertical make it turn slowly.
+:class:`HeadingFeedback` closes that loop with the robot's own gyroscope and,
+like the learner, no dynamic model: the heading is the integral of the measured
+yaw rate (dead reckoning; a gyro bias ``b`` would drift it by ``b t``) and the
+hip yaws steer the next footholds.  :func:`turn_rate_of_clip` gives the rate
+the clip's human turned at, the target for a turning clip.
 
     >>> from lfdkit.subspace.heading import HeadingFeedback, turn_rate_of_clip
     >>> from lfdkit.datasets.mocap import load_deepmimic_clip          # doctest: +SKIP
@@ -25,6 +25,7 @@ import numpy as np
 
 from lfdkit.core.validation import check_finite_float, check_positive
 from lfdkit.robots.humanoid import JOINT_NAMES
+from lfdkit.stats.quaternion import quat_from_rotvec, quat_multiply
 
 __all__ = ["clip_root_yaw", "clip_turn_per_cycle", "turn_rate_of_clip", "HeadingFeedback"]
 
@@ -83,9 +84,13 @@ def turn_rate_of_clip(clip: Any) -> float:
 class HeadingFeedback:
     """Hold ``heading(t) = target_rate * t`` with the gyro and the hip yaws (a :func:`run_episode` hook).
 
-    The heading estimate is the integral of the measured yaw rate (the torso
-    gyro's z reading ``omega_z``, the robot's own IMU; no dynamic model):
-    ``psi_hat_{t+1} = psi_hat_t + omega_z,t dt``, and the error is
+    The heading estimate is the yaw of the torso attitude integrated from the
+    measured angular velocity (the torso gyro ``omega`` (3,), rad/s in the torso
+    frame: the robot's own IMU, no dynamic model), as a unit quaternion
+    starting from the identity: ``q_{t+1} = q_t (x) exp(omega_t dt / 2)`` and
+    ``psi_hat_t = atan2(2 (w z + x y), 1 - 2 (y^2 + z^2))``, unwrapped.  (Integrating
+    ``omega_z`` alone mistakes the rolling and pitching of a walk for yaw: 4 to 6
+    degrees over 20 s of walking.)  The error is
     ``e_t = target_rate * t dt - psi_hat_t``.  A steering amplitude
 
         ``u_t = clip(gain * e_t + integral_gain * sum_{k<=t} e_k dt, -max_yaw, max_yaw)``
@@ -153,16 +158,20 @@ class HeadingFeedback:
         elif not hasattr(self, "dt"):
             self.dt = 0.02
         self._psi = 0.0
+        self._q = np.array([1.0, 0.0, 0.0, 0.0])
         self._integral = 0.0
         self._mean = None
         self._var = 0.0
         self._headings: list[float] = []
         self._steering: list[float] = []
 
-    def steering(self, t: int, gyro_z: float) -> float:
-        """Update the heading estimate with the reading ``gyro_z`` (rad/s) before step ``t``; return ``u_t`` (rad)."""
+    def steering(self, t: int, gyro: np.ndarray) -> float:
+        """Update the heading estimate with the reading ``gyro`` (3,) (rad/s) before step ``t``; return ``u_t`` (rad)."""
         if t > 0:
-            self._psi += float(gyro_z) * self.dt
+            q = quat_multiply(self._q, quat_from_rotvec(np.asarray(gyro, dtype=np.float64) * self.dt))
+            self._q = w, x, y, z = q / np.linalg.norm(q)
+            yaw = float(np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
+            self._psi += (yaw - self._psi + np.pi) % (2.0 * np.pi) - np.pi
         e = self.target_rate * t * self.dt - self._psi
         self._integral += e * self.dt
         u = float(np.clip(self.gain * e + self.integral_gain * self._integral, -self.max_yaw, self.max_yaw))
@@ -187,7 +196,7 @@ class HeadingFeedback:
 
     def command(self, t: int, q: np.ndarray, gyro: np.ndarray) -> np.ndarray:
         """The posture command (J,) with the steering added to the hip yaws (``gyro`` (3,): the last reading)."""
-        u = self.steering(t, gyro[2])
+        u = self.steering(t, gyro)
         sigma = self.phase_signal(q)
         yl, yr = self._cols[0], self._cols[1]
         q = np.array(q, dtype=np.float64, copy=True)
