@@ -29,6 +29,15 @@ def g(phi):
     return np.column_stack([1.0 + 0.2 * np.cos(phi), 0.3 * np.sin(2 * phi)])
 
 
+class ActionEmbedding:
+    """Just ``g``: the plant of these tests responds to the action offsets themselves (space="cylindrical")."""
+
+    g = staticmethod(g)
+
+
+EMB = ActionEmbedding()
+
+
 def make_plant(seed=0):
     r = np.random.default_rng(seed)
     lags = np.arange(6)
@@ -52,7 +61,7 @@ def run_plant(H, c, ctrl, n_steps, seed):
 def test_fit_recovers_impulse_response_and_disturbance():
     H, c = make_plant()
     E = smooth_dither(2000, D, 0.02, 20.0, 1) * 0.1
-    data = run_plant(H, c, PatternController(g, 1.0, STEP, PatternCorrection.zeros(3, D), E), 2000, 2)
+    data = run_plant(H, c, PatternController(EMB, 1.0, STEP, PatternCorrection.zeros(3, D), E, space="cylindrical"), 2000, 2)
     m = fit_gyro_response([data], STEP, n_lags=8, n_harmonics=5, ridge=1e-8, skip=20)
     # noise 0.01 against a dither response of ~0.1-0.3: coefficients within a few per cent
     assert np.max(np.abs(m.impulse[:6] - H)) < 0.05 * np.max(np.abs(H))
@@ -72,7 +81,7 @@ def test_refinement_lowers_the_cycle_cost_to_the_noise_floor():
     data = []
     for ep in range(5):
         E = smooth_dither(1000, D, 0.02, 20.0, rng) * (0.05 * w)
-        data.append(run_plant(H, c, PatternController(g, 1.0, STEP, corr, E), 1000, 10 + ep))
+        data.append(run_plant(H, c, PatternController(EMB, 1.0, STEP, corr, E, space="cylindrical"), 1000, 10 + ep))
         m = fit_gyro_response(data[-3:], STEP, n_lags=8, n_harmonics=5, skip=20)
         corr, gamma_now, gamma_pred = refine_correction(m, corr, w, radius=1.0)
         costs.append(gamma_now)
@@ -81,7 +90,7 @@ def test_refinement_lowers_the_cycle_cost_to_the_noise_floor():
     gamma0 = 0.5 * np.sum(c[1:] ** 2)
     assert costs[0] == pytest.approx(gamma0, rel=0.1)
     # what is left after the last step: a fresh, undithered run measures it
-    _, _, G = run_plant(H, c, PatternController(g, 1.0, STEP, corr, None), 1000, 99)
+    _, _, G = run_plant(H, c, PatternController(EMB, 1.0, STEP, corr, None, space="cylindrical"), 1000, 99)
     m = fit_gyro_response([(np.arange(1000) * STEP, np.zeros((1000, D)), G)], STEP, n_lags=1, n_harmonics=5, skip=20)
     C = m.gyro_harmonics(0, 3)
     left = 0.5 * np.sum(np.abs(C) ** 2)
@@ -93,7 +102,7 @@ def test_refinement_lowers_the_cycle_cost_to_the_noise_floor():
 def test_trust_region_bounds_the_step():
     H, c = make_plant()
     E = smooth_dither(1000, D, 0.02, 20.0, 4) * 0.05
-    data = run_plant(H, c, PatternController(g, 1.0, STEP, PatternCorrection.zeros(3, D), E), 1000, 5)
+    data = run_plant(H, c, PatternController(EMB, 1.0, STEP, PatternCorrection.zeros(3, D), E, space="cylindrical"), 1000, 5)
     m = fit_gyro_response([data], STEP, n_lags=8, n_harmonics=5, skip=20)
     w = np.ones(D)
     new, g0, g1 = refine_correction(m, PatternCorrection.zeros(3, D), w, radius=0.01)
@@ -103,8 +112,9 @@ def test_trust_region_bounds_the_step():
 
 def test_scaled_keeps_the_phase_offset():
     corr = PatternCorrection(np.arange(21.0).reshape(7, 3))
-    s = corr.scaled(2.0)
+    s = corr.scaled(2.0, 1)
     assert np.array_equal(s.coef[:, 0], corr.coef[:, 0]) and np.array_equal(s.coef[:, 1:], 2.0 * corr.coef[:, 1:])
+    assert np.array_equal(corr.scaled(2.0).coef, 2.0 * corr.coef)
 
 
 def test_bad_inputs_are_refused():
@@ -124,3 +134,90 @@ def test_bad_inputs_are_refused():
         refine_correction(m, PatternCorrection.zeros(3, D), np.ones(D), 0.0)
     with pytest.raises(ValueError, match="weights"):
         refine_correction(m, PatternCorrection.zeros(3, D), -np.ones(D), 0.1)
+
+
+class PeriodicPlant:
+    """A black-box robot for run_episode: gyro = c(theta_t) + FIR of the posture's deviation from the nominal pattern + noise."""
+
+    control_dt = 0.02
+
+    def __init__(self, gait, H_q, c, seed):
+        self.gait, self.H_q, self.c, self.seed = gait, H_q, c, seed
+        self.step_theta = gait.phase_rate * self.control_dt
+
+    def reset(self, q0):
+        self.t, self.dev, self.rng = 0, [], np.random.default_rng(self.seed)
+        self.seed += 1
+        return np.zeros(3)
+
+    def step(self, q):
+        th = self.t * self.step_theta
+        q_nom = self.gait.posture(np.column_stack([[th], self.gait.embedding.g(np.array([th]))]))[0]
+        self.dev.append(q - q_nom)
+        omega = fourier_basis(np.array([th]), 3)[0] @ self.c + self.rng.normal(scale=SIGMA, size=3)
+        for j in range(min(len(self.H_q), len(self.dev))):
+            omega = omega + self.H_q[j] @ self.dev[-1 - j]
+        self.t += 1
+        return omega
+
+    def torso_height(self):
+        return 1.0
+
+    def torso_tilt(self):
+        return 0.0
+
+    def torso_xy(self):
+        return np.zeros(2)
+
+    def is_fallen(self):
+        return False
+
+
+def test_refine_pattern_learns_on_a_black_box_plant():
+    from lfdkit.subspace.learning import build_gait, run_episode
+    from lfdkit.subspace.refinement import RefinementConfig, refine_pattern
+
+    phase = np.linspace(0, 2 * np.pi, 50, endpoint=False)
+    r = np.random.default_rng(7)
+    angles = np.column_stack([np.cos(phase), np.sin(phase), 0.3 * np.cos(2 * phase), 0.2 * np.sin(2 * phase + 0.4), 0.1 * np.cos(3 * phase)]) @ r.normal(size=(5, 6))
+    gait = build_gait(angles, period_s=1.0, n_components=4, n_harmonics=3, phase_plane="leading")
+    H_q = np.exp(-np.arange(5) / 2.0)[:, None, None] * r.normal(size=(1, 3, 6))  # posture -> gyro
+    _, c = make_plant()
+    plant = PeriodicPlant(gait, H_q, c, 100)
+    step = gait.phase_rate * plant.control_dt
+    nominal = run_episode(plant, gait, PatternController(gait.embedding, 1.0, step, PatternCorrection.zeros(3, 4)), 1.0, duration_s=10.0, ramp_s=0.0)
+    cfg = RefinementConfig(n_episodes=4, start_scale=1.0, dither=0.05, radius=0.3, max_radius=1.0, cutoff_hz=10.0, n_lags=6, skip=20, episode_s=10.0, ramp_s=0.0)
+    res = refine_pattern(plant, gait, cfg, rng=0)
+    assert res.falls == 0 and len(res.episodes) == 4
+    learned = run_episode(plant, gait, PatternController(gait.embedding, 1.0, step, res.correction), 1.0, duration_s=10.0, ramp_s=0.0)
+    # the disturbance (RMS ~0.3) is cancellable; the noise floor is SIGMA = 0.01 per axis
+    assert learned.gyro_rms < 0.25 * nominal.gyro_rms
+    gammas = [e["gamma"] for e in res.log]
+    assert gammas[-1] < 0.2 * gammas[0]
+
+
+def test_corrected_gait_plays_the_corrected_pattern():
+    from lfdkit.subspace.learning import NominalController, build_gait
+
+    phase = np.linspace(0, 2 * np.pi, 60, endpoint=False)
+    angles = np.column_stack([np.cos(phase), np.sin(phase), 0.3 * np.cos(2 * phase), 0.2 * np.sin(2 * phase + 0.4), 0.1 * np.cos(3 * phase)])
+    gait = build_gait(angles, period_s=1.0, n_components=4, n_harmonics=6)
+    corr = PatternCorrection.zeros(2, 4)
+    corr.coef[1] = [0.05, -0.03, 0.02, 0.01]
+    corr.coef[4] = [0.0, 0.04, -0.02, 0.0]
+    from lfdkit.subspace.refinement import corrected_gait
+
+    g2 = corrected_gait(gait, corr, 0.8)
+    step = 2 * np.pi / 200
+    want = PatternController(gait.embedding, 0.8, step, corr)
+    play = NominalController(lambda p: 0.8 * g2.embedding.g(p), step, clock=g2.clock)
+    a_prev, Qw, Qp = None, [], []
+    for t in range(200):
+        Qw.append(gait.posture(want.act(t, None, None, None, 1.0)[None])[0])
+    th0 = g2.clock.clock(np.array([want.embedding.to_cylindrical(gait.eigenposes.transform(Qw[0][None]))[0, 0]]))[0]
+    play.phi0 = float(g2.clock.phase(np.array([th0]))[0])
+    for t in range(200):
+        a_prev = play.act(t, None, None, a_prev, 1.0)
+        Qp.append(gait.posture(a_prev[None])[0])
+    # only the Fourier truncation of g' (6 harmonics) and of the clock (6) separates them: 4e-4 of the range measured
+    assert np.max(np.abs(np.array(Qw) - np.array(Qp))) < 3e-3 * np.ptp(angles)

@@ -11,14 +11,19 @@ learning control in the frequency domain, Arimoto et al. 1984; Bristow et al.
 2006), from the same black-box data (posture commands in, gyro out).
 
 The pattern.  With the clock phase ``theta_t = theta_0 + t dtheta`` advancing
-uniformly, the commanded action is
+uniformly, the commanded eigenposes are the scaled curve plus a correction,
 
-    a_t = (theta_t + u_0(theta_t),  s g(theta_t) + u_{1:}(theta_t)) + e_t,
+    y_t = s y_g(theta_t) + u(theta_t) + e_t,   a_t = (phi, r, h)(y_t),
 
-where ``u(theta) = sum_{k=1..K} U_k^c cos(k theta) + U_k^s sin(k theta)``
-(d-vectors) is the learned correction (``u_0`` shifts the phase, ``u_{1:}``
-offsets ``r, h``) and ``e_t`` a small smooth dither (low-pass filtered Gaussian
-noise) that excites the robot around the pattern.
+where ``y_g(theta)`` is the embedded curve (``(theta, g(theta))`` in cylindrical
+coordinates), ``u(theta) = sum_{k=1..K} U_k^c cos(k theta) + U_k^s sin(k theta)``
+(d-vectors) the learned correction and ``e_t`` a small smooth dither (low-pass
+filtered Gaussian noise) that excites the robot around the pattern; the
+action ``a_t`` is ``y_t`` in cylindrical coordinates.  (With
+``space="cylindrical"`` the correction offsets the action itself,
+``a_t = (theta_t + u_0, s g(theta_t) + u_{1:}) + e_t``; an ``r`` offset then
+enters the posture through ``cos phi, sin phi``, a response that changes with
+the phase, which the model below does not capture.)
 
 The predictive model (:func:`fit_gyro_response`).  The gyro of an episode is
 a phase-locked part plus a linear finite-impulse response to the dither,
@@ -49,14 +54,17 @@ takes one step; the scale grows by ``scale_step`` per stable episode from
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import numpy as np
 import scipy.linalg
 import scipy.signal
 
 from lfdkit.core.validation import check_array, check_positive, check_rng
+from lfdkit.subspace.clock import fit_phase_clock
 from lfdkit.subspace.cylindrical import fourier_basis
+
+SPACES = ("eigenposes", "cylindrical")
 
 __all__ = [
     "PatternCorrection",
@@ -67,6 +75,7 @@ __all__ = [
     "RefinementConfig",
     "RefinementResult",
     "refine_pattern",
+    "corrected_gait",
 ]
 
 
@@ -108,10 +117,10 @@ class PatternCorrection:
         coef[K + 1 :] -= dU.imag
         return PatternCorrection(coef)
 
-    def scaled(self, factor: float) -> "PatternCorrection":
-        """``(u_0, u_{1:}) -> (u_0, factor u_{1:})``: the scaling of the pattern's ``r, h``."""
+    def scaled(self, factor: float, first_column: int = 0) -> "PatternCorrection":
+        """Columns ``first_column:`` times ``factor`` (1 keeps a phase offset: the scaling of ``r, h`` only)."""
         coef = self.coef.copy()
-        coef[:, 1:] *= float(factor)
+        coef[:, first_column:] *= float(factor)
         return PatternCorrection(coef)
 
     def rms(self, weights: np.ndarray) -> float:
@@ -131,28 +140,35 @@ def smooth_dither(n_steps: int, n_dims: int, dt: float, cutoff_hz: float, rng: A
 
 
 class PatternController:
-    """Plays ``a_t = (theta_t + u_0, s g(theta_t) + u_{1:}) + e_t`` (the module docstring), ramped in.
+    """Plays the corrected, dithered pattern of the module docstring, ramped in.
 
     Parameters
     ----------
-    g : callable
-        ``g(phi (n,)) -> (n, d - 1)`` at scale 1 (the embedding's ``g``).
+    embedding : CylindricalEmbedding
+        ``g`` at scale 1.
     scale : float
         ``s``.
     phase_step : float
         ``dtheta`` per control step.
     correction : PatternCorrection
-        ``u`` at this scale.
+        ``u`` at this scale (d columns).
     dither : ndarray, shape (n_steps, d), optional
-        ``e_t`` (zero when None or past its end); multiplied by the ramp.
+        ``e_t`` (zero when None or past its end).
     phi0 : float
+    space : {"eigenposes", "cylindrical"}
+        Where ``u`` and ``e`` are added.
+
+    The ramp factor of :func:`~lfdkit.subspace.learning.run_episode` multiplies
+    the whole eigenpose command (``r, h`` and the correction in cylindrical space).
     """
 
     mode = "pattern"
 
-    def __init__(self, g: Callable[[np.ndarray], np.ndarray], scale: float, phase_step: float, correction: PatternCorrection, dither: np.ndarray | None = None, phi0: float = 0.0):
-        self.g, self.scale, self.phase_step, self.correction = g, float(scale), float(phase_step), correction
-        self.dither, self.phi0 = dither, float(phi0)
+    def __init__(self, embedding: Any, scale: float, phase_step: float, correction: PatternCorrection, dither: np.ndarray | None = None, phi0: float = 0.0, space: str = "eigenposes"):
+        if space not in SPACES:
+            raise ValueError(f"space must be one of {SPACES}, got {space!r}")
+        self.embedding, self.scale, self.phase_step, self.correction = embedding, float(scale), float(phase_step), correction
+        self.dither, self.phi0, self.space = dither, float(phi0), space
         self.theta: list[float] = []
         self.applied: list[np.ndarray] = []
 
@@ -160,9 +176,13 @@ class PatternController:
         theta = self.phi0 + t * self.phase_step
         u = self.correction.offset(theta)[0]
         e = np.zeros_like(u) if self.dither is None or t >= len(self.dither) else ramp * self.dither[t]
-        a = np.concatenate([[theta + ramp * u[0]], ramp * (self.scale * self.g(np.array([theta]))[0] + u[1:])]) + e
         self.theta.append(theta)
         self.applied.append(e)
+        if self.space == "cylindrical":
+            return np.concatenate([[theta + ramp * u[0]], ramp * (self.scale * self.embedding.g(np.array([theta]))[0] + u[1:])]) + e
+        y = ramp * (self.embedding.eigenposes_on_curve(np.array([theta]), self.scale)[0] + u) + e
+        a = self.embedding.to_cylindrical(y[None, :])[0]
+        a[0] = theta + (a[0] - theta + np.pi) % (2.0 * np.pi) - np.pi  # the unwrapped phase next to theta
         return a
 
 
@@ -362,11 +382,13 @@ class RefinementConfig:
     dither : float
         RMS of the dither ``e_t`` of ``r, h`` as a fraction of ``w``.
     phase_dither : float
-        RMS of the phase dither (rad).
+        RMS of the phase dither (rad; ``space="cylindrical"``).
     cutoff_hz : float
         Bandwidth of the dither.
     phase_spread : float
-        ``w_0`` (rad): the spread used for the phase coordinate.
+        ``w_0`` (rad): the spread used for the phase coordinate (``space="cylindrical"``).
+    space : {"eigenposes", "cylindrical"}
+        Where the correction is added (:class:`PatternController`).
     radius, max_radius : float
         Initial and largest trust-region radius (RMS of ``dU / w``).
     n_lags, history, ridge, skip :
@@ -385,6 +407,7 @@ class RefinementConfig:
     cutoff_hz: float = 4.0
     phase_spread: float = 0.1
     phase_dither: float = 0.005
+    space: str = "eigenposes"
     radius: float = 0.05
     max_radius: float = 0.1
     n_lags: int = 20
@@ -421,16 +444,24 @@ class RefinementResult:
         return int(sum(e.fell for e in self.episodes))
 
 
-def refine_pattern(sim: Any, gait: Any, config: RefinementConfig | None = None, rng: Any = None, log: Callable[[dict], None] | None = None) -> RefinementResult:
+def refine_pattern(
+    sim: Any,
+    gait: Any,
+    config: RefinementConfig | None = None,
+    rng: Any = None,
+    log: Callable[[dict], None] | None = None,
+    hooks: Sequence[Any] = (),
+) -> RefinementResult:
     """Learn a pattern correction on a black-box robot: execute, retrain, step, scale up (module docstring).
 
     Each episode plays the current correction plus a fresh dither, the gyro
     model is refitted to the last ``history`` episodes, and the trust-region
-    step of :func:`refine_correction` gives the next correction.  When an
-    episode at the same scale measures a larger phase-locked Gamma than the
-    one before it, its step is rejected (the previous correction is kept) and
-    the radius halved; an accepted step grows the radius by 1.5 (up to
-    ``max_radius``).  A fall rejects the step and keeps the scale.
+    step of :func:`refine_correction` from that episode's phase-locked gyro
+    gives the next correction (the radius grows by 1.5 up to ``max_radius``).
+    A fall rejects the correction it ran with: the last correction that ran
+    without a fall is kept, the radius is halved and the scale is kept.
+    Each stable episode below ``max_scale`` scales the pattern and the
+    correction's ``r, h`` up by ``scale_step``.
 
     Parameters
     ----------
@@ -442,6 +473,9 @@ def refine_pattern(sim: Any, gait: Any, config: RefinementConfig | None = None, 
         Drives the dither.
     log : callable, optional
         Called with each episode's log entry.
+    hooks : sequence, optional
+        :func:`~lfdkit.subspace.learning.run_episode` hooks taking part in every
+        episode (e.g. a heading feedback the learned gait will carry).
 
     Returns
     -------
@@ -460,20 +494,23 @@ def refine_pattern(sim: Any, gait: Any, config: RefinementConfig | None = None, 
     emb = gait.embedding
     d = emb.n_dims_
     n_steps = int(round(cfg.episode_s / dt))
-    spread = emb.g(np.linspace(0.0, 2.0 * np.pi, 256, endpoint=False)).std(axis=0)
+    if cfg.space not in SPACES:
+        raise ValueError(f"space must be one of {SPACES}, got {cfg.space!r}")
+    cyl = cfg.space == "cylindrical"
+    grid = np.linspace(0.0, 2.0 * np.pi, 256, endpoint=False)
+    spread = (emb.g(grid) if cyl else emb.eigenposes_on_curve(grid)).std(axis=0)
     scale = min(float(cfg.start_scale), float(cfg.max_scale))
     accepted = PatternCorrection.zeros(cfg.n_harmonics, d)
     trial = accepted
     radius = float(cfg.radius)
     data: list = []
     result = RefinementResult(accepted, scale)
-    last_gamma: float | None = None
     acc_idx = -1
     for i in range(cfg.n_episodes):
-        w = np.concatenate([[cfg.phase_spread], scale * spread])
-        E = smooth_dither(n_steps, d, dt, cfg.cutoff_hz, rng) * np.concatenate([[cfg.phase_dither], cfg.dither * w[1:]])
-        ctrl = PatternController(emb.g, scale, step, trial, E)
-        ep = run_episode(sim, gait, ctrl, scale, cfg.episode_s, cfg.ramp_s)
+        w = np.concatenate([[cfg.phase_spread], scale * spread]) if cyl else scale * spread
+        amp = np.concatenate([[cfg.phase_dither], cfg.dither * w[1:]]) if cyl else cfg.dither * w
+        ctrl = PatternController(emb, scale, step, trial, smooth_dither(n_steps, d, dt, cfg.cutoff_hz, rng) * amp, space=cfg.space)
+        ep = run_episode(sim, gait, ctrl, scale, cfg.episode_s, cfg.ramp_s, hooks=hooks)
         result.episodes.append(ep)
         entry = {"episode": i, "scale": scale, "fell": bool(ep.fell), "gyro_rms": ep.gyro_rms}
         T = len(ep.gyro)
@@ -502,10 +539,31 @@ def refine_pattern(sim: Any, gait: Any, config: RefinementConfig | None = None, 
         entry["gamma_predicted"] = predicted
         if not ep.fell and scale < cfg.max_scale - 1e-9:
             new_scale = min(float(cfg.max_scale), round(scale + cfg.scale_step, 6))
-            accepted, trial = accepted.scaled(new_scale / scale), trial.scaled(new_scale / scale)
-            scale, last_gamma = new_scale, None
+            accepted, trial = (c.scaled(new_scale / scale, int(cyl)) for c in (accepted, trial))
+            scale = new_scale
         result.log.append(entry)
         if log is not None:
             log(entry)
     result.correction, result.scale = accepted, scale
     return result
+
+
+def corrected_gait(gait: Any, correction: PatternCorrection, scale: float, space: str = "eigenposes", n_frames: int = 256) -> Any:
+    """The corrected pattern as a :class:`~lfdkit.subspace.learning.GaitModel` (``g`` refitted, plus a phase clock).
+
+    One cycle of :class:`PatternController` actions (no dither, no ramp) at
+    ``n_frames`` uniform clock phases is refitted: ``g'`` to the actions
+    (:meth:`~lfdkit.subspace.cylindrical.CylindricalEmbedding.refit`, divided by
+    ``scale`` so that ``scale g'`` is the pattern) and a phase clock to their
+    phases (:func:`~lfdkit.subspace.clock.fit_phase_clock`), so that
+    :class:`~lfdkit.subspace.learning.NominalController` plays it at ``scale``
+    (the "scaled-up optimisation result" of Chalodhorn et al. 2007, 2010).
+    """
+    from lfdkit.subspace.learning import GaitModel
+
+    check_positive(scale, "scale")
+    ctrl = PatternController(gait.embedding, scale, 2.0 * np.pi / n_frames, correction, space=space)
+    A = np.array([ctrl.act(t, None, None, None, 1.0) for t in range(n_frames)])
+    emb = gait.embedding.refit(A)
+    emb = emb.with_coefficients(emb.coef_ / float(scale))
+    return GaitModel(gait.eigenposes, emb, gait.period_s, fit_phase_clock(A[:, 0]))
