@@ -101,7 +101,7 @@ class RollFeedback:
 
     On the unoptimised ``balanced`` walk at scale 1.0 under the default pushes
     of :func:`push_trials` it raises survival from 55/45/35 % to 65/60/75 %
-    (seeds 0, 1, 2; 45/35/35 % to 65/65/70 % with the gyro heading feedback of
+    (seeds 0, 1, 2; 35/35/40 % to 65/70/75 % with the gyro heading feedback of
     :class:`lfdkit.subspace.heading.HeadingFeedback` on both): every push below
     1.5 N s is survived, against 74 % without it.  Gains 0.05-0.3 give the
     same figures within a push or two; 0.1 is the best measured.
@@ -238,7 +238,7 @@ def push_trials(
     2.5 N s it survives 97, 67, 30, 10 and 0 % of the time (30 pushes each), so
     over this range the outcome depends on the controller.  With the heading
     feedback of :class:`lfdkit.subspace.heading.HeadingFeedback` it survives
-    45, 35 and 35 %.  While a foot is
+    35, 35 and 40 %.  While a foot is
     on the floor, friction takes 5-30 % of the impulse (the centre of mass
     gains 0.7-0.95 ``J / m`` sideways).
 
