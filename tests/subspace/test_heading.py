@@ -88,6 +88,13 @@ def test_feedback_sign_saturation_and_reset():
     u = [fb.steering(t, np.array([0.0, 0.0, -0.1])) for t in range(11)]
     e = 0.1 * 0.02 * np.arange(11)
     assert u[-1] == pytest.approx(0.02 * e.sum())
+    # the target starts turning at start_s
+    fb = HeadingFeedback(target_rate=0.5, gain=1.0, integral_gain=0.0, start_s=0.1)
+    fb.reset(_Sim())
+    u = [fb.steering(t, np.zeros(3)) for t in range(8)]
+    np.testing.assert_allclose(u, 0.5 * np.maximum(0.0, 0.02 * np.arange(8) - 0.1), atol=1e-15)
+    with pytest.raises(ValueError, match="start_s"):
+        HeadingFeedback(start_s=-1.0)
     with pytest.raises(ValueError, match="max_yaw"):
         HeadingFeedback(max_yaw=0.0)
     with pytest.raises(ValueError, match="target_rate"):

@@ -82,7 +82,7 @@ def turn_rate_of_clip(clip: Any) -> float:
 
 
 class HeadingFeedback:
-    """Hold ``heading(t) = target_rate * t`` with the gyro and the hip yaws (a :func:`run_episode` hook).
+    """Hold ``heading(t) = target_rate * max(0, t - start_s)`` with the gyro and the hip yaws (a :func:`run_episode` hook).
 
     The heading estimate is the yaw of the torso attitude integrated from the
     measured angular velocity (the torso gyro ``omega`` (3,), rad/s in the torso
@@ -91,7 +91,7 @@ class HeadingFeedback:
     ``psi_hat_t = atan2(2 (w z + x y), 1 - 2 (y^2 + z^2))``, unwrapped.  (Integrating
     ``omega_z`` alone mistakes the rolling and pitching of a walk for yaw: 4 to 6
     degrees over 20 s of walking.)  The error is
-    ``e_t = target_rate * t dt - psi_hat_t``.  A steering amplitude
+    ``e_t = target_rate * max(0, t dt - start_s) - psi_hat_t``.  A steering amplitude
 
         ``u_t = clip(gain * e_t + integral_gain * sum_{k<=t} e_k dt, -max_yaw, max_yaw)``
 
@@ -123,6 +123,12 @@ class HeadingFeedback:
         of a pattern that turns by itself.
     max_yaw : float, default 0.15
         Saturation of ``u`` (rad).
+    start_s : float, default 0.0
+        When the target starts turning (s).  A walk whose amplitude ramps up
+        linearly over ``ramp_s`` (:func:`~lfdkit.subspace.learning.run_episode`)
+        covers ``t - ramp_s / 2`` full-amplitude seconds by time ``t``; with
+        ``start_s = ramp_s / 2`` a turning robot is not asked to turn before it
+        steps (measured on ``turn_left0``, 11 ramps: 0 falls instead of 5).
     window_s : float, default 2.0
         Time constant of the running mean / deviation of the hip-pitch split (s);
         longer than a gait cycle, so that ``m_t`` and ``s_t`` hardly ripple.
@@ -141,12 +147,14 @@ class HeadingFeedback:
         gain: float = 0.5,
         integral_gain: float = 0.2,
         max_yaw: float = 0.15,
+        start_s: float = 0.0,
         window_s: float = 2.0,
     ):
         self.target_rate = check_finite_float(target_rate, "target_rate")
         self.gain = check_positive(gain, "gain", strict=False)
         self.integral_gain = check_positive(integral_gain, "integral_gain", strict=False)
         self.max_yaw = check_positive(max_yaw, "max_yaw")
+        self.start_s = check_positive(start_s, "start_s", strict=False)
         self.window_s = check_positive(window_s, "window_s")
         self._cols = tuple(JOINT_NAMES.index(n) for n in ("left_hip_yaw", "right_hip_yaw", "left_hip_pitch", "right_hip_pitch"))
         self.reset(None)
@@ -172,7 +180,7 @@ class HeadingFeedback:
             self._q = w, x, y, z = q / np.linalg.norm(q)
             yaw = float(np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
             self._psi += (yaw - self._psi + np.pi) % (2.0 * np.pi) - np.pi
-        e = self.target_rate * t * self.dt - self._psi
+        e = self.target_rate * max(0.0, t * self.dt - self.start_s) - self._psi
         self._integral += e * self.dt
         u = float(np.clip(self.gain * e + self.integral_gain * self._integral, -self.max_yaw, self.max_yaw))
         if self.integral_gain > 0.0 and abs(u) >= self.max_yaw:  # anti-windup: no integration while saturated
@@ -213,4 +221,4 @@ class HeadingFeedback:
         return np.asarray(self._steering)
 
     def __repr__(self) -> str:
-        return f"HeadingFeedback(target_rate={self.target_rate!r}, gain={self.gain!r}, integral_gain={self.integral_gain!r}, max_yaw={self.max_yaw!r}, window_s={self.window_s!r})"
+        return f"HeadingFeedback(target_rate={self.target_rate!r}, gain={self.gain!r}, integral_gain={self.integral_gain!r}, max_yaw={self.max_yaw!r}, start_s={self.start_s!r}, window_s={self.window_s!r})"
