@@ -376,7 +376,11 @@ class RefinementConfig:
     n_episodes : int
         Learning episodes (all of them dithered; falls count).
     start_scale, scale_step, max_scale : float
-        The scaling schedule: ``start_scale`` first, ``+ scale_step`` after each stable episode.
+        The scaling schedule: ``start_scale`` first, ``+ scale_step`` after each
+        accepted episode.  The default starts at full scale: on the ``balanced``
+        walk (stable unoptimised at every scale) a correction learned at 0.3 and
+        scaled up made the walk fall at 0.8-1.0, and the gyro of the small
+        pattern (0.40 rad/s at 0.3) is not smaller than at full scale.
     n_harmonics : int
         ``K`` of the correction.
     dither : float
@@ -396,14 +400,23 @@ class RefinementConfig:
     lambdas : tuple
         ``lambda_i`` of Gamma.
     episode_s, ramp_s : float
+
+    Notes
+    -----
+    The defaults are the best measured on the ``balanced`` walk at scale 1.0
+    with :class:`~lfdkit.subspace.pushes.RollFeedback` on every episode
+    (seeds 0-2): gyro RMS of a fresh 20 s episode 0.257 / 0.271 / 0.261 rad/s
+    against 0.384 unoptimised (0.314 unoptimised with the roll feedback), no
+    fall in the 10 learning episodes.  Without the roll feedback a dither of
+    0.025-0.05 makes the unoptimised walk fall in 20-60 % of the episodes.
     """
 
     n_episodes: int = 10
-    start_scale: float = 0.3
+    start_scale: float = 1.0
     scale_step: float = 0.1
     max_scale: float = 1.0
     n_harmonics: int = 3
-    dither: float = 0.05
+    dither: float = 0.02
     cutoff_hz: float = 4.0
     phase_spread: float = 0.1
     phase_dither: float = 0.005
@@ -456,12 +469,15 @@ def refine_pattern(
 
     Each episode plays the current correction plus a fresh dither, the gyro
     model is refitted to the last ``history`` episodes, and the trust-region
-    step of :func:`refine_correction` from that episode's phase-locked gyro
-    gives the next correction (the radius grows by 1.5 up to ``max_radius``).
-    A fall rejects the correction it ran with: the last correction that ran
-    without a fall is kept, the radius is halved and the scale is kept.
-    Each stable episode below ``max_scale`` scales the pattern and the
-    correction's ``r, h`` up by ``scale_step``.
+    step of :func:`refine_correction` from the accepted episode's phase-locked
+    gyro gives the next correction.  An episode is accepted when it did not
+    fall and its measured phase-locked Gamma (all harmonics 1..10) is no larger
+    than the accepted one's at this scale; then the radius grows by 1.5 (up to
+    ``max_radius``).  Otherwise its correction is dropped, the accepted one
+    kept and the radius halved, so the steps stop where the measured cost
+    stops falling.  Each accepted episode below ``max_scale`` scales the
+    pattern and the correction up by ``scale_step`` (a cylindrical
+    correction's ``r, h`` only).
 
     Parameters
     ----------
@@ -506,6 +522,7 @@ def refine_pattern(
     data: list = []
     result = RefinementResult(accepted, scale)
     acc_idx = -1
+    best_gamma: float | None = None
     for i in range(cfg.n_episodes):
         w = np.concatenate([[cfg.phase_spread], scale * spread]) if cyl else scale * spread
         amp = np.concatenate([[cfg.phase_dither], cfg.dither * w[1:]]) if cyl else cfg.dither * w
@@ -523,11 +540,11 @@ def refine_pattern(
             continue
         model = fit_gyro_response(data[-cfg.history :], step, cfg.n_lags, 10, cfg.ridge, cfg.skip)
         lam = np.diag(np.asarray(cfg.lambdas, dtype=np.float64))
-        C = model.gyro_harmonics(-1, cfg.n_harmonics)
+        C = model.gyro_harmonics(-1)  # all the phase-locked harmonics: energy pushed above K counts
         gamma = float(0.5 * np.sum(np.real(np.einsum("ki,ij,kj->k", C.conj(), lam, C)))) if not ep.fell else None
-        ok = gamma is not None
+        ok = gamma is not None and (best_gamma is None or gamma <= best_gamma)
         if ok:
-            accepted, acc_idx = trial, len(data) - 1
+            accepted, acc_idx, best_gamma = trial, len(data) - 1, gamma
             radius = min(cfg.max_radius, 1.5 * radius)
         else:
             radius *= 0.5
@@ -537,10 +554,10 @@ def refine_pattern(
         if acc_idx >= 0 and pos >= 0:
             trial, _, predicted = refine_correction(model, accepted, w, radius, cfg.lambdas, pos)
         entry["gamma_predicted"] = predicted
-        if not ep.fell and scale < cfg.max_scale - 1e-9:
+        if ok and scale < cfg.max_scale - 1e-9:
             new_scale = min(float(cfg.max_scale), round(scale + cfg.scale_step, 6))
             accepted, trial = (c.scaled(new_scale / scale, int(cyl)) for c in (accepted, trial))
-            scale = new_scale
+            scale, best_gamma = new_scale, None
         result.log.append(entry)
         if log is not None:
             log(entry)
