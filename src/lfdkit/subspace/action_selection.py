@@ -49,6 +49,10 @@ class SearchSpace:
         Uniform samples drawn per step.
     lambdas : tuple of 3 floats
         Weights (lambda_x, lambda_y, lambda_z) of Gamma.
+    rate_change : float
+        For decision windows (:class:`~lfdkit.subspace.controllers.PredictiveController`):
+        the largest relative change of the phase step from one window to the
+        next, ``|rho_k / rho_{k-1} - 1| <= rate_change``; 0 = unlimited.
     """
 
     eps_phi: float = 0.3
@@ -57,8 +61,10 @@ class SearchSpace:
     min_phase_step: float = 0.0
     n_samples: int = 64
     lambdas: tuple = (1.0, 1.0, 1.0)
+    rate_change: float = 0.0
 
     def __post_init__(self) -> None:
+        check_positive(self.rate_change, "rate_change", strict=False)
         check_positive(self.eps_phi, "eps_phi")
         if not self.eps_phi < 2 * np.pi:
             raise ValueError(f"eps_phi must be < 2 pi, got {self.eps_phi}")

@@ -21,7 +21,6 @@ learning continues.
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
@@ -29,14 +28,16 @@ import numpy as np
 
 from lfdkit.core.validation import check_positive, check_rng
 
-from lfdkit.subspace.action_selection import SearchSpace, sample_search_space, select_action
+from lfdkit.subspace.action_selection import SearchSpace
 from lfdkit.subspace.clock import PhaseClock, fit_phase_clock
+from lfdkit.subspace.controllers import NominalController, PredictiveController, decimate_episode
 from lfdkit.subspace.cylindrical import CylindricalEmbedding
 from lfdkit.subspace.eigenposes import Eigenposes
-from lfdkit.subspace.narx import ExtrapolationWarning, NARXPredictor
+from lfdkit.subspace.narx import NARXPredictor
 
 __all__ = [
     "GaitModel",
+    "decimate_episode",
     "EpisodeRecord",
     "LearningConfig",
     "LearningResult",
@@ -152,77 +153,6 @@ class EpisodeRecord:
         }
 
 
-# --- controllers -------------------------------------------------------------------------
-def _next_phase(phi_prev: float, step: float, clock: PhaseClock | None) -> float:
-    """``phi_t = c(c^{-1}(phi_{t-1}) + step)`` (``phi_{t-1} + step`` without a clock)."""
-    if clock is None or clock.is_identity:
-        return float(phi_prev + step)
-    return float(clock.phase(clock.clock(np.array([phi_prev])) + step)[0])
-
-
-class NominalController:
-    """The unoptimised pattern: the clock advances at the nominal rate, ``[r, h] = scale g(phi)``.
-
-    With a ``clock`` (:class:`~lfdkit.subspace.clock.PhaseClock`) the clock phase
-    advances by ``phase_step`` per step and ``phi = c(theta)``; without one phi
-    itself advances by ``phase_step``.
-    """
-
-    mode = "nominal"
-
-    def __init__(self, g: Callable[[np.ndarray], np.ndarray], phase_step: float, phi0: float = 0.0, clock: PhaseClock | None = None):
-        self.g, self.phase_step, self.phi0, self.clock = g, phase_step, phi0, clock
-
-    def act(self, t: int, s_t, s_prev, a_prev, ramp: float) -> np.ndarray:
-        phi = self.phi0 if a_prev is None else _next_phase(a_prev[0], self.phase_step, self.clock)
-        return np.concatenate([[phi], ramp * self.g(np.array([phi]))[0]])
-
-
-class PredictiveController:
-    """Model-predictive action selection with a NARX predictor (Chalodhorn et al. 2007, 2010).
-
-    Each step takes ``a*_t = argmin_{a in S} Gamma(F(s_t, s_{t-1}, a, a_{t-1}))``
-    (:func:`~lfdkit.subspace.action_selection.select_action`).
-    ``mode="online"`` uses the measured gyro at every step (their predictive
-    controller); ``mode="plan"`` uses the predictor's own
-    predictions in place of the measurements (an open-loop action plan).
-    """
-
-    def __init__(
-        self,
-        predictor: NARXPredictor,
-        g,
-        space: SearchSpace,
-        phase_step: float,
-        rng: Any = None,
-        mode: str = "online",
-        phi0: float = 0.0,
-        clock: PhaseClock | None = None,
-    ):
-        if mode not in ("online", "plan"):
-            raise ValueError(f"mode must be 'online' or 'plan', got {mode!r}")
-        self.predictor, self.g, self.space = predictor, g, space
-        self.phase_step, self.rng, self.mode, self.phi0, self.clock = phase_step, check_rng(rng), mode, phi0, clock
-        self.n_extrapolated = 0
-        self._pred: list[np.ndarray] = []
-
-    def act(self, t: int, s_t, s_prev, a_prev, ramp: float) -> np.ndarray:
-        if a_prev is None or t < 2:  # the predictor needs two past states
-            phi = self.phi0 if a_prev is None else _next_phase(a_prev[0], self.phase_step, self.clock)
-            return np.concatenate([[phi], ramp * self.g(np.array([phi]))[0]])
-        if self.mode == "plan" and len(self._pred) >= 2:
-            s_t, s_prev = self._pred[-1], self._pred[-2]
-        cands = sample_search_space(a_prev[0], self.g, self.space, self.rng, scale=ramp, clock=self.clock)
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", ExtrapolationWarning)
-            best, _, _, omega = select_action(lambda a: self.predictor.predict_step(s_t, s_prev, a, a_prev), cands, self.space.lambdas)
-        if any(issubclass(w.category, ExtrapolationWarning) for w in caught):
-            self.n_extrapolated += 1
-        i = int(np.argmin(((omega**2) @ np.asarray(self.space.lambdas))))
-        self._pred.append(omega[i])
-        return best
-
-
 def run_episode(
     sim: Any,
     gait: GaitModel,
@@ -329,16 +259,36 @@ class LearningConfig:
     max_episodes : int
         Budget of episodes (all kinds).
     retries_per_scale : int
-        Failed optimised episodes allowed at one scale before the step is halved / learning stops.
+        Failed optimised episodes allowed at one scale before the step is
+        halved / learning stops (at least ``1 + len(cadence_factors)``).
     optimise_episodes : int
         Stable optimised episodes run at a scale (repeating steps 4-6) before scaling up.
-    episode_s, ramp_s : float
+    episode_s : float
+    ramp_s : float or None
+        Seconds over which the pattern's amplitude ramps up from the mean
+        posture; None = 2 s (:func:`lfdkit.subspace.walk.learn_walk` uses its preset's).
     history : int
         Number of most recent episodes the predictor is trained on.
     space : SearchSpace or None
-        None: eps_phi = 2 x the nominal phase step, min step = 0.5 x it, eps_r = eps_h = 0.
+        None: :func:`default_space`.
     mode : {"online", "plan"}
     n_kernels : int
+    decision_steps : int
+        Control steps per decision window, m (the predictor's time step is
+        ``m * control_dt``).
+    horizon : int
+        Windows forecast per decision, H.
+    explore_episodes : int
+        Episodes of random candidates (persistent excitation) at the first
+        stable scale, before the first optimised episode.
+    cadence_factors : tuple of float
+        Timing learned from falls: after the k-th fall at a scale, the next
+        episode there runs the gait ``cadence_factors[k-1]`` times faster than
+        the cadence learned so far (< 1: slower); the first cadence that walks
+        the whole episode is kept for the larger scales.  Empty = the human's
+        cadence throughout (the published loop).
+    cadence_range : (float, float)
+        Bounds of the learned cadence, in multiples of the human's.
     """
 
     start_scale: float = 0.3
@@ -349,16 +299,26 @@ class LearningConfig:
     retries_per_scale: int = 3
     optimise_episodes: int = 1
     episode_s: float = 20.0
-    ramp_s: float = 2.0
+    ramp_s: float | None = None
     history: int = 6
     space: SearchSpace | None = None
     mode: str = "online"
     n_kernels: int = 60
+    decision_steps: int = 3
+    horizon: int = 5
+    explore_episodes: int = 1
+    cadence_factors: tuple = (1.25, 1.6, 2.0, 2.5, 3.0, 0.8, 0.64)
+    cadence_range: tuple = (0.4, 3.0)
 
 
 @dataclass
 class LearningResult:
-    """Outcome of :func:`learn_gait`."""
+    """Outcome of :func:`learn_gait`.
+
+    ``embedding`` is the learned ``g`` at full scale (the human pattern refitted
+    to the optimised actions); ``predictor`` the last NARX predictor;
+    ``space`` and ``config`` what the controllers used.
+    """
 
     episodes: list = field(default_factory=list)
     max_stable_scale: float = 0.0
@@ -366,28 +326,51 @@ class LearningResult:
     embedding: CylindricalEmbedding | None = None
     predictor: NARXPredictor | None = None
     log: list = field(default_factory=list)
+    space: SearchSpace | None = None
+    config: LearningConfig | None = None
+    cadence: float = 1.0
 
     @property
     def best(self) -> EpisodeRecord | None:
         return None if self.best_episode is None else self.episodes[self.best_episode]
 
+    def controller(self, gait: GaitModel, scale: float, control_dt: float, rng: Any = None) -> PredictiveController:
+        """The learned controller at ``scale``: the last predictor choosing actions around the learned ``g`` at the learned cadence."""
+        if self.predictor is None or self.embedding is None or self.config is None:
+            raise ValueError("this learning run trained no predictor (it ended before its first optimised episode)")
+        cfg, emb = self.config, self.embedding
+        return PredictiveController(
+            self.predictor,
+            lambda phi: scale * emb.g(phi),
+            _scaled_space(self.space, self.cadence),
+            self.cadence * gait.phase_rate * control_dt,
+            rng,
+            cfg.mode,
+            clock=gait.clock,
+            decision_steps=cfg.decision_steps,
+            horizon=cfg.horizon,
+            offset_scale=scale,
+        )
+
 
 def default_space(
     gait: GaitModel,
     control_dt: float,
-    n_samples: int = 64,
+    n_samples: int = 32,
     lambdas: tuple[float, float, float] = (1.0, 1.0, 0.25),
-    phase_step_range: tuple[float, float] = (0.5, 2.0),
+    phase_step_range: tuple[float, float] = (0.3, 1.7),
     eps_r: float = 0.0,
     eps_h: float = 0.0,
 ) -> SearchSpace:
     """Search space with phase steps in ``phase_step_range`` x the nominal step ``phase_rate * control_dt``.
 
-    The default (0.5, 2.0) lets the optimiser halve or double the phase speed;
-    a dynamically balanced pattern needs its timing kept (the ``balanced``
-    preset of :mod:`lfdkit.subspace.walk` uses (0.9, 1.1)).  ``eps_r = eps_h = 0``
-    (the default) is motion-phase optimisation; positive half-widths also search
-    ``r`` and ``h`` around ``g(phi)``.
+    The default (0.3, 1.7) lets the optimiser slow the gait to a third or speed
+    it up by 70 %; a dynamically balanced pattern needs its timing kept (the
+    ``balanced`` preset of :mod:`lfdkit.subspace.walk` uses (0.9, 1.1)).
+    ``eps_r = eps_h = 0`` (the default) is motion-phase optimisation; positive
+    half-widths (at full scale) also search ``r`` and ``h`` around ``g(phi)``.
+    Gamma weighs the yaw rate a quarter (``lambda = (1, 1, 0.25)``): turning
+    is part of walking, tipping is not.
     """
     lo, hi = (float(v) for v in phase_step_range)
     if not 0.0 <= lo < hi:
@@ -400,6 +383,13 @@ def _scaled_g(embedding: CylindricalEmbedding, factor: float):
     return lambda phi: factor * embedding.g(phi)
 
 
+def _scaled_space(space: SearchSpace, cadence: float) -> SearchSpace:
+    """The search space around a cadence ``cadence`` x the human's (phase-step bounds scaled)."""
+    from dataclasses import replace
+
+    return replace(space, eps_phi=min(space.eps_phi * cadence, 2 * np.pi - 1e-9), min_phase_step=space.min_phase_step * cadence)
+
+
 def learn_gait(
     sim: Any,
     gait: GaitModel,
@@ -409,6 +399,17 @@ def learn_gait(
     log: Callable[[dict], None] | None = None,
 ) -> LearningResult:
     """Run the learning loop with motion scaling on a black-box robot.
+
+    1. Run the unoptimised pattern from ``start_scale``, scaling down until an
+       episode is stable; then ``explore_episodes`` episodes of random
+       candidates there (persistent excitation).
+    2. Train the NARX predictor on the last ``history`` episodes, decimated to
+       the decision windows (:func:`~lfdkit.subspace.controllers.decimate_episode`).
+    3. Run an optimised episode (:class:`PredictiveController`) at the target
+       scale; a stable one refits ``g`` to its actions (when ``r``/``h`` are
+       searched) and raises the target by ``scale_step``; a fall retries, and
+       after ``retries_per_scale`` falls the step is halved.
+    4. Repeat 2-3 until the budget or ``max_scale``.
 
     Parameters
     ----------
@@ -429,10 +430,15 @@ def learn_gait(
         kind) lasted its whole duration without a fall.
     """
     cfg = config or LearningConfig()
+    if cfg.ramp_s is None:
+        from dataclasses import replace
+
+        cfg = replace(cfg, ramp_s=2.0)
     rng = check_rng(rng)
     space = cfg.space or default_space(gait, sim.control_dt)
     step = gait.phase_rate * sim.control_dt
-    result = LearningResult()
+    m = int(cfg.decision_steps)
+    result = LearningResult(space=space, config=cfg)
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -452,7 +458,13 @@ def learn_gait(
             result.max_stable_scale = ep.scale
             result.best_episode = len(result.episodes) - 1
 
-    # steps 1-3: scale the human pattern down until it is stable
+    def controller(predictor, emb, factor, target, cadence, explore=False):
+        return PredictiveController(
+            predictor, _scaled_g(emb, factor), _scaled_space(space, cadence), cadence * step, rng, cfg.mode, clock=gait.clock,
+            decision_steps=m, horizon=cfg.horizon, offset_scale=target, explore=explore,
+        )
+
+    # step 1: scale the human pattern down until it is stable, then excite it there
     scale = cfg.start_scale
     emb_ref, scale_ref = gait.embedding, 1.0  # g at scale s is (s / scale_ref) * emb_ref.g
     while True:
@@ -461,25 +473,32 @@ def learn_gait(
         if not ep.fell or scale - cfg.scale_step < cfg.min_scale - 1e-9 or len(result.episodes) >= cfg.max_episodes:
             break
         scale = round(scale - cfg.scale_step, 6)
-    if ep.fell:
-        stable_scale = None
-    else:
-        stable_scale = scale
+    stable_scale = None if ep.fell else scale
+    for _ in range(int(cfg.explore_episodes)):
+        if len(result.episodes) >= cfg.max_episodes:
+            break
+        record(run_episode(sim, gait, controller(None, emb_ref, scale, scale, 1.0, explore=True), scale, cfg.episode_s, cfg.ramp_s), "exploration (random candidates)")
     target = scale if stable_scale is None else min(cfg.max_scale, round(scale + cfg.scale_step, 6))
     fails = 0
     stable_here = 0
-    # steps 4-7 with scale-up
+    cadence = 1.0  # learned timing, a multiple of the human's cadence
+    lo_c, hi_c = (float(v) for v in cfg.cadence_range)
+    # steps 2-4 with scale-up
     while len(result.episodes) < cfg.max_episodes:
-        train = [(e.gyro, e.actions) for e in result.episodes[-cfg.history :] if len(e.gyro) > 3]
+        train = [decimate_episode(e.gyro, e.actions, m) for e in result.episodes[-cfg.history :]]
+        train = [t for t in train if len(t[0]) > 3]
         if not train:
             break
         predictor = NARXPredictor(n_kernels=cfg.n_kernels, rng=rng).fit(train)
         result.predictor = predictor
-        ctrl = PredictiveController(predictor, _scaled_g(emb_ref, target / scale_ref), space, step, rng, cfg.mode, clock=gait.clock)
+        k = min(fails, len(cfg.cadence_factors))
+        trial = cadence if k == 0 else float(np.clip(cadence * cfg.cadence_factors[k - 1], lo_c, hi_c))
+        ctrl = controller(predictor, emb_ref, target / scale_ref, target, trial)
         ep = run_episode(sim, gait, ctrl, target, cfg.episode_s, cfg.ramp_s)
-        record(ep, f"optimised ({cfg.mode}), {ctrl.n_extrapolated} extrapolating steps")
+        record(ep, f"optimised ({cfg.mode}, cadence x{trial:.3g}), {ctrl.n_extrapolated} extrapolating decisions")
         if not ep.fell:
             fails = 0
+            cadence = result.cadence = trial
             stable_scale = target
             stable_here += 1
             if stable_here < cfg.optimise_episodes:
@@ -494,7 +513,7 @@ def learn_gait(
             target = min(cfg.max_scale, round(target + cfg.scale_step, 6))
         else:
             fails += 1
-            if fails >= cfg.retries_per_scale:
+            if fails >= max(cfg.retries_per_scale, len(cfg.cadence_factors) + 1):
                 if stable_scale is not None and target - stable_scale > cfg.scale_step / 4 + 1e-9:
                     target = round(stable_scale + (target - stable_scale) / 2, 6)  # try half the step
                     fails = 0

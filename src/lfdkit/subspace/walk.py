@@ -67,6 +67,8 @@ class GaitPreset:
     phase_step_range : (float, float)
         Phase steps the optimiser may take, as multiples of the nominal step
         (:func:`lfdkit.subspace.learning.default_space`).
+    ramp_s : float
+        Seconds over which an episode's amplitude ramps up from the mean posture.
     """
 
     retarget: dict
@@ -76,9 +78,14 @@ class GaitPreset:
     phase_plane: str = "leading"
     spec: dict = field(default_factory=dict)
     phase_step_range: tuple = (0.5, 2.0)
+    ramp_s: float = 2.0
 
 
 PRESETS: dict[str, GaitPreset] = {
+    # the published pipeline: direct retargeting (the clip's joint angles; the hip rolls
+    # widened to the robot's hip width), 3 eigenposes, phi in the leading PCA plane, uniform phase
+    # (a 6 s ramp-up: at larger scales the robot needs a slow start to settle into the gait)
+    "literal": GaitPreset({"lateral": "clip"}, phase_step_range=(0.85, 1.2), ramp_s=6.0),
     # the human's lateral sway on the robot's stance width, uniform phase, 3 eigenposes
     "sway": GaitPreset({"lateral": "sway"}),
     # inverted-pendulum CoM, clean footholds (no skating, one swing per foot), constant
@@ -243,11 +250,13 @@ def learn_walk(
     spec = make_spec(retarget) if spec is None else spec
     gait, motion = prepare_gait(clip, period_s, n_components, spec=spec, retarget=retarget)
     sim = HumanoidSim(spec, control_dt=control_dt)
+    from dataclasses import replace
+
     config = config or LearningConfig()
     if config.space is None:
-        from dataclasses import replace
-
         config = replace(config, space=preset_space(gait, retarget, sim.control_dt, eps_r=eps_r, eps_h=eps_h))
+    if config.ramp_s is None:
+        config = replace(config, ramp_s=_preset(retarget).ramp_s)
     learning = learn_gait(sim, gait, config, rng=rng, progress=progress, log=log)
     result = WalkResult(clip, gait, learning, motion, time.perf_counter() - t0, spec=spec, preset=retarget)
     if out is not None:
