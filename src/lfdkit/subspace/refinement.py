@@ -46,9 +46,11 @@ minimised subject to a trust region ``1/2 sum_k |D dU_k|^2 <= delta^2``
 (``D = diag(1 / w)``, ``w`` the spread of each action coordinate):
 ``dU_k = -(Hhat_k^H Lambda Hhat_k + rho D^2)^{-1} Hhat_k^H Lambda C_k`` with the
 multiplier ``rho`` found by bisection.  Each episode retrains the model and
-takes one step; the scale grows by ``scale_step`` per stable episode from
-``start_scale`` and the correction's ``r, h`` part grows with it
-(``(phi, r, h) -> (phi, s r, s h)``).
+takes one step, kept only when the next episode measures a lower
+phase-locked Gamma (all harmonics) and does not fall (:func:`refine_pattern`);
+the scale grows by ``scale_step`` per accepted episode from ``start_scale``
+and the correction grows with it (``(phi, r, h) -> (phi, s r, s h)``).
+:func:`corrected_gait` refits ``g`` and a phase clock to the result.
 """
 
 from __future__ import annotations
