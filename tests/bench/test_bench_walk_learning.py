@@ -25,7 +25,7 @@ TARGETS = {"literal_learned_scale_at_least_0.8", "literal_learned_0.2_above_unop
 
 def test_tiny_run_writes_every_field_and_the_figures(tmp_path, capsys):
     out, plots = tmp_path / "wl.json", tmp_path / "plots"
-    rc = main(["bench", "walk-learning", "--seeds", "0", "--episodes", "3", "--episode-s", "3", "--walk-s", "3", "--pushes", "2",
+    rc = main(["bench", "walk-learning", "--seeds", "0", "--episodes", "3", "--episode-s", "2", "--walk-s", "2", "--pushes", "2",
                "--jobs", "1", "--json", str(out), "--plots", str(plots)])
     assert rc == 0
     rec = json.loads(out.read_text())
@@ -61,16 +61,16 @@ def test_unoptimised_scan_stops_at_the_first_fall_above_a_survival(monkeypatch):
     falls = {0.3: True, 0.4: False, 0.5: False, 0.6: True, 0.7: False}  # 0.7 would survive, but the scan has stopped
     tried = []
 
-    def fake_nominal(sim, gait, scale, duration_s):
+    def fake_nominal(sim, gait, scale, duration_s, ramp_s):
         tried.append(scale)
         return SimpleNamespace(fell=falls.get(scale, True), fall_time=1.0 if falls.get(scale, True) else None, gyro_rms=0.1)
 
     monkeypatch.setattr(walk_learning, "_nominal", fake_nominal)
-    best, rows = walk_learning.unoptimised_scan(None, None, 20.0)
+    best, rows = walk_learning.unoptimised_scan(None, None, 20.0, 2.0)
     assert best == 0.5 and tried == [0.3, 0.4, 0.5, 0.6] and [r["fell"] for r in rows] == [True, False, False, True]
     tried.clear()
     falls.clear()
-    assert walk_learning.unoptimised_scan(None, None, 20.0)[0] == 0.0 and len(tried) == len(walk_learning.SCAN_SCALES)
+    assert walk_learning.unoptimised_scan(None, None, 20.0, 2.0)[0] == 0.0 and len(tried) == len(walk_learning.SCAN_SCALES)
 
 
 def _record(seed, unopt, learned, g_un, g_ln, falls, eps, ratio, head, fwd, p_un, p_ln):

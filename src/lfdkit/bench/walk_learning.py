@@ -11,28 +11,37 @@ action sampling and the predictor's k-means; the simulator is deterministic):
   loop's (the largest scale of an episode that did not fall).
 * **Balanced pipeline** at scale 1.0: ``gyro_rms_unoptimised`` is a fresh
   nominal episode, ``gyro_rms_learned`` a fresh episode of the learned
-  controller after the loop (the final NARX predictor choosing
-  ``a*_t = argmin_a Gamma(F(s_t, s_{t-1}, a, a_{t-1}))`` around the learned
-  embedding at full scale); ``episodes`` and ``falls_learned`` count the
-  learning episodes of the balanced run and the falls among them.  That fresh
-  episode (``--walk-s`` long, 20 s by default) also gives ``walk_forward_m``
-  (displacement along the starting heading) and ``walk_heading_change_deg``
-  (unwrapped torso yaw, start to end).
+  controller after the loop (:meth:`lfdkit.subspace.learning.LearningResult.controller`:
+  the final NARX predictor choosing the actions around the learned embedding
+  that minimise the predicted ``Gamma(omega) = sum_i lambda_i omega_i^2``);
+  ``episodes`` and ``falls_learned`` count the learning episodes of the
+  balanced run and the falls among them.  That fresh episode (``--walk-s``
+  long, 20 s by default) also gives ``walk_forward_m`` (displacement along the
+  starting heading) and ``walk_heading_change_deg`` (unwrapped torso yaw,
+  start to end).
 * **NARX quality**: ``narx_error_ratio`` is the one-step gyro prediction RMS
   of the final predictor on that held-out episode (it trained on the episodes
-  before it) divided by the RMS of the persistence predictor
-  ``s_{t+1} = s_t`` on the same episode; 1 = no better than persistence.
+  before it), on the predictor's own time grid (the gyro averaged over its
+  decision windows), divided by the RMS of the persistence predictor
+  ``s_{t+1} = s_t`` on the same data; 1 = no better than persistence.
 * **Turning**: the balanced pipeline learns the ``turn_left0`` clip and its
   learned controller walks ``--walk-s`` s at scale 1.0;
   ``turn_heading_change_deg`` is its heading change, beside the human's
-  (``turn_human_heading_change_deg``: the clip's heading change per cycle times
-  the number of cycles in ``--walk-s``).
+  (``turn_human_heading_change_deg``: the clip's turn rate,
+  :func:`lfdkit.subspace.heading.turn_rate_of_clip`, times ``--walk-s``).
 * **Pushes**: ``--pushes`` random lateral pushes on the balanced walk at scale
-  1.0, the same pushes for the unoptimised pattern and for the learned
-  controller; ``push_survival_*`` are the fractions survived.
+  1.0 (:func:`lfdkit.subspace.pushes.push_trials` with its default impulse
+  range and timing), the same pushes for the unoptimised pattern and for the
+  learned controller; ``push_survival_*`` are the fractions survived.
+
+Heading: every evaluation walk at scale 1.0 (both controllers) holds the
+clip's heading ``psi(t) = rate t`` with the gyro-integrated yaw steering the
+hip yaws (:class:`lfdkit.subspace.heading.HeadingFeedback`; rate 0 for the
+straight ``walk``); ``--heading open-loop`` runs them without it.
+A ``*`` in the printed table marks an evaluation episode that fell.
 
 Top-level figures are medians over the seeds (the walk's heading change as
-the median of its magnitude); ``targets`` checks every floor of the task:
+the median of its magnitude); ``targets`` checks each floor:
 literal learned scale >= 0.8 and >= 0.2 above the unoptimised one, balanced
 learned gyro RMS >= 25 % below the unoptimised with at most 1 fall in 10
 learning episodes, ``narx_error_ratio <= 0.5``, heading change <= 15 degrees
@@ -67,6 +76,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--walk-s", type=positive_float, default=20.0,
                         help="duration of the evaluation walks at scale 1.0: gyro RMS, heading, distance, pushes (default 20 s)")
     parser.add_argument("--pushes", type=positive_int, default=20, help="pushes per controller (default 20)")
+    parser.add_argument("--heading", choices=("feedback", "open-loop"), default="feedback",
+                        help="evaluation walks hold the clip's heading with the gyro feedback of lfdkit.subspace.heading.HeadingFeedback, "
+                             "or run open loop (default feedback)")
     parser.add_argument("--plots", default=None, metavar="DIR", help="write the PNG figures into this folder")
     add_jobs_arguments(parser, help="seeds run at once (default -1: every core)")
 
@@ -92,22 +104,22 @@ def literal_preset() -> str:
 
 
 # --- the parts of one seed ----------------------------------------------------------------
-def _nominal(sim: Any, gait: Any, scale: float, duration_s: float, hooks=()) -> Any:
+def _nominal(sim: Any, gait: Any, scale: float, duration_s: float, ramp_s: float, hooks=()) -> Any:
     from lfdkit.subspace.learning import NominalController, run_episode
 
     ctrl = NominalController(lambda p: scale * gait.embedding.g(p), gait.phase_rate * sim.control_dt, clock=gait.clock)
-    return run_episode(sim, gait, ctrl, scale, duration_s, 2.0, hooks=hooks)
+    return run_episode(sim, gait, ctrl, scale, duration_s, ramp_s, hooks=hooks)
 
 
-def unoptimised_scan(sim: Any, gait: Any, duration_s: float, scales=SCAN_SCALES) -> tuple[float, list[dict]]:
-    """Largest scale at which the unoptimised pattern survives ``duration_s``.
+def unoptimised_scan(sim: Any, gait: Any, duration_s: float, ramp_s: float, scales=SCAN_SCALES) -> tuple[float, list[dict]]:
+    """Largest scale at which the unoptimised pattern survives ``duration_s`` (amplitude ramped up over ``ramp_s``).
 
     Fresh nominal episodes at ``scales`` (ascending) stop at the first fall above
     a survival; returns ``(scale, rows)`` with ``scale = 0`` when none survived.
     """
     best, rows = 0.0, []
     for s in scales:
-        ep = _nominal(sim, gait, float(s), duration_s)
+        ep = _nominal(sim, gait, float(s), duration_s, ramp_s)
         rows.append({"scale": float(s), "fell": bool(ep.fell), "fall_time": ep.fall_time, "gyro_rms": ep.gyro_rms})
         if not ep.fell:
             best = float(s)
@@ -117,15 +129,8 @@ def unoptimised_scan(sim: Any, gait: Any, duration_s: float, scales=SCAN_SCALES)
 
 
 def learned_controller(res: Any, sim: Any, scale: float, rng: Any) -> Any:
-    """The controller the loop learned, at ``scale``: the final NARX predictor's action selection around the learned embedding."""
-    from lfdkit.subspace.learning import LearningConfig, PredictiveController
-    from lfdkit.subspace.walk import preset_space
-
-    lr, gait = res.learning, res.gait
-    emb = lr.embedding if lr.embedding is not None else gait.embedding
-    space = preset_space(gait, res.preset, sim.control_dt)
-    return PredictiveController(lr.predictor, lambda p: scale * emb.g(p), space, gait.phase_rate * sim.control_dt, rng,
-                                LearningConfig().mode, clock=gait.clock)
+    """The controller the loop learned, at ``scale`` (:meth:`lfdkit.subspace.learning.LearningResult.controller`)."""
+    return res.learning.controller(res.gait, scale, sim.control_dt, rng)
 
 
 def _learn(clip: str, preset: str, episodes: int, episode_s: float, seed: int, progress: bool) -> Any:
@@ -141,28 +146,31 @@ def _learned_episode(res: Any, scale: float, duration_s: float, seed: int, hooks
 
     sim = HumanoidSim(res.spec)
     ctrl = learned_controller(res, sim, scale, np.random.default_rng([seed, 1]))
-    return run_episode(sim, res.gait, ctrl, scale, duration_s, 2.0, hooks=hooks)
+    return run_episode(sim, res.gait, ctrl, scale, duration_s, res.learning.config.ramp_s, hooks=hooks)
 
 
-def human_heading_change_deg(clip: str, duration_s: float, period_s: float) -> float:
-    """The human's heading change over ``duration_s`` repeating the clip's cycle of ``period_s`` (degrees, + = left).
-
-    The clip's heading is the unwrapped yaw of its root (pelvis) orientation about the vertical.
-    """
-    from scipy.spatial.transform import Rotation
-
-    from lfdkit.datasets.mocap import DEEPMIMIC_TO_Z_UP as C
+def human_heading_change_deg(clip: str, duration_s: float) -> float:
+    """The human's heading change (degrees, + = left) over ``duration_s`` at the clip's turn rate (:func:`lfdkit.subspace.heading.turn_rate_of_clip`)."""
     from lfdkit.datasets.mocap import load_deepmimic_clip
+    from lfdkit.subspace.heading import turn_rate_of_clip
 
-    mocap = load_deepmimic_clip(clip)
-    R = np.einsum("ij,tjk,lk->til", C, Rotation.from_quat(mocap.root_rot, scalar_first=True).as_matrix(), C)
-    yaw = np.unwrap(np.arctan2(R[:, 1, 0], R[:, 0, 0]))
-    T = len(yaw)
-    per_cycle = (yaw[-1] - yaw[0]) * T / (T - 1)
-    return float(np.rad2deg(per_cycle) * duration_s / period_s)
+    return float(np.rad2deg(turn_rate_of_clip(load_deepmimic_clip(clip))) * duration_s)
 
 
-def _push_survival(res: Any, n_pushes: int, seed: int) -> dict:
+def heading_hooks(clip: str, heading: str, ramp_s: float) -> tuple:
+    """The hooks of an evaluation walk: a :class:`~lfdkit.subspace.heading.HeadingFeedback` at the clip's turn rate, or none (``"open-loop"``).
+
+    The target heading starts turning half-way through the amplitude ramp-up of ``ramp_s`` seconds.
+    """
+    if heading == "open-loop":
+        return ()
+    from lfdkit.datasets.mocap import load_deepmimic_clip
+    from lfdkit.subspace.heading import HeadingFeedback, turn_rate_of_clip
+
+    return (HeadingFeedback(target_rate=turn_rate_of_clip(load_deepmimic_clip(clip)), start_s=ramp_s / 2),)
+
+
+def _push_survival(res: Any, n_pushes: int, seed: int, hooks=()) -> dict:
     """Survival of the unoptimised and the learned balanced walk under the same ``n_pushes`` pushes."""
     from lfdkit.robots.humanoid import HumanoidSim
     from lfdkit.subspace.learning import NominalController
@@ -176,13 +184,14 @@ def _push_survival(res: Any, n_pushes: int, seed: int) -> dict:
         ("unoptimised", lambda: NominalController(lambda p: gait.embedding.g(p), step, clock=gait.clock)),
         ("learned", lambda: learned_controller(res, sim, 1.0, np.random.default_rng([seed, 2]))),
     ):
-        out[name] = push_trials(sim, gait, make, 1.0, n_pushes=n_pushes, seed=seed)
+        out[name] = push_trials(sim, gait, make, 1.0, n_pushes=n_pushes, seed=seed, ramp_s=res.learning.config.ramp_s, hooks=hooks)
     return out
 
 
-def run_seed(seed: int, episodes: int, episode_s: float, walk_s: float, n_pushes: int, progress: bool = False) -> dict:
+def run_seed(seed: int, episodes: int, episode_s: float, walk_s: float, n_pushes: int, heading: str = "feedback", progress: bool = False) -> dict:
     """Every part of the bench for one seed: the record (JSON-ready) and, under ``"plot"``, the arrays of the figures."""
     from lfdkit.robots.humanoid import HumanoidSim
+    from lfdkit.subspace.controllers import decimate_episode
     from lfdkit.subspace.narx import episode_regressors, persistence_rmse
 
     wall: dict[str, float] = {}
@@ -195,7 +204,7 @@ def run_seed(seed: int, episodes: int, episode_s: float, walk_s: float, n_pushes
     res_lit = _learn(WALK_CLIP, lit, episodes, episode_s, seed, progress)
     wall["literal_learning"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    unopt, scan = unoptimised_scan(HumanoidSim(res_lit.spec), res_lit.gait, episode_s)
+    unopt, scan = unoptimised_scan(HumanoidSim(res_lit.spec), res_lit.gait, episode_s, res_lit.learning.config.ramp_s)
     wall["literal_unoptimised_scan"] = time.perf_counter() - t0
     rec.update(literal_preset=lit, unoptimised_max_stable_scale=unopt, learned_max_stable_scale=float(res_lit.learning.max_stable_scale),
                literal_episodes=len(res_lit.learning.episodes), literal_falls=int(sum(e.fell for e in res_lit.learning.episodes)),
@@ -206,8 +215,9 @@ def run_seed(seed: int, episodes: int, episode_s: float, walk_s: float, n_pushes
     res_bal = _learn(WALK_CLIP, "balanced", episodes, episode_s, seed, progress)
     wall["balanced_learning"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    nominal = _nominal(HumanoidSim(res_bal.spec), res_bal.gait, 1.0, walk_s)
-    learned = _learned_episode(res_bal, 1.0, walk_s, seed)
+    hooks = heading_hooks(WALK_CLIP, heading, res_bal.learning.config.ramp_s)
+    nominal = _nominal(HumanoidSim(res_bal.spec), res_bal.gait, 1.0, walk_s, res_bal.learning.config.ramp_s, hooks)
+    learned = _learned_episode(res_bal, 1.0, walk_s, seed, hooks)
     wall["balanced_evaluation"] = time.perf_counter() - t0
     lr = res_bal.learning
     rec.update(gyro_rms_unoptimised=nominal.gyro_rms, unoptimised_fell=bool(nominal.fell), gyro_rms_learned=learned.gyro_rms,
@@ -215,37 +225,32 @@ def run_seed(seed: int, episodes: int, episode_s: float, walk_s: float, n_pushes
                falls_learned=int(sum(e.fell for e in lr.episodes)), walk_heading_change_deg=learned.heading_change_deg,
                walk_forward_m=learned.forward_distance)
 
-    # NARX one-step error on the held-out learned episode vs persistence
-    held = [(learned.gyro, learned.actions)]
+    # NARX one-step error on the held-out learned episode vs persistence, on the predictor's time grid
+    m = int(lr.config.decision_steps)
+    held = [decimate_episode(learned.gyro, learned.actions, m)]
     narx = lr.predictor.rmse_on(held)
     pers = persistence_rmse(held)
-    rec.update(narx_rmse=narx, persistence_rmse=pers, narx_error_ratio=narx / pers)
-    z, s_t, s_next = episode_regressors(learned.gyro, learned.actions)
-    plot.update(log_literal=res_lit.learning.log, log_balanced=lr.log, control_dt=learned.control_dt,
+    rec.update(narx_rmse=narx, persistence_rmse=pers, narx_error_ratio=narx / pers, narx_dt=m * learned.control_dt)
+    z, s_t, s_next = episode_regressors(*held[0])
+    plot.update(log_literal=res_lit.learning.log, log_balanced=lr.log, control_dt=m * learned.control_dt,
                 gyro_measured=s_next, gyro_predicted=lr.predictor.predict(z, s_t, warn=False),
                 walk_xy_learned=learned.xy, walk_xy_unoptimised=nominal.xy)
 
     # turning clip
     t0 = time.perf_counter()
     res_turn = _learn(TURN_CLIP, "balanced", episodes, episode_s, seed, progress)
-    turn = _learned_episode(res_turn, 1.0, walk_s, seed)
+    turn = _learned_episode(res_turn, 1.0, walk_s, seed, heading_hooks(TURN_CLIP, heading, res_turn.learning.config.ramp_s))
     wall["turn"] = time.perf_counter() - t0
     rec.update(turn_heading_change_deg=turn.heading_change_deg, turn_fell=bool(turn.fell), turn_period_s=float(res_turn.gait.period_s))
     plot.update(turn_xy_learned=turn.xy)
 
     # pushes
     t0 = time.perf_counter()
-    try:
-        reports = _push_survival(res_bal, n_pushes, seed)
-    except ImportError:
-        reports = None
+    reports = _push_survival(res_bal, n_pushes, seed, hooks)
     wall["pushes"] = time.perf_counter() - t0
-    if reports is None:
-        rec.update(push_survival_unoptimised=None, push_survival_learned=None)
-    else:
-        rec.update(push_survival_unoptimised=float(reports["unoptimised"].survival), push_survival_learned=float(reports["learned"].survival),
-                   pushes={k: r.to_dict() for k, r in reports.items()})
-        plot.update(pushes={k: r.to_dict() for k, r in reports.items()})
+    rec.update(push_survival_unoptimised=float(reports["unoptimised"].survival), push_survival_learned=float(reports["learned"].survival),
+               pushes={k: r.to_dict() for k, r in reports.items()})
+    plot.update(pushes=rec["pushes"])
     rec["wall_s"] = wall
     rec["log_literal"] = res_lit.learning.log
     rec["log_balanced"] = lr.log
@@ -306,9 +311,9 @@ def _table(record: dict) -> None:
     print(f"{'seed':>4s} {'unopt s':>8s} {'learn s':>8s} {'gyro un':>8s} {'gyro ln':>8s} {'eps':>4s} {'falls':>5s} {'narx/p':>8s} "
           f"{'head':>8s} {'fwd [m]':>8s} {'turn':>8s} {'push un':>8s} {'push ln':>8s} {'wall [s]':>8s}")
     for r in record["seeds"]:
-        print(f"{r['seed']:4d} {f(r['unoptimised_max_stable_scale'])} {f(r['learned_max_stable_scale'])} {f(r['gyro_rms_unoptimised'])} "
-              f"{f(r['gyro_rms_learned'])} {r['episodes']:4d} {r['falls_learned']:5d} {f(r['narx_error_ratio'])} {f(r['walk_heading_change_deg'], 8, 1)} "
-              f"{f(r['walk_forward_m'])} {f(r['turn_heading_change_deg'], 8, 1)} {f(r['push_survival_unoptimised'], 8, 2)} "
+        print(f"{r['seed']:4d} {f(r['unoptimised_max_stable_scale'])} {f(r['learned_max_stable_scale'])} {f(r['gyro_rms_unoptimised'], 7)}{'*' if r['unoptimised_fell'] else ' '} "
+              f"{f(r['gyro_rms_learned'], 7)}{'*' if r['learned_fell'] else ' '} {r['episodes']:4d} {r['falls_learned']:5d} {f(r['narx_error_ratio'])} {f(r['walk_heading_change_deg'], 8, 1)} "
+              f"{f(r['walk_forward_m'])} {f(r['turn_heading_change_deg'], 7, 1)}{'*' if r['turn_fell'] else ' '} {f(r['push_survival_unoptimised'], 8, 2)} "
               f"{f(r['push_survival_learned'], 8, 2)} {sum(r['wall_s'].values()):8.1f}")
     m = record["medians"]
     print(f"{'med':>4s} {f(m['unoptimised_max_stable_scale'])} {f(m['learned_max_stable_scale'])} {f(m['gyro_rms_unoptimised'])} "
@@ -331,13 +336,15 @@ def run(args: argparse.Namespace) -> dict:
         check_output_path(f"{args.plots}/learning.png")
     t0 = time.perf_counter()
     serial = args.jobs == 1 or len(seeds) == 1
-    job = partial(_run_job, episodes=args.episodes, episode_s=args.episode_s, walk_s=args.walk_s, n_pushes=args.pushes, progress=serial)
+    job = partial(_run_job, episodes=args.episodes, episode_s=args.episode_s, walk_s=args.walk_s, n_pushes=args.pushes, heading=args.heading,
+                  progress=serial)
     with cluster_from_args(args):
         records = sweep(job, seeds, n_jobs=args.jobs, desc="walk-learning seeds", backend=getattr(args, "backend", None))
     plots = [r.pop("plot") for r in records]
-    human = human_heading_change_deg(TURN_CLIP, args.walk_s, records[0]["turn_period_s"])
+    human = human_heading_change_deg(TURN_CLIP, args.walk_s)
     record = summarise(records, human, time.perf_counter() - t0)
     record["settings"] = {"episodes": args.episodes, "episode_s": args.episode_s, "walk_s": args.walk_s, "pushes": args.pushes,
+                          "heading": args.heading,
                           "walk_clip": WALK_CLIP, "turn_clip": TURN_CLIP}
     if args.plots is not None:
         from lfdkit.viz.walk_learning import write_walk_learning_figures

@@ -20,23 +20,25 @@ from lfdkit.viz.figures import new_figure, save_figure
 __all__ = ["plot_learning_runs", "plot_gyro_prediction", "plot_pushes", "plot_torso_paths", "write_walk_learning_figures"]
 
 
-def plot_learning_runs(runs: dict[str, Sequence[dict]]) -> Figure:
-    """Scale (top) and gyro RMS (bottom) per episode of several learning logs (label -> log rows); falls as red crosses."""
-    fig = new_figure((7.5, 5.5))
-    ax_s, ax_g = fig.add_subplot(2, 1, 1), fig.add_subplot(2, 1, 2, sharex=None)
-    for k, (label, log) in enumerate(runs.items()):
-        ep = np.array([e["episode"] for e in log])
-        color = f"C{k % 10}"
-        for ax, key in ((ax_s, "scale"), (ax_g, "gyro_rms")):
-            y = np.array([e[key] for e in log], dtype=float)
+def plot_learning_runs(groups: dict[str, dict[str, Sequence[dict]]]) -> Figure:
+    """Scale (top) and gyro RMS (bottom) per learning episode, one column per group (title -> {label -> log rows}); falls as red crosses."""
+    fig = new_figure((5.0 * max(1, len(groups)), 5.5))
+    n = len(groups)
+    for c, (title, runs) in enumerate(groups.items()):
+        ax_s, ax_g = fig.add_subplot(2, n, c + 1), fig.add_subplot(2, n, n + c + 1)
+        for k, (label, log) in enumerate(runs.items()):
+            ep = np.array([e["episode"] for e in log])
             fell = np.array([bool(e["fell"]) for e in log])
-            ax.plot(ep, y, "o-", ms=3, lw=1, color=color, label=label if ax is ax_s else None)
-            if fell.any():
-                ax.plot(ep[fell], y[fell], "x", ms=9, mew=2, color="tab:red")
-    ax_s.set_ylabel("scale (x = fell)")
-    ax_s.legend(fontsize=7, ncol=2)
-    ax_g.set_ylabel("gyro RMS [rad/s]")
-    ax_g.set_xlabel("learning episode")
+            for ax, key in ((ax_s, "scale"), (ax_g, "gyro_rms")):
+                y = np.array([e[key] for e in log], dtype=float)
+                ax.plot(ep, y, "o-", ms=3, lw=1, color=f"C{k % 10}", label=label)
+                if fell.any():
+                    ax.plot(ep[fell], y[fell], "x", ms=8, mew=2, color="tab:red")
+        ax_s.set_title(title, fontsize=9)
+        ax_s.set_ylabel("scale (x = fell)")
+        ax_s.legend(fontsize=7)
+        ax_g.set_ylabel("gyro RMS [rad/s]")
+        ax_g.set_xlabel("learning episode")
     fig.tight_layout()
     return fig
 
@@ -114,20 +116,21 @@ def write_walk_learning_figures(records: Sequence[dict], plots: Sequence[dict], 
     """
     out = Path(out)
     written = []
-    runs: dict[str, Any] = {}
-    for r, p in zip(records, plots):
-        runs[f"literal, seed {r['seed']}"] = p["log_literal"]
-        runs[f"balanced, seed {r['seed']}"] = p["log_balanced"]
-    written.append(save_figure(plot_learning_runs(runs), out / "learning.png"))
+    groups: dict[str, Any] = {
+        f"literal pipeline ({records[0].get('literal_preset', 'literal')})": {f"seed {r['seed']}": p["log_literal"] for r, p in zip(records, plots)},
+        "balanced pipeline": {f"seed {r['seed']}": p["log_balanced"] for r, p in zip(records, plots)},
+    }
+    written.append(save_figure(plot_learning_runs(groups), out / "learning.png"))
     r0, p0 = records[0], plots[0]
-    title = f"held-out episode, balanced walk at scale 1.0, seed {r0['seed']} (NARX / persistence = {r0['narx_error_ratio']:.2f})"
+    title = (f"held-out episode, balanced walk at scale 1.0, seed {r0['seed']}: gyro over {1000 * p0['control_dt']:.0f} ms windows "
+             f"(NARX / persistence = {r0['narx_error_ratio']:.2f})")
     written.append(save_figure(plot_gyro_prediction(p0["gyro_measured"], p0["gyro_predicted"], p0["control_dt"], title), out / "gyro_prediction.png"))
     if p0.get("pushes"):
         written.append(save_figure(plot_pushes(p0["pushes"]), out / "pushes.png"))
     paths = {}
     for r, p in zip(records, plots):
-        paths[f"walk learned, seed {r['seed']}"] = p["walk_xy_learned"]
-        paths[f"turn learned, seed {r['seed']}"] = p["turn_xy_learned"]
-    paths["walk unoptimised"] = p0["walk_xy_unoptimised"]
+        paths[f"walk learned, seed {r['seed']}{' (fell)' if r.get('learned_fell') else ''}"] = p["walk_xy_learned"]
+        paths[f"turn learned, seed {r['seed']}{' (fell)' if r.get('turn_fell') else ''}"] = p["turn_xy_learned"]
+    paths[f"walk unoptimised{' (fell)' if r0.get('unoptimised_fell') else ''}"] = p0["walk_xy_unoptimised"]
     written.append(save_figure(plot_torso_paths(paths), out / "paths.png"))
     return written
