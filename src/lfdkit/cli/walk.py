@@ -77,12 +77,9 @@ def cmd_learn(args: argparse.Namespace) -> int:
     cfg = _config(args)
 
     def log(entry):
-        print(
-            f"episode {entry['episode']:3d}  scale {entry['scale']:.3f}  {entry['mode']:8s}  "
-            f"{'FELL at %.2f s' % entry['fall_time'] if entry['fell'] else 'stable        '}  "
-            f"gyro RMS {entry['gyro_rms']:.4f}  distance {entry['distance_m']:.3f} m",
-            flush=True,
-        )
+        fell = f"FELL at {entry['fall_time']:.2f} s" if entry.get("fell") and entry.get("fall_time") is not None else ("FELL" if entry.get("fell") else "stable")
+        dist = f"  distance {entry['distance_m']:.3f} m" if entry.get("distance_m") is not None else ""
+        print(f"episode {entry['episode']:3d}  scale {entry['scale']:.3f}  {entry['mode']:8s}  {fell:14s}  gyro RMS {entry['gyro_rms']:.4f}{dist}", flush=True)
 
     result = learn_walk(args.clip, args.out, cfg, rng=args.seed, period_s=args.period, n_components=args.components, log=log, retarget=args.retarget,
                         eps_r=args.eps_r, eps_h=args.eps_h)

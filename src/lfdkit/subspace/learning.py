@@ -397,6 +397,7 @@ def learn_gait(
     rng: Any = None,
     progress: bool = True,
     log: Callable[[dict], None] | None = None,
+    hooks: Sequence[Any] = (),
 ) -> LearningResult:
     """Run the learning loop with motion scaling on a black-box robot.
 
@@ -422,6 +423,9 @@ def learn_gait(
         Show a tqdm bar over episodes.
     log : callable, optional
         Called with each episode's summary dict.
+    hooks : sequence, optional
+        :func:`run_episode` hooks taking part in every episode (feedback the
+        learned gait carries, e.g. :class:`lfdkit.subspace.heading.HeadingFeedback`).
 
     Returns
     -------
@@ -468,7 +472,7 @@ def learn_gait(
     scale = cfg.start_scale
     emb_ref, scale_ref = gait.embedding, 1.0  # g at scale s is (s / scale_ref) * emb_ref.g
     while True:
-        ep = run_episode(sim, gait, NominalController(_scaled_g(emb_ref, scale), step, clock=gait.clock), scale, cfg.episode_s, cfg.ramp_s)
+        ep = run_episode(sim, gait, NominalController(_scaled_g(emb_ref, scale), step, clock=gait.clock), scale, cfg.episode_s, cfg.ramp_s, hooks=hooks)
         record(ep, "unoptimised pattern")
         if not ep.fell or scale - cfg.scale_step < cfg.min_scale - 1e-9 or len(result.episodes) >= cfg.max_episodes:
             break
@@ -477,7 +481,7 @@ def learn_gait(
     for _ in range(int(cfg.explore_episodes)):
         if len(result.episodes) >= cfg.max_episodes:
             break
-        record(run_episode(sim, gait, controller(None, emb_ref, scale, scale, 1.0, explore=True), scale, cfg.episode_s, cfg.ramp_s), "exploration (random candidates)")
+        record(run_episode(sim, gait, controller(None, emb_ref, scale, scale, 1.0, explore=True), scale, cfg.episode_s, cfg.ramp_s, hooks=hooks), "exploration (random candidates)")
     target = scale if stable_scale is None else min(cfg.max_scale, round(scale + cfg.scale_step, 6))
     fails = 0
     stable_here = 0
@@ -494,7 +498,7 @@ def learn_gait(
         k = min(fails, len(cfg.cadence_factors))
         trial = cadence if k == 0 else float(np.clip(cadence * cfg.cadence_factors[k - 1], lo_c, hi_c))
         ctrl = controller(predictor, emb_ref, target / scale_ref, target, trial)
-        ep = run_episode(sim, gait, ctrl, target, cfg.episode_s, cfg.ramp_s)
+        ep = run_episode(sim, gait, ctrl, target, cfg.episode_s, cfg.ramp_s, hooks=hooks)
         record(ep, f"optimised ({cfg.mode}, cadence x{trial:.3g}), {ctrl.n_extrapolated} extrapolating decisions")
         if not ep.fell:
             fails = 0

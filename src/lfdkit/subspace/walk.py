@@ -69,6 +69,15 @@ class GaitPreset:
         (:func:`lfdkit.subspace.learning.default_space`).
     ramp_s : float
         Seconds over which an episode's amplitude ramps up from the mean posture.
+    optimiser : {"predictive", "refine"}
+        ``"predictive"``: :func:`lfdkit.subspace.learning.learn_gait` (NARX
+        model-predictive action selection, cadence learned from falls, motion
+        scaling from 0.3); ``"refine"``: :func:`lfdkit.subspace.refinement.refine_pattern`
+        (a learned periodic correction of the pattern at full scale).
+    feedback : tuple of str
+        Gyro feedback every episode of the walk carries (:func:`walk_hooks`):
+        ``"heading"`` (:class:`lfdkit.subspace.heading.HeadingFeedback` at the
+        clip's turn rate) and ``"roll"`` (:class:`lfdkit.subspace.pushes.RollFeedback`).
     """
 
     retarget: dict
@@ -79,6 +88,8 @@ class GaitPreset:
     spec: dict = field(default_factory=dict)
     phase_step_range: tuple = (0.5, 2.0)
     ramp_s: float = 2.0
+    optimiser: str = "predictive"
+    feedback: tuple = ()
 
 
 PRESETS: dict[str, GaitPreset] = {
@@ -104,6 +115,8 @@ PRESETS: dict[str, GaitPreset] = {
         "fundamental",
         {"leg_damping": 0.3, "leg_kv": 1.0, "friction": 1.5},
         (0.9, 1.1),
+        optimiser="refine",
+        feedback=("heading", "roll"),
     ),
 }
 """Named pipeline settings for :func:`prepare_gait` / :func:`learn_walk`."""
@@ -148,9 +161,38 @@ def spec_from_json(d: dict | None) -> Any:
     return HumanoidSpec(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items() if k in known})
 
 
+def walk_hooks(clip: Any, retarget: str = DEFAULT_PRESET, ramp_s: float | None = None) -> tuple:
+    """Fresh instances of a preset's feedback hooks (:attr:`GaitPreset.feedback`) for a clip.
+
+    ``clip`` is a :class:`lfdkit.datasets.mocap.MocapClip` or a clip name; the
+    heading feedback holds the human's turn rate
+    (:func:`lfdkit.subspace.heading.turn_rate_of_clip`) from half-way through
+    the amplitude ramp-up of ``ramp_s`` seconds (default: the preset's).
+    """
+    preset = _preset(retarget)
+    ramp = preset.ramp_s if ramp_s is None else float(ramp_s)
+    hooks: list = []
+    if "heading" in preset.feedback:
+        from lfdkit.datasets.mocap import load_deepmimic_clip
+        from lfdkit.subspace.heading import HeadingFeedback, turn_rate_of_clip
+
+        mocap = load_deepmimic_clip(clip) if isinstance(clip, (str, Path)) else clip
+        hooks.append(HeadingFeedback(target_rate=turn_rate_of_clip(mocap), start_s=ramp / 2))
+    if "roll" in preset.feedback:
+        from lfdkit.subspace.pushes import RollFeedback
+
+        hooks.append(RollFeedback(start_s=ramp))
+    return tuple(hooks)
+
+
 @dataclass
 class WalkResult:
-    """What :func:`learn_walk` produced."""
+    """What :func:`learn_walk` produced.
+
+    ``refinement`` holds the :class:`lfdkit.subspace.refinement.RefinementResult`
+    of a ``"refine"`` preset (None otherwise).  :meth:`controller` and
+    :meth:`hooks` give what plays the learned walk.
+    """
 
     clip: str
     gait: GaitModel
@@ -160,6 +202,27 @@ class WalkResult:
     out: Path | None = None
     spec: Any = None
     preset: str = DEFAULT_PRESET
+    refinement: Any = None
+
+    def hooks(self) -> tuple:
+        """Fresh feedback hooks of the preset (:func:`walk_hooks`), to pass to :func:`run_episode` with :meth:`controller`."""
+        return walk_hooks(self.clip, self.preset, self.learning.config.ramp_s if self.learning.config else None)
+
+    def controller(self, scale: float = 1.0, control_dt: float = 0.02, rng: Any = None) -> Any:
+        """The learned walk's controller at ``scale``.
+
+        A ``"refine"`` preset plays the learned correction (at the scale it was
+        learned at, scaled with the pattern otherwise); a ``"predictive"`` one is
+        the last predictor choosing actions at the learned cadence
+        (:meth:`lfdkit.subspace.learning.LearningResult.controller`).
+        """
+        if self.refinement is not None:
+            from lfdkit.subspace.refinement import PatternController
+
+            r = self.refinement
+            corr = r.correction if abs(scale - r.scale) < 1e-9 else r.correction.scaled(scale / r.scale)
+            return PatternController(self.gait.embedding, scale, self.gait.phase_rate * control_dt, corr)
+        return self.learning.controller(self.gait, scale, control_dt, rng)
 
     def summary(self) -> dict:
         best = self.learning.best
@@ -257,11 +320,64 @@ def learn_walk(
         config = replace(config, space=preset_space(gait, retarget, sim.control_dt, eps_r=eps_r, eps_h=eps_h))
     if config.ramp_s is None:
         config = replace(config, ramp_s=_preset(retarget).ramp_s)
-    learning = learn_gait(sim, gait, config, rng=rng, progress=progress, log=log)
-    result = WalkResult(clip, gait, learning, motion, time.perf_counter() - t0, spec=spec, preset=retarget)
+    preset = _preset(retarget)
+    hooks = walk_hooks(clip, retarget, config.ramp_s)
+    refinement = None
+    if preset.optimiser == "refine":
+        learning, refinement = _refine_walk(sim, gait, config, rng, progress, log, hooks)
+    else:
+        learning = learn_gait(sim, gait, config, rng=rng, progress=progress, log=log, hooks=hooks)
+    result = WalkResult(clip, gait, learning, motion, time.perf_counter() - t0, spec=spec, preset=retarget, refinement=refinement)
     if out is not None:
         result.out = save_walk(result, out)
     return result
+
+
+def _refine_walk(sim: Any, gait: GaitModel, config: LearningConfig, rng: Any, progress: bool, log: Callable[[dict], None] | None, hooks: tuple) -> tuple:
+    """Learn a ``"refine"`` preset's walk: :func:`~lfdkit.subspace.refinement.refine_pattern` at full scale.
+
+    Returns ``(LearningResult, RefinementResult)``: the learning result holds the
+    refinement's ``max_episodes`` episodes, their log and a NARX predictor fitted
+    on them (decimated to the decision windows, as :func:`learn_gait` does).
+    """
+    from dataclasses import replace
+
+    from lfdkit.core.validation import check_rng
+    from lfdkit.subspace.controllers import decimate_episode
+    from lfdkit.subspace.narx import NARXPredictor
+    from lfdkit.subspace.refinement import RefinementConfig, refine_pattern
+
+    rng = check_rng(rng)
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=config.max_episodes, desc="refinement episodes", unit="ep")
+
+    def tick(entry: dict) -> None:
+        if log is not None:
+            log({**entry, "mode": "refine"})
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix(fell=entry.get("fell"), gyro=round(float(entry.get("gyro_rms", float("nan"))), 3))
+
+    rcfg = replace(RefinementConfig(), n_episodes=int(config.max_episodes), episode_s=config.episode_s, ramp_s=config.ramp_s)
+    refinement = refine_pattern(sim, gait, rcfg, rng=rng, log=tick, hooks=hooks)
+    if bar is not None:
+        bar.close()
+    learning = LearningResult(config=config)
+    for i, (ep, entry) in enumerate(zip(refinement.episodes, refinement.log)):
+        learning.episodes.append(ep)
+        note = "pattern correction accepted" if entry.get("accepted") else "pattern correction (dithered)"
+        learning.log.append({"episode": i, **ep.summary(), "mode": "refine", "note": note})
+        if not ep.fell and ep.scale >= learning.max_stable_scale:
+            learning.max_stable_scale, learning.best_episode = ep.scale, i
+    m = int(config.decision_steps)
+    train = [decimate_episode(e.gyro, e.actions, m) for e in learning.episodes[-config.history :]]
+    train = [t for t in train if len(t[0]) > 3]
+    if train:
+        learning.predictor = NARXPredictor(n_kernels=config.n_kernels, rng=rng).fit(train)
+    return learning, refinement
 
 
 def save_walk(result: WalkResult, out: str | Path) -> Path:
@@ -302,6 +418,7 @@ def save_walk(result: WalkResult, out: str | Path) -> Path:
         "control_dt": eps[0].control_dt if eps else 0.02,
         "spec": None if result.spec is None else spec_to_json(result.spec),
         "best_scale": None if best is None else best.scale,
+        "ramp_s": result.learning.config.ramp_s if result.learning.config else None,
         "episode_meta": [{"scale": e.scale, "mode": e.mode, "fell": e.fell} for e in eps],
     }
     (out / "summary.json").write_text(json.dumps(meta, indent=2, default=float))
@@ -350,13 +467,15 @@ class WalkPlayback:
     controller: Any
     scale: float
     ramp_s: float
+    hooks: tuple = ()
 
 
 def walk_playback(folder: str | Path, scale: float | None = None) -> WalkPlayback:
     """The simulator, gait and controller that play a learned walk (see :func:`play_walk`).
 
     Without ``scale`` the best (largest stable scale) episode's actions are
-    replayed (:class:`ReplayController`, no ramp); with ``scale`` the
+    replayed (:class:`ReplayController`, no ramp) with the preset's feedback
+    hooks (:func:`walk_hooks`) acting on the live gyro; with ``scale`` the
     unoptimised human pattern is played at that scale (:class:`NominalController`,
     2 s ramp-up).
     """
@@ -367,7 +486,9 @@ def walk_playback(folder: str | Path, scale: float | None = None) -> WalkPlaybac
     if scale is None:
         if arrays["best_actions"].shape[0] < 2:
             raise ValueError(f"{folder} holds no stable episode to replay; pass scale= to play the unoptimised pattern")
-        return WalkPlayback(sim, gait, ReplayController(arrays["best_actions"]), float(meta["best_scale"]), 0.0)
+        preset = meta.get("preset", DEFAULT_PRESET)
+        hooks = walk_hooks(meta["clip"], preset, meta.get("ramp_s")) if preset in PRESETS else ()
+        return WalkPlayback(sim, gait, ReplayController(arrays["best_actions"]), float(meta["best_scale"]), 0.0, hooks)
     s = float(scale)
     ctrl = NominalController(lambda phi: s * gait.embedding.g(phi), gait.phase_rate * sim.control_dt, clock=gait.clock)
     return WalkPlayback(sim, gait, ctrl, s, 2.0)
@@ -381,4 +502,4 @@ def play_walk(folder: str | Path, scale: float | None = None, duration_s: float 
     scale instead (for comparison).
     """
     p = walk_playback(folder, scale)
-    return run_episode(p.sim, p.gait, p.controller, p.scale, duration_s, ramp_s=p.ramp_s, record_postures=record_postures)
+    return run_episode(p.sim, p.gait, p.controller, p.scale, duration_s, ramp_s=p.ramp_s, record_postures=record_postures, hooks=p.hooks)
