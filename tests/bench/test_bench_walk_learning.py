@@ -61,7 +61,7 @@ def test_unoptimised_scan_stops_at_the_first_fall_above_a_survival(monkeypatch):
     falls = {0.3: True, 0.4: False, 0.5: False, 0.6: True, 0.7: False}  # 0.7 would survive, but the scan has stopped
     tried = []
 
-    def fake_nominal(sim, gait, scale, duration_s, ramp_s):
+    def fake_nominal(sim, gait, scale, duration_s, ramp_s, hooks=()):
         tried.append(scale)
         return SimpleNamespace(fell=falls.get(scale, True), fall_time=1.0 if falls.get(scale, True) else None, gyro_rms=0.1)
 

@@ -4,26 +4,27 @@ Every seed runs the whole experiment independently (the seed drives the
 action sampling and the predictor's k-means; the simulator is deterministic):
 
 * **Literal pipeline** (3 eigenposes on the leading PCA plane, the cylindrical
-  embedding ``[r, h] = g(phi)``, direct retargeting): ``unoptimised_max_stable_scale``
-  is the largest scale at which the *unoptimised* pattern survives a whole
-  episode, found by fresh nominal episodes at 0.3, 0.4, ..., 1.0 that stop at
-  the first fall above a survival; ``learned_max_stable_scale`` is the learning
-  loop's (the largest scale of an episode that did not fall).
-* **Balanced pipeline** at scale 1.0: ``gyro_rms_unoptimised`` is a fresh
-  nominal episode, ``gyro_rms_learned`` a fresh episode of the learned
-  controller after the loop (:meth:`lfdkit.subspace.learning.LearningResult.controller`:
-  the final NARX predictor choosing the actions around the learned embedding
-  that minimise the predicted ``Gamma(omega) = sum_i lambda_i omega_i^2``);
-  ``episodes`` and ``falls_learned`` count the learning episodes of the
-  balanced run and the falls among them.  That fresh episode (``--walk-s``
-  long, 20 s by default) also gives ``walk_forward_m`` (displacement along the
-  starting heading) and ``walk_heading_change_deg`` (unwrapped torso yaw,
-  start to end).
+  embedding ``[r, h] = g(phi)``, direct retargeting; the NARX predictive loop
+  with motion scaling from 0.3): ``unoptimised_max_stable_scale`` is the
+  largest scale at which the *unoptimised* pattern survives a whole episode,
+  found by fresh nominal episodes at 0.3, 0.4, ..., 1.0 that stop at the first
+  fall above a survival; ``learned_max_stable_scale`` is the learning loop's
+  (the largest scale of an episode that did not fall).
+* **Balanced pipeline** at scale 1.0 (the optimiser of its preset,
+  :data:`lfdkit.subspace.walk.PRESETS`): ``gyro_rms_unoptimised`` is a fresh
+  nominal episode, ``gyro_rms_learned`` a fresh episode of the learned walk's
+  controller (:meth:`lfdkit.subspace.walk.WalkResult.controller`); both
+  measure ``sqrt(mean |omega|^2)`` of the torso gyro.  ``episodes`` and
+  ``falls_learned`` count the learning episodes of the balanced run and the
+  falls among them.  That fresh learned episode (``--walk-s`` long, 20 s by
+  default) also gives ``walk_forward_m`` (displacement along the starting
+  heading) and ``walk_heading_change_deg`` (unwrapped torso yaw, start to end).
 * **NARX quality**: ``narx_error_ratio`` is the one-step gyro prediction RMS
-  of the final predictor on that held-out episode (it trained on the episodes
-  before it), on the predictor's own time grid (the gyro averaged over its
-  decision windows), divided by the RMS of the persistence predictor
-  ``s_{t+1} = s_t`` on the same data; 1 = no better than persistence.
+  of the balanced run's final NARX predictor on that held-out episode (it
+  trained on the episodes before it), on the predictor's own time grid (the
+  gyro averaged over its decision windows), divided by the RMS of the
+  persistence predictor ``s_{t+1} = s_t`` on the same data; 1 = no better
+  than persistence.
 * **Turning**: the balanced pipeline learns the ``turn_left0`` clip and its
   learned controller walks ``--walk-s`` s at scale 1.0;
   ``turn_heading_change_deg`` is its heading change, beside the human's
@@ -34,10 +35,12 @@ action sampling and the predictor's k-means; the simulator is deterministic):
   range and timing), the same pushes for the unoptimised pattern and for the
   learned controller; ``push_survival_*`` are the fractions survived.
 
-Heading: every evaluation walk at scale 1.0 (both controllers) holds the
-clip's heading ``psi(t) = rate t`` with the gyro-integrated yaw steering the
-hip yaws (:class:`lfdkit.subspace.heading.HeadingFeedback`; rate 0 for the
-straight ``walk``); ``--heading open-loop`` runs them without it.
+Feedback: every evaluation episode, of both controllers, carries the gyro
+feedback hooks its pipeline learned with (:func:`lfdkit.subspace.walk.walk_hooks`:
+for ``balanced`` the heading feedback of
+:class:`lfdkit.subspace.heading.HeadingFeedback`, holding the clip's turn rate,
+and the ankle-roll damping of :class:`lfdkit.subspace.pushes.RollFeedback`);
+``--feedback none`` runs them without.
 A ``*`` in the printed table marks an evaluation episode that fell.
 
 Top-level figures are medians over the seeds (the walk's heading change as
@@ -76,9 +79,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--walk-s", type=positive_float, default=20.0,
                         help="duration of the evaluation walks at scale 1.0: gyro RMS, heading, distance, pushes (default 20 s)")
     parser.add_argument("--pushes", type=positive_int, default=20, help="pushes per controller (default 20)")
-    parser.add_argument("--heading", choices=("feedback", "open-loop"), default="feedback",
-                        help="evaluation walks hold the clip's heading with the gyro feedback of lfdkit.subspace.heading.HeadingFeedback, "
-                             "or run open loop (default feedback)")
+    parser.add_argument("--feedback", choices=("preset", "none"), default="preset",
+                        help="evaluation episodes (both controllers) carry each pipeline's gyro feedback hooks "
+                             "(lfdkit.subspace.walk.walk_hooks: heading, roll), or none (default preset)")
     parser.add_argument("--plots", default=None, metavar="DIR", help="write the PNG figures into this folder")
     add_jobs_arguments(parser, help="seeds run at once (default -1: every core)")
 
@@ -111,7 +114,7 @@ def _nominal(sim: Any, gait: Any, scale: float, duration_s: float, ramp_s: float
     return run_episode(sim, gait, ctrl, scale, duration_s, ramp_s, hooks=hooks)
 
 
-def unoptimised_scan(sim: Any, gait: Any, duration_s: float, ramp_s: float, scales=SCAN_SCALES) -> tuple[float, list[dict]]:
+def unoptimised_scan(sim: Any, gait: Any, duration_s: float, ramp_s: float, scales=SCAN_SCALES, hooks=()) -> tuple[float, list[dict]]:
     """Largest scale at which the unoptimised pattern survives ``duration_s`` (amplitude ramped up over ``ramp_s``).
 
     Fresh nominal episodes at ``scales`` (ascending) stop at the first fall above
@@ -119,7 +122,7 @@ def unoptimised_scan(sim: Any, gait: Any, duration_s: float, ramp_s: float, scal
     """
     best, rows = 0.0, []
     for s in scales:
-        ep = _nominal(sim, gait, float(s), duration_s, ramp_s)
+        ep = _nominal(sim, gait, float(s), duration_s, ramp_s, hooks)
         rows.append({"scale": float(s), "fell": bool(ep.fell), "fall_time": ep.fall_time, "gyro_rms": ep.gyro_rms})
         if not ep.fell:
             best = float(s)
@@ -129,8 +132,13 @@ def unoptimised_scan(sim: Any, gait: Any, duration_s: float, ramp_s: float, scal
 
 
 def learned_controller(res: Any, sim: Any, scale: float, rng: Any) -> Any:
-    """The controller the loop learned, at ``scale`` (:meth:`lfdkit.subspace.learning.LearningResult.controller`)."""
-    return res.learning.controller(res.gait, scale, sim.control_dt, rng)
+    """The controller that plays the learned walk at ``scale`` (:meth:`lfdkit.subspace.walk.WalkResult.controller`)."""
+    return res.controller(scale, sim.control_dt, rng)
+
+
+def evaluation_hooks(res: Any, feedback: str) -> tuple:
+    """The feedback hooks of an evaluation episode: the pipeline's own (:meth:`lfdkit.subspace.walk.WalkResult.hooks`), or none."""
+    return res.hooks() if feedback == "preset" else ()
 
 
 def _learn(clip: str, preset: str, episodes: int, episode_s: float, seed: int, progress: bool) -> Any:
@@ -157,19 +165,6 @@ def human_heading_change_deg(clip: str, duration_s: float) -> float:
     return float(np.rad2deg(turn_rate_of_clip(load_deepmimic_clip(clip))) * duration_s)
 
 
-def heading_hooks(clip: str, heading: str, ramp_s: float) -> tuple:
-    """The hooks of an evaluation walk: a :class:`~lfdkit.subspace.heading.HeadingFeedback` at the clip's turn rate, or none (``"open-loop"``).
-
-    The target heading starts turning half-way through the amplitude ramp-up of ``ramp_s`` seconds.
-    """
-    if heading == "open-loop":
-        return ()
-    from lfdkit.datasets.mocap import load_deepmimic_clip
-    from lfdkit.subspace.heading import HeadingFeedback, turn_rate_of_clip
-
-    return (HeadingFeedback(target_rate=turn_rate_of_clip(load_deepmimic_clip(clip)), start_s=ramp_s / 2),)
-
-
 def _push_survival(res: Any, n_pushes: int, seed: int, hooks=()) -> dict:
     """Survival of the unoptimised and the learned balanced walk under the same ``n_pushes`` pushes."""
     from lfdkit.robots.humanoid import HumanoidSim
@@ -188,7 +183,7 @@ def _push_survival(res: Any, n_pushes: int, seed: int, hooks=()) -> dict:
     return out
 
 
-def run_seed(seed: int, episodes: int, episode_s: float, walk_s: float, n_pushes: int, heading: str = "feedback", progress: bool = False) -> dict:
+def run_seed(seed: int, episodes: int, episode_s: float, walk_s: float, n_pushes: int, feedback: str = "preset", progress: bool = False) -> dict:
     """Every part of the bench for one seed: the record (JSON-ready) and, under ``"plot"``, the arrays of the figures."""
     from lfdkit.robots.humanoid import HumanoidSim
     from lfdkit.subspace.controllers import decimate_episode
@@ -204,7 +199,8 @@ def run_seed(seed: int, episodes: int, episode_s: float, walk_s: float, n_pushes
     res_lit = _learn(WALK_CLIP, lit, episodes, episode_s, seed, progress)
     wall["literal_learning"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    unopt, scan = unoptimised_scan(HumanoidSim(res_lit.spec), res_lit.gait, episode_s, res_lit.learning.config.ramp_s)
+    unopt, scan = unoptimised_scan(HumanoidSim(res_lit.spec), res_lit.gait, episode_s, res_lit.learning.config.ramp_s,
+                                   hooks=evaluation_hooks(res_lit, feedback))
     wall["literal_unoptimised_scan"] = time.perf_counter() - t0
     rec.update(literal_preset=lit, unoptimised_max_stable_scale=unopt, learned_max_stable_scale=float(res_lit.learning.max_stable_scale),
                literal_episodes=len(res_lit.learning.episodes), literal_falls=int(sum(e.fell for e in res_lit.learning.episodes)),
@@ -215,7 +211,7 @@ def run_seed(seed: int, episodes: int, episode_s: float, walk_s: float, n_pushes
     res_bal = _learn(WALK_CLIP, "balanced", episodes, episode_s, seed, progress)
     wall["balanced_learning"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    hooks = heading_hooks(WALK_CLIP, heading, res_bal.learning.config.ramp_s)
+    hooks = evaluation_hooks(res_bal, feedback)
     nominal = _nominal(HumanoidSim(res_bal.spec), res_bal.gait, 1.0, walk_s, res_bal.learning.config.ramp_s, hooks)
     learned = _learned_episode(res_bal, 1.0, walk_s, seed, hooks)
     wall["balanced_evaluation"] = time.perf_counter() - t0
@@ -239,7 +235,7 @@ def run_seed(seed: int, episodes: int, episode_s: float, walk_s: float, n_pushes
     # turning clip
     t0 = time.perf_counter()
     res_turn = _learn(TURN_CLIP, "balanced", episodes, episode_s, seed, progress)
-    turn = _learned_episode(res_turn, 1.0, walk_s, seed, heading_hooks(TURN_CLIP, heading, res_turn.learning.config.ramp_s))
+    turn = _learned_episode(res_turn, 1.0, walk_s, seed, evaluation_hooks(res_turn, feedback))
     wall["turn"] = time.perf_counter() - t0
     rec.update(turn_heading_change_deg=turn.heading_change_deg, turn_fell=bool(turn.fell), turn_period_s=float(res_turn.gait.period_s))
     plot.update(turn_xy_learned=turn.xy)
@@ -336,7 +332,7 @@ def run(args: argparse.Namespace) -> dict:
         check_output_path(f"{args.plots}/learning.png")
     t0 = time.perf_counter()
     serial = args.jobs == 1 or len(seeds) == 1
-    job = partial(_run_job, episodes=args.episodes, episode_s=args.episode_s, walk_s=args.walk_s, n_pushes=args.pushes, heading=args.heading,
+    job = partial(_run_job, episodes=args.episodes, episode_s=args.episode_s, walk_s=args.walk_s, n_pushes=args.pushes, feedback=args.feedback,
                   progress=serial)
     with cluster_from_args(args):
         records = sweep(job, seeds, n_jobs=args.jobs, desc="walk-learning seeds", backend=getattr(args, "backend", None))
@@ -344,7 +340,7 @@ def run(args: argparse.Namespace) -> dict:
     human = human_heading_change_deg(TURN_CLIP, args.walk_s)
     record = summarise(records, human, time.perf_counter() - t0)
     record["settings"] = {"episodes": args.episodes, "episode_s": args.episode_s, "walk_s": args.walk_s, "pushes": args.pushes,
-                          "heading": args.heading,
+                          "feedback": args.feedback,
                           "walk_clip": WALK_CLIP, "turn_clip": TURN_CLIP}
     if args.plots is not None:
         from lfdkit.viz.walk_learning import write_walk_learning_figures
