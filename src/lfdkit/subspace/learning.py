@@ -260,7 +260,7 @@ class LearningConfig:
         Budget of episodes (all kinds).
     retries_per_scale : int
         Failed optimised episodes allowed at one scale before the step is
-        halved / learning stops (at least ``1 + len(cadence_factors)``).
+        halved / learning stops (at least ``1 + len(cadences)``).
     optimise_episodes : int
         Stable optimised episodes run at a scale (repeating steps 4-6) before scaling up.
     episode_s : float
@@ -281,14 +281,15 @@ class LearningConfig:
     explore_episodes : int
         Episodes of random candidates (persistent excitation) at the first
         stable scale, before the first optimised episode.
-    cadence_factors : tuple of float
-        Timing learned from falls: after the k-th fall at a scale, the next
-        episode there runs the gait ``cadence_factors[k-1]`` times faster than
-        the cadence learned so far (< 1: slower); the first cadence that walks
-        the whole episode is kept for the larger scales.  Empty = the human's
-        cadence throughout (the published loop).
-    cadence_range : (float, float)
-        Bounds of the learned cadence, in multiples of the human's.
+    cadences : tuple of float
+        Timing learned from falls, in multiples of the human's cadence: after
+        each fall at a scale the next episode there runs at the untried
+        cadence nearest (in ratio) to the one learned so far, the faster of
+        two equally near; the first that walks the whole episode is kept for
+        the larger scales.  Empty = the human's cadence throughout (the
+        published loop).  A small robot walking a human pattern needs shorter
+        steps in time: the literal pipeline walks at 0.8 of full scale at
+        2-3 x the human's cadence and at no scale above 0.3 at 1 x.
     """
 
     start_scale: float = 0.3
@@ -307,8 +308,7 @@ class LearningConfig:
     decision_steps: int = 3
     horizon: int = 5
     explore_episodes: int = 1
-    cadence_factors: tuple = (1.25, 1.6, 2.0, 2.5, 3.0, 0.8, 0.64)
-    cadence_range: tuple = (0.4, 3.0)
+    cadences: tuple = (0.5, 0.63, 0.8, 1.0, 1.25, 1.6, 2.0, 2.5, 3.0)
 
 
 @dataclass
@@ -381,6 +381,18 @@ def default_space(
 
 def _scaled_g(embedding: CylindricalEmbedding, factor: float):
     return lambda phi: factor * embedding.g(phi)
+
+
+def _next_cadence(current: float, tried: list, cadences: tuple) -> float | None:
+    """The cadence of the next try at a scale: ``current`` first, then the untried one nearest in ratio (faster on ties); None when all fell."""
+    if not tried:
+        return float(current)
+    left = [float(c) for c in cadences if all(abs(c - t) > 1e-9 for t in tried)]
+    if not cadences:
+        return float(current)
+    if not left:
+        return None
+    return min(left, key=lambda c: (abs(np.log(c / current)), -c))
 
 
 def _scaled_space(space: SearchSpace, cadence: float) -> SearchSpace:
@@ -486,7 +498,7 @@ def learn_gait(
     fails = 0
     stable_here = 0
     cadence = 1.0  # learned timing, a multiple of the human's cadence
-    lo_c, hi_c = (float(v) for v in cfg.cadence_range)
+    tried: list[float] = []  # cadences that fell at the current target scale
     # steps 2-4 with scale-up
     while len(result.episodes) < cfg.max_episodes:
         train = [decimate_episode(e.gyro, e.actions, m) for e in result.episodes[-cfg.history :]]
@@ -495,13 +507,13 @@ def learn_gait(
             break
         predictor = NARXPredictor(n_kernels=cfg.n_kernels, rng=rng).fit(train)
         result.predictor = predictor
-        k = min(fails, len(cfg.cadence_factors))
-        trial = cadence if k == 0 else float(np.clip(cadence * cfg.cadence_factors[k - 1], lo_c, hi_c))
+        trial = _next_cadence(cadence, tried, cfg.cadences)
         ctrl = controller(predictor, emb_ref, target / scale_ref, target, trial)
         ep = run_episode(sim, gait, ctrl, target, cfg.episode_s, cfg.ramp_s, hooks=hooks)
         record(ep, f"optimised ({cfg.mode}, cadence x{trial:.3g}), {ctrl.n_extrapolated} extrapolating decisions")
         if not ep.fell:
             fails = 0
+            tried = []
             cadence = result.cadence = trial
             stable_scale = target
             stable_here += 1
@@ -517,10 +529,12 @@ def learn_gait(
             target = min(cfg.max_scale, round(target + cfg.scale_step, 6))
         else:
             fails += 1
-            if fails >= max(cfg.retries_per_scale, len(cfg.cadence_factors) + 1):
+            tried.append(trial)
+            if fails >= max(cfg.retries_per_scale, len(cfg.cadences) + 1) or (cfg.cadences and _next_cadence(cadence, tried, cfg.cadences) is None):
                 if stable_scale is not None and target - stable_scale > cfg.scale_step / 4 + 1e-9:
                     target = round(stable_scale + (target - stable_scale) / 2, 6)  # try half the step
                     fails = 0
+                    tried = []
                 else:
                     break
     if bar is not None:
