@@ -7,12 +7,17 @@ Notation, shared by the modules: a posture ``q`` (J,) maps to eigenposes
 (``phi`` is the angle in the first two eigenposes, or in the plane of the gait's
 first harmonic, which keeps it monotone: :mod:`.cylindrical`); the NARX predictor
 ``s_{t+1} = F(s_t, s_{t-1}, a_t, a_{t-1})`` forecasts the 3-axis gyro ``s``;
-action selection minimises ``Gamma = sum_i lambda_i w_i^2`` of the forecast.
+action selection minimises ``Gamma = sum_i lambda_i w_i^2`` of the forecast, summed
+over a horizon of decision windows.
 
 Modules: :mod:`.eigenposes`, :mod:`.cylindrical`, :mod:`.narx`,
-:mod:`.action_selection`, :mod:`.learning` (steps 1-7, motion scaling),
-:mod:`.retargeting` (DeepMimic clips, Peng et al. 2018, onto the robot), :mod:`.clock`
-(the clip's phase timing), :mod:`.walk` (learn / save / play a walk from a DeepMimic clip).
+:mod:`.action_selection`, :mod:`.controllers` (the unoptimised pattern and the
+model-predictive controller), :mod:`.learning` (steps 1-7, motion scaling, a cadence
+learned from falls), :mod:`.refinement` (a periodic pattern correction learned episode
+by episode, Arimoto et al. 1984), :mod:`.heading` and :mod:`.pushes` (gyro feedback
+hooks and lateral pushes), :mod:`.retargeting` (DeepMimic clips, Peng et al. 2018,
+onto the robot), :mod:`.clock` (the clip's phase timing), :mod:`.walk` (learn / save /
+play a walk from a DeepMimic clip).
 """
 
 from lfdkit.subspace.action_selection import SearchSpace, gyro_cost, sample_search_space, select_action
