@@ -20,7 +20,8 @@ TOP_FIELDS = {
 }
 TARGETS = {"literal_learned_scale_at_least_0.8", "literal_learned_0.2_above_unoptimised", "balanced_gyro_rms_25pct_lower",
            "balanced_at_most_1_fall_in_10", "narx_error_ratio_at_most_0.5", "walk_heading_at_most_15_deg",
-           "walk_forward_at_least_2.5_m", "push_survival_0.2_above", "under_30_min"}
+           "walk_forward_at_least_2.5_m", "push_survival_0.2_above", "under_30_min", "narx_error_ratio_literal_at_most_0.5",
+           "balanced_gyro_rms_25pct_lower_than_with_feedback_alone", "push_survival_0.2_above_feedback_alone"}
 
 
 def test_tiny_run_writes_every_field_and_the_figures(tmp_path, capsys):
@@ -77,7 +78,8 @@ def _record(seed, unopt, learned, g_un, g_ln, falls, eps, ratio, head, fwd, p_un
     return {"seed": seed, "unoptimised_max_stable_scale": unopt, "learned_max_stable_scale": learned, "gyro_rms_unoptimised": g_un,
             "gyro_rms_learned": g_ln, "falls_learned": falls, "episodes": eps, "narx_error_ratio": ratio, "walk_heading_change_deg": head,
             "walk_forward_m": fwd, "turn_heading_change_deg": 80.0, "push_survival_unoptimised": p_un, "push_survival_learned": p_ln,
-            "wall_s": {"a": 1.0}}
+            "narx_error_ratio_literal": ratio, "gyro_rms_unoptimised_feedback": g_un, "push_survival_unoptimised_feedback": p_un,
+            "literal_verified": True, "wall_s": {"a": 1.0}}
 
 
 def test_summary_takes_medians_and_checks_each_floor():

@@ -9,10 +9,14 @@ action sampling and the predictor's k-means; the simulator is deterministic):
   largest scale at which the *unoptimised* pattern survives a whole episode,
   found by fresh nominal episodes at 0.3, 0.4, ..., 1.0 that stop at the first
   fall above a survival; ``learned_max_stable_scale`` is the learning loop's
-  (the largest scale of an episode that did not fall).
+  (the largest scale of an episode that did not fall); ``literal_verified``
+  says whether a fresh episode of the learned controller (a new random
+  stream for its candidates) walks the whole episode at that scale too.
 * **Balanced pipeline** at scale 1.0 (the optimiser of its preset,
   :data:`lfdkit.subspace.walk.PRESETS`): ``gyro_rms_unoptimised`` is a fresh
-  nominal episode, ``gyro_rms_learned`` a fresh episode of the learned walk's
+  nominal episode without any feedback, ``gyro_rms_unoptimised_feedback`` one
+  with the pipeline's feedback hooks (what the hooks alone buy),
+  ``gyro_rms_learned`` a fresh episode of the learned walk's
   controller (:meth:`lfdkit.subspace.walk.WalkResult.controller`); both
   measure ``sqrt(mean |omega|^2)`` of the torso gyro.  ``episodes`` and
   ``falls_learned`` count the learning episodes of the balanced run and the
@@ -24,7 +28,9 @@ action sampling and the predictor's k-means; the simulator is deterministic):
   trained on the episodes before it), on the predictor's own time grid (the
   gyro averaged over its decision windows), divided by the RMS of the
   persistence predictor ``s_{t+1} = s_t`` on the same data; 1 = no better
-  than persistence.
+  than persistence.  ``narx_error_ratio_literal`` is the same for the literal
+  pipeline's predictor (the one that chose its actions) on the verification
+  episode.
 * **Turning**: the balanced pipeline learns the ``turn_left0`` clip and its
   learned controller walks ``--walk-s`` s at scale 1.0;
   ``turn_heading_change_deg`` is its heading change, beside the human's
@@ -33,14 +39,18 @@ action sampling and the predictor's k-means; the simulator is deterministic):
 * **Pushes**: ``--pushes`` random lateral pushes on the balanced walk at scale
   1.0 (:func:`lfdkit.subspace.pushes.push_trials` with its default impulse
   range and timing), the same pushes for the unoptimised pattern and for the
-  learned controller; ``push_survival_*`` are the fractions survived.
+  learned controller (and for the unoptimised pattern with the feedback
+  hooks, ``push_survival_unoptimised_feedback``); ``push_survival_*`` are the
+  fractions survived.
 
-Feedback: every evaluation episode, of both controllers, carries the gyro
-feedback hooks its pipeline learned with (:func:`lfdkit.subspace.walk.walk_hooks`:
+Feedback: the learned walk's evaluation episodes carry the gyro feedback
+hooks its pipeline learned with (:func:`lfdkit.subspace.walk.walk_hooks`:
 for ``balanced`` the heading feedback of
 :class:`lfdkit.subspace.heading.HeadingFeedback`, holding the clip's turn rate,
 and the ankle-roll damping of :class:`lfdkit.subspace.pushes.RollFeedback`);
-``--feedback none`` runs them without.
+``--feedback none`` runs them without.  The floors compare the learned walk
+with the unoptimised pattern; the ``*_feedback_alone`` targets compare it
+with the unoptimised pattern carrying the same hooks (the learning's own share).
 A ``*`` in the printed table marks an evaluation episode that fell.
 
 Top-level figures are medians over the seeds (the walk's heading change as
@@ -74,7 +84,10 @@ SCAN_SCALES = tuple(round(0.1 * k, 1) for k in range(3, 11))
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seeds", default="0,1,2", help="comma-separated integer seeds, one independent run each (default 0,1,2)")
-    parser.add_argument("--episodes", type=positive_int, default=30, help="learning-episode budget of each learning run (default 30)")
+    parser.add_argument("--literal-episodes", type=positive_int, default=40, help="learning-episode budget of the literal pipeline (default 40)")
+    parser.add_argument("--balanced-episodes", type=positive_int, default=10,
+                        help="learning episodes of the balanced pipeline, walk and turn (default 10: the floor is at most 1 fall in 10)")
+    parser.add_argument("--episodes", type=positive_int, default=None, help="one budget for every learning run (overrides the two above)")
     parser.add_argument("--episode-s", type=positive_float, default=20.0, help="duration of a learning / scan episode (default 20 s)")
     parser.add_argument("--walk-s", type=positive_float, default=20.0,
                         help="duration of the evaluation walks at scale 1.0: gyro RMS, heading, distance, pushes (default 20 s)")
@@ -166,7 +179,7 @@ def human_heading_change_deg(clip: str, duration_s: float) -> float:
 
 
 def _push_survival(res: Any, n_pushes: int, seed: int, hooks=()) -> dict:
-    """Survival of the unoptimised and the learned balanced walk under the same ``n_pushes`` pushes."""
+    """Survival under the same ``n_pushes`` pushes: the unoptimised pattern (no feedback), the learned walk with ``hooks``, and the unoptimised pattern with ``hooks``."""
     from lfdkit.robots.humanoid import HumanoidSim
     from lfdkit.subspace.learning import NominalController
     from lfdkit.subspace.pushes import push_trials
@@ -175,16 +188,21 @@ def _push_survival(res: Any, n_pushes: int, seed: int, hooks=()) -> dict:
     gait = res.gait
     step = gait.phase_rate * sim.control_dt
     out = {}
-    for name, make in (
-        ("unoptimised", lambda: NominalController(lambda p: gait.embedding.g(p), step, clock=gait.clock)),
-        ("learned", lambda: learned_controller(res, sim, 1.0, np.random.default_rng([seed, 2]))),
-    ):
-        out[name] = push_trials(sim, gait, make, 1.0, n_pushes=n_pushes, seed=seed, ramp_s=res.learning.config.ramp_s, hooks=hooks)
+    nominal = lambda: NominalController(lambda p: gait.embedding.g(p), step, clock=gait.clock)  # noqa: E731
+    runs = [("unoptimised", nominal, ()), ("learned", lambda: learned_controller(res, sim, 1.0, np.random.default_rng([seed, 2])), hooks)]
+    if hooks:
+        runs.append(("unoptimised_feedback", nominal, hooks))
+    for name, make, h in runs:
+        out[name] = push_trials(sim, gait, make, 1.0, n_pushes=n_pushes, seed=seed, ramp_s=res.learning.config.ramp_s, hooks=h)
     return out
 
 
-def run_seed(seed: int, episodes: int, episode_s: float, walk_s: float, n_pushes: int, feedback: str = "preset", progress: bool = False) -> dict:
-    """Every part of the bench for one seed: the record (JSON-ready) and, under ``"plot"``, the arrays of the figures."""
+def run_seed(seed: int, episodes: int | tuple, episode_s: float, walk_s: float, n_pushes: int, feedback: str = "preset", progress: bool = False) -> dict:
+    """Every part of the bench for one seed: the record (JSON-ready) and, under ``"plot"``, the arrays of the figures.
+
+    ``episodes`` is one budget or ``(literal, balanced)``.
+    """
+    lit_eps, bal_eps = (episodes, episodes) if isinstance(episodes, int) else (int(episodes[0]), int(episodes[1]))
     from lfdkit.robots.humanoid import HumanoidSim
     from lfdkit.subspace.controllers import decimate_episode
     from lfdkit.subspace.narx import episode_regressors, persistence_rmse
@@ -196,7 +214,7 @@ def run_seed(seed: int, episodes: int, episode_s: float, walk_s: float, n_pushes
     # literal pipeline: the loop's largest stable scale vs the unoptimised pattern's
     lit = literal_preset()
     t0 = time.perf_counter()
-    res_lit = _learn(WALK_CLIP, lit, episodes, episode_s, seed, progress)
+    res_lit = _learn(WALK_CLIP, lit, lit_eps, episode_s, seed, progress)
     wall["literal_learning"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     unopt, scan = unoptimised_scan(HumanoidSim(res_lit.spec), res_lit.gait, episode_s, res_lit.learning.config.ramp_s,
@@ -205,18 +223,31 @@ def run_seed(seed: int, episodes: int, episode_s: float, walk_s: float, n_pushes
     rec.update(literal_preset=lit, unoptimised_max_stable_scale=unopt, learned_max_stable_scale=float(res_lit.learning.max_stable_scale),
                literal_episodes=len(res_lit.learning.episodes), literal_falls=int(sum(e.fell for e in res_lit.learning.episodes)),
                unoptimised_scan=scan)
+    # a fresh episode of the learned literal controller at its largest stable scale: does it hold, and how well
+    # does the NARX predictor that chose its actions forecast it (held out, on the predictor's time grid)?
+    t0 = time.perf_counter()
+    lit_scale = float(res_lit.learning.max_stable_scale)
+    rec.update(literal_verified=None, narx_error_ratio_literal=None)
+    if lit_scale > 0 and res_lit.learning.predictor is not None:
+        check = _learned_episode(res_lit, lit_scale, episode_s, seed, evaluation_hooks(res_lit, feedback))
+        held_lit = [decimate_episode(check.gyro, check.actions, int(res_lit.learning.config.decision_steps))]
+        rec.update(literal_verified=not check.fell, literal_verified_fall_time=check.fall_time,
+                   narx_error_ratio_literal=res_lit.learning.predictor.rmse_on(held_lit) / persistence_rmse(held_lit))
+    wall["literal_verification"] = time.perf_counter() - t0
 
     # balanced pipeline at full scale
     t0 = time.perf_counter()
-    res_bal = _learn(WALK_CLIP, "balanced", episodes, episode_s, seed, progress)
+    res_bal = _learn(WALK_CLIP, "balanced", bal_eps, episode_s, seed, progress)
     wall["balanced_learning"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     hooks = evaluation_hooks(res_bal, feedback)
-    nominal = _nominal(HumanoidSim(res_bal.spec), res_bal.gait, 1.0, walk_s, res_bal.learning.config.ramp_s, hooks)
+    plain = _nominal(HumanoidSim(res_bal.spec), res_bal.gait, 1.0, walk_s, res_bal.learning.config.ramp_s)
+    nominal = _nominal(HumanoidSim(res_bal.spec), res_bal.gait, 1.0, walk_s, res_bal.learning.config.ramp_s, hooks) if hooks else plain
     learned = _learned_episode(res_bal, 1.0, walk_s, seed, hooks)
     wall["balanced_evaluation"] = time.perf_counter() - t0
     lr = res_bal.learning
-    rec.update(gyro_rms_unoptimised=nominal.gyro_rms, unoptimised_fell=bool(nominal.fell), gyro_rms_learned=learned.gyro_rms,
+    rec.update(gyro_rms_unoptimised=plain.gyro_rms, unoptimised_fell=bool(plain.fell),
+               gyro_rms_unoptimised_feedback=nominal.gyro_rms, unoptimised_feedback_fell=bool(nominal.fell), gyro_rms_learned=learned.gyro_rms,
                learned_fell=bool(learned.fell), balanced_max_stable_scale=float(lr.max_stable_scale), episodes=len(lr.episodes),
                falls_learned=int(sum(e.fell for e in lr.episodes)), walk_heading_change_deg=learned.heading_change_deg,
                walk_forward_m=learned.forward_distance)
@@ -234,7 +265,7 @@ def run_seed(seed: int, episodes: int, episode_s: float, walk_s: float, n_pushes
 
     # turning clip
     t0 = time.perf_counter()
-    res_turn = _learn(TURN_CLIP, "balanced", episodes, episode_s, seed, progress)
+    res_turn = _learn(TURN_CLIP, "balanced", bal_eps, episode_s, seed, progress)
     turn = _learned_episode(res_turn, 1.0, walk_s, seed, evaluation_hooks(res_turn, feedback))
     wall["turn"] = time.perf_counter() - t0
     rec.update(turn_heading_change_deg=turn.heading_change_deg, turn_fell=bool(turn.fell), turn_period_s=float(res_turn.gait.period_s))
@@ -245,7 +276,8 @@ def run_seed(seed: int, episodes: int, episode_s: float, walk_s: float, n_pushes
     reports = _push_survival(res_bal, n_pushes, seed, hooks)
     wall["pushes"] = time.perf_counter() - t0
     rec.update(push_survival_unoptimised=float(reports["unoptimised"].survival), push_survival_learned=float(reports["learned"].survival),
-               pushes={k: r.to_dict() for k, r in reports.items()})
+               push_survival_unoptimised_feedback=None if "unoptimised_feedback" not in reports else float(reports["unoptimised_feedback"].survival),
+               pushes={k: r.to_dict() for k, r in reports.items() if k != "unoptimised_feedback"})
     plot.update(pushes=rec["pushes"])
     rec["wall_s"] = wall
     rec["log_literal"] = res_lit.learning.log
@@ -266,14 +298,19 @@ def _median(values) -> float | None:
 
 def summarise(records: list[dict], human_turn_deg: float | None, wall_s: float) -> dict:
     """Top-level medians over the seeds and the task's ``targets``."""
-    med = {k: _median(r[k] for r in records) for k in (
+    med = {k: _median(r.get(k) for r in records) for k in (
         "unoptimised_max_stable_scale", "learned_max_stable_scale", "gyro_rms_unoptimised", "gyro_rms_learned",
-        "narx_error_ratio", "walk_forward_m", "turn_heading_change_deg", "push_survival_unoptimised", "push_survival_learned")}
+        "narx_error_ratio", "narx_error_ratio_literal", "walk_forward_m", "turn_heading_change_deg", "push_survival_unoptimised",
+        "push_survival_learned", "push_survival_unoptimised_feedback", "gyro_rms_unoptimised_feedback")}
     heading = _median(None if r["walk_heading_change_deg"] is None else abs(r["walk_heading_change_deg"]) for r in records)
     gain = _median(r["learned_max_stable_scale"] - r["unoptimised_max_stable_scale"] for r in records)
     gyro_ratio = _median(r["gyro_rms_learned"] / r["gyro_rms_unoptimised"] for r in records)
     fall_rate = _median(r["falls_learned"] / max(1, r["episodes"]) for r in records)
     push_gain = _median(None if r["push_survival_learned"] is None else r["push_survival_learned"] - r["push_survival_unoptimised"] for r in records)
+    gyro_ratio_fb = _median(r["gyro_rms_learned"] / r["gyro_rms_unoptimised_feedback"] for r in records if r.get("gyro_rms_unoptimised_feedback"))
+    push_gain_fb = _median(None if r.get("push_survival_unoptimised_feedback") is None else r["push_survival_learned"] - r["push_survival_unoptimised_feedback"]
+                           for r in records)
+    verified = [r["literal_verified"] for r in records if r.get("literal_verified") is not None]
     parts: dict[str, float] = {}
     for r in records:
         for k, v in r["wall_s"].items():
@@ -284,9 +321,13 @@ def summarise(records: list[dict], human_turn_deg: float | None, wall_s: float) 
         "balanced_gyro_rms_25pct_lower": gyro_ratio is not None and gyro_ratio <= 0.75,
         "balanced_at_most_1_fall_in_10": fall_rate is not None and fall_rate <= 0.1 + 1e-9,
         "narx_error_ratio_at_most_0.5": med["narx_error_ratio"] is not None and med["narx_error_ratio"] <= 0.5,
+        "narx_error_ratio_literal_at_most_0.5": med["narx_error_ratio_literal"] is not None and med["narx_error_ratio_literal"] <= 0.5,
         "walk_heading_at_most_15_deg": heading is not None and heading <= 15.0,
         "walk_forward_at_least_2.5_m": med["walk_forward_m"] is not None and med["walk_forward_m"] >= 2.5,
         "push_survival_0.2_above": push_gain is not None and push_gain >= 0.2 - 1e-9,
+        # the learning's own share: against the unoptimised pattern carrying the same feedback hooks
+        "balanced_gyro_rms_25pct_lower_than_with_feedback_alone": gyro_ratio_fb is not None and gyro_ratio_fb <= 0.75,
+        "push_survival_0.2_above_feedback_alone": push_gain_fb is not None and push_gain_fb >= 0.2 - 1e-9,
         "under_30_min": wall_s < 1800.0,
     }
     return {
@@ -295,7 +336,8 @@ def summarise(records: list[dict], human_turn_deg: float | None, wall_s: float) 
         "walk_heading_change_deg": heading,
         "turn_human_heading_change_deg": human_turn_deg,
         "medians": {**med, "walk_heading_change_deg": heading, "learned_minus_unoptimised_scale": gain, "gyro_rms_ratio": gyro_ratio,
-                    "falls_per_episode": fall_rate, "push_survival_gain": push_gain},
+                    "falls_per_episode": fall_rate, "push_survival_gain": push_gain, "gyro_rms_ratio_to_feedback_alone": gyro_ratio_fb,
+                    "push_survival_gain_over_feedback_alone": push_gain_fb, "literal_verified": f"{sum(verified)}/{len(verified)}"},
         "targets": targets,
         "wall_s": wall_s,
         "wall_s_parts": parts,
@@ -332,14 +374,15 @@ def run(args: argparse.Namespace) -> dict:
         check_output_path(f"{args.plots}/learning.png")
     t0 = time.perf_counter()
     serial = args.jobs == 1 or len(seeds) == 1
-    job = partial(_run_job, episodes=args.episodes, episode_s=args.episode_s, walk_s=args.walk_s, n_pushes=args.pushes, feedback=args.feedback,
+    episodes = args.episodes if args.episodes is not None else (args.literal_episodes, args.balanced_episodes)
+    job = partial(_run_job, episodes=episodes, episode_s=args.episode_s, walk_s=args.walk_s, n_pushes=args.pushes, feedback=args.feedback,
                   progress=serial)
     with cluster_from_args(args):
         records = sweep(job, seeds, n_jobs=args.jobs, desc="walk-learning seeds", backend=getattr(args, "backend", None))
     plots = [r.pop("plot") for r in records]
     human = human_heading_change_deg(TURN_CLIP, args.walk_s)
     record = summarise(records, human, time.perf_counter() - t0)
-    record["settings"] = {"episodes": args.episodes, "episode_s": args.episode_s, "walk_s": args.walk_s, "pushes": args.pushes,
+    record["settings"] = {"episodes": list(episodes) if isinstance(episodes, tuple) else episodes, "episode_s": args.episode_s, "walk_s": args.walk_s, "pushes": args.pushes,
                           "feedback": args.feedback,
                           "walk_clip": WALK_CLIP, "turn_clip": TURN_CLIP}
     if args.plots is not None:
