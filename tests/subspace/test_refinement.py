@@ -185,12 +185,13 @@ def test_refine_pattern_learns_on_a_black_box_plant():
     _, c = make_plant()
     plant = PeriodicPlant(gait, H_q, c, 100)
     step = gait.phase_rate * plant.control_dt
-    nominal = run_episode(plant, gait, PatternController(gait.embedding, 1.0, step, PatternCorrection.zeros(3, 4)), 1.0, duration_s=10.0, ramp_s=0.0)
-    cfg = RefinementConfig(n_episodes=4, start_scale=1.0, dither=0.05, radius=0.3, max_radius=1.0, cutoff_hz=10.0, n_lags=6, skip=20, episode_s=10.0, ramp_s=0.0)
+    nominal = run_episode(plant, gait, PatternController(gait.embedding, 1.0, step, PatternCorrection.zeros(3, 4)), 1.0, duration_s=6.0, ramp_s=0.0)
+    cfg = RefinementConfig(n_episodes=3, n_harmonics=3, start_scale=1.0, dither=0.05, radius=0.3, max_radius=1.0, cutoff_hz=10.0, n_lags=6, skip=20, episode_s=6.0, ramp_s=0.0)
     res = refine_pattern(plant, gait, cfg, rng=0)
-    assert res.falls == 0 and len(res.episodes) == 4
-    learned = run_episode(plant, gait, PatternController(gait.embedding, 1.0, step, res.correction), 1.0, duration_s=10.0, ramp_s=0.0)
-    # the disturbance (RMS ~0.3) is cancellable; the noise floor is SIGMA = 0.01 per axis
+    assert res.falls == 0 and len(res.episodes) == 3
+    learned = run_episode(plant, gait, PatternController(gait.embedding, 1.0, step, res.correction), 1.0, duration_s=6.0, ramp_s=0.0)
+    # the disturbance (RMS ~0.3) is cancellable; the noise floor is SIGMA = 0.01 per axis (measured: 0.06 of the
+    # nominal RMS left, the cycle cost down to 2e-4 of the first episode's)
     assert learned.gyro_rms < 0.25 * nominal.gyro_rms
     gammas = [e["gamma"] for e in res.log]
     assert gammas[-1] < 0.2 * gammas[0]

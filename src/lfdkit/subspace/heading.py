@@ -116,13 +116,21 @@ class HeadingFeedback:
     ----------
     target_rate : float, default 0.0
         Wanted yaw rate (rad/s, + = left); :func:`turn_rate_of_clip` for a turning clip.
-    gain : float, default 0.5
+    gain : float, default 0.25
         Steering amplitude per radian of heading error (rad/rad).
-    integral_gain : float, default 0.2
+    integral_gain : float, default 0.1
         Per radian-second of accumulated error (1/s): removes the steady error
         of a pattern that turns by itself.
-    max_yaw : float, default 0.15
-        Saturation of ``u`` (rad).
+    max_yaw : float, default 0.1
+        Saturation of ``u`` (rad).  The steering costs gyro: the defaults
+        (gain, integral gain, saturation) are the best measured on the
+        ``balanced`` walk refined by :func:`lfdkit.subspace.refinement.refine_pattern`
+        with this hook and :class:`lfdkit.subspace.pushes.RollFeedback` on
+        every episode: 0.5 / 0.2 / 0.15 left the refined walk at 0.79 of the
+        unoptimised gyro RMS, these at 0.77 (one held-out seed, the same
+        refinement); with the refinement's defaults 0.70 (median of three),
+        the straight walk within 1 degree of its heading and ``turn_left0``
+        turning 463-464 degrees in 20 s (the human: 486).
     start_s : float, default 0.0
         When the target starts turning (s).  A walk whose amplitude ramps up
         linearly over ``ramp_s`` (:func:`~lfdkit.subspace.learning.run_episode`)
@@ -144,9 +152,9 @@ class HeadingFeedback:
     def __init__(
         self,
         target_rate: float = 0.0,
-        gain: float = 0.5,
-        integral_gain: float = 0.2,
-        max_yaw: float = 0.15,
+        gain: float = 0.25,
+        integral_gain: float = 0.1,
+        max_yaw: float = 0.1,
         start_s: float = 0.0,
         window_s: float = 2.0,
     ):

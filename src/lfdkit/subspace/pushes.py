@@ -103,7 +103,8 @@ class RollFeedback:
     of :func:`push_trials` it raises survival from 55/45/35 % to 65/60/75 %
     (seeds 0, 1, 2; 35/35/40 % to 65/70/75 % with the gyro heading feedback of
     :class:`lfdkit.subspace.heading.HeadingFeedback` on both): every push below
-    1.5 N s is survived, against 74 % without it.  Gains 0.05-0.3 give the
+    1.5 N s is survived, against 74 % without it (65 / 65 / 75 % with the
+    heading feedback's defaults).  Gains 0.05-0.3 give the
     same figures within a push or two; 0.1 is the best measured.
 
     Parameters

@@ -60,7 +60,6 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 import scipy.linalg
-import scipy.signal
 
 from lfdkit.core.validation import check_array, check_positive, check_rng
 from lfdkit.subspace.clock import fit_phase_clock
@@ -133,6 +132,8 @@ class PatternCorrection:
 
 def smooth_dither(n_steps: int, n_dims: int, dt: float, cutoff_hz: float, rng: Any) -> np.ndarray:
     """Gaussian noise low-pass filtered (4th-order Butterworth, zero phase), unit RMS per column, shape (n_steps, n_dims)."""
+    import scipy.signal  # 2-4 s to import: only where a dither is drawn
+
     rng = check_rng(rng)
     pad = int(round(1.0 / (cutoff_hz * dt))) * 4
     E = rng.standard_normal((n_steps + 2 * pad, n_dims))
@@ -406,25 +407,34 @@ class RefinementConfig:
     Notes
     -----
     The defaults are the best measured on the ``balanced`` walk at scale 1.0
-    with :class:`~lfdkit.subspace.pushes.RollFeedback` on every episode
-    (seeds 0-2): gyro RMS of a fresh 20 s episode 0.257 / 0.271 / 0.261 rad/s
-    against 0.384 unoptimised (0.314 unoptimised with the roll feedback), no
-    fall in the 10 learning episodes.  Without the roll feedback a dither of
-    0.025-0.05 makes the unoptimised walk fall in 20-60 % of the episodes.
+    with :class:`~lfdkit.subspace.pushes.RollFeedback` and
+    :class:`~lfdkit.subspace.heading.HeadingFeedback` (their defaults, the
+    clip's turn rate, ``start_s = ramp_s / 2``) on every episode, seeds 0-2:
+    gyro RMS of a fresh 20 s episode with the same hooks 0.268 / 0.312 /
+    0.259 rad/s against 0.384 unoptimised without hooks (0.333 with them),
+    no fall in the 10 learning episodes, heading within 0.5 degrees, 3.7-4.0 m
+    forward; the learned walk survives 60 / 60 / 60 % of the default pushes of
+    :func:`~lfdkit.subspace.pushes.push_trials` (the unoptimised walk without
+    hooks 55 / 45 / 35 %, with them 65 / 65 / 75 %).  Three harmonics left
+    0.77 of the unoptimised gyro on a held-out seed, five 0.70 (median of
+    three held-out seeds); seven fell in up to 4 of 10 episodes.  A largest
+    radius of 0.1 instead of 0.05 gives about the same gyro with 1-2 falls
+    per 10 episodes.  Without the roll feedback a dither
+    of 0.025-0.05 makes the unoptimised walk fall in 20-60 % of the episodes.
     """
 
     n_episodes: int = 10
     start_scale: float = 1.0
     scale_step: float = 0.1
     max_scale: float = 1.0
-    n_harmonics: int = 3
+    n_harmonics: int = 5
     dither: float = 0.02
     cutoff_hz: float = 4.0
     phase_spread: float = 0.1
     phase_dither: float = 0.005
     space: str = "eigenposes"
     radius: float = 0.05
-    max_radius: float = 0.1
+    max_radius: float = 0.05
     n_lags: int = 20
     history: int = 3
     ridge: float = 1e-3
