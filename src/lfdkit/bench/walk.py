@@ -14,9 +14,12 @@ The top-level figures are the first clip's; every clip is under ``clips``.
 The default preset is ``balanced`` (:data:`lfdkit.subspace.walk.PRESETS`): a
 dynamically balanced retargeting (LIPM CoM, clean footholds, 0.8 rad knee bend,
 6 harmonics), 6 eigenposes with the phase in the fundamental-harmonic plane,
-and servos with low damping; the optimiser's phase steps stay within 0.9-1.1 x
-the nominal step (the balance needs the pattern's timing).  ``--retarget sway``
-/ ``lipm-steps`` run the other presets (3 eigenposes, the default robot).
+servos with low damping, heading and ankle-roll gyro feedback, and a periodic
+pattern correction learned at full scale (:mod:`lfdkit.subspace.refinement`).
+``--retarget literal`` runs the published pipeline (direct retargeting, 3
+eigenposes, the NARX predictive loop with motion scaling and a learned
+cadence); ``lfdkit bench walk-learning`` compares both with their unoptimised
+patterns.
 Chalodhorn et al. report a stable walk at about 0.8 of the full-scale pattern.
 
 A turning clip walks on a circle, so its start-to-end ``distance_m`` says little;
