@@ -35,7 +35,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     lp = wsub.add_parser("learn", help="retarget a clip, learn a stable gait with motion scaling, write DIR")
     lp.add_argument("--clip", default="walk", help="DeepMimic clip name (walk, turn_left0, walk_forward, ...) or .txt path")
     lp.add_argument("--out", required=True, metavar="DIR", help="output folder")
-    lp.add_argument("--episodes", type=int, default=30, help="learning-episode budget (default 30)")
+    lp.add_argument("--episodes", type=positive_int, default=None, help="learning-episode budget (default: the preset's, literal 40, balanced 10)")
     lp.add_argument("--start-scale", type=float, default=0.3, help="first scale of the human pattern (default 0.3)")
     lp.add_argument("--scale-step", type=float, default=0.1, help="scale increment (default 0.1)")
     lp.add_argument("--episode-s", type=float, default=20.0, help="episode duration in seconds (default 20)")
@@ -61,10 +61,12 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 def _config(args):
     from lfdkit.subspace.learning import LearningConfig
 
+    from lfdkit.subspace.walk import PRESETS
+
     return LearningConfig(
         start_scale=args.start_scale,
         scale_step=args.scale_step,
-        max_episodes=args.episodes,
+        max_episodes=args.episodes if args.episodes is not None else PRESETS[args.retarget].episodes,
         episode_s=args.episode_s,
         mode=args.mode,
     )

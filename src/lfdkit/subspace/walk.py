@@ -74,6 +74,10 @@ class GaitPreset:
         model-predictive action selection, cadence learned from falls, motion
         scaling from 0.3); ``"refine"``: :func:`lfdkit.subspace.refinement.refine_pattern`
         (a learned periodic correction of the pattern at full scale).
+    episodes : int
+        Learning-episode budget when none is given (the best measured: the
+        literal loop reaches 0.75-0.85 of full scale in 40, 0.75-0.9 in 30;
+        the refinement settles within 10).
     feedback : tuple of str
         Gyro feedback every episode of the walk carries (:func:`walk_hooks`):
         ``"heading"`` (:class:`lfdkit.subspace.heading.HeadingFeedback` at the
@@ -90,13 +94,14 @@ class GaitPreset:
     ramp_s: float = 2.0
     optimiser: str = "predictive"
     feedback: tuple = ()
+    episodes: int = 30
 
 
 PRESETS: dict[str, GaitPreset] = {
     # the published pipeline: direct retargeting (the clip's joint angles; the hip rolls
     # widened to the robot's hip width), 3 eigenposes, phi in the leading PCA plane, uniform phase
     # (a 6 s ramp-up: at larger scales the robot needs a slow start to settle into the gait)
-    "literal": GaitPreset({"lateral": "clip"}, phase_step_range=(0.85, 1.2), ramp_s=6.0),
+    "literal": GaitPreset({"lateral": "clip"}, phase_step_range=(0.85, 1.2), ramp_s=6.0, episodes=40),
     # the human's lateral sway on the robot's stance width, uniform phase, 3 eigenposes
     "sway": GaitPreset({"lateral": "sway"}),
     # inverted-pendulum CoM, clean footholds (no skating, one swing per foot), constant
@@ -117,6 +122,7 @@ PRESETS: dict[str, GaitPreset] = {
         (0.9, 1.1),
         optimiser="refine",
         feedback=("heading", "roll"),
+        episodes=10,
     ),
 }
 """Named pipeline settings for :func:`prepare_gait` / :func:`learn_walk`."""
@@ -315,7 +321,7 @@ def learn_walk(
     sim = HumanoidSim(spec, control_dt=control_dt)
     from dataclasses import replace
 
-    config = config or LearningConfig()
+    config = config or LearningConfig(max_episodes=_preset(retarget).episodes)
     if config.space is None:
         config = replace(config, space=preset_space(gait, retarget, sim.control_dt, eps_r=eps_r, eps_h=eps_h))
     if config.ramp_s is None:
