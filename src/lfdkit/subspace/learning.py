@@ -288,8 +288,8 @@ class LearningConfig:
         two equally near; the first that walks the whole episode is kept for
         the larger scales.  Empty = the human's cadence throughout (the
         published loop).  A small robot walking a human pattern needs shorter
-        steps in time: the literal pipeline walks at 0.8 of full scale at
-        2-3 x the human's cadence and at no scale above 0.3 at 1 x.
+        steps in time: episodes of the literal pipeline above 0.3 of full
+        scale survive only at 2-3 x the human's cadence (at 1 x none does).
     """
 
     start_scale: float = 0.3

@@ -76,8 +76,8 @@ class GaitPreset:
         (a learned periodic correction of the pattern at full scale).
     episodes : int
         Learning-episode budget when none is given (the best measured: the
-        literal loop reaches 0.75-0.85 of full scale in 40, 0.75-0.9 in 30;
-        the refinement settles within 10).
+        literal loop's largest stable scale is 0.75-0.85 after 40, 0.75-0.9
+        after 30 on other runs; the refinement settles within 10).
     feedback : tuple of str
         Gyro feedback every episode of the walk carries (:func:`walk_hooks`):
         ``"heading"`` (:class:`lfdkit.subspace.heading.HeadingFeedback` at the
