@@ -74,6 +74,9 @@ class GaitPreset:
         model-predictive action selection, cadence learned from falls, motion
         scaling from 0.3); ``"refine"``: :func:`lfdkit.subspace.refinement.refine_pattern`
         (a learned periodic correction of the pattern at full scale).
+    correction_fraction : float
+        A ``"refine"`` preset's learned walk plays the accepted pattern
+        correction scaled by this fraction (:meth:`WalkResult.controller`).
     episodes : int
         Learning-episode budget when none is given (the best measured: the
         literal loop's largest stable scale is 0.75-0.85 after 40, 0.75-0.9
@@ -95,6 +98,7 @@ class GaitPreset:
     optimiser: str = "predictive"
     feedback: tuple = ()
     episodes: int = 30
+    correction_fraction: float = 1.0
 
 
 PRESETS: dict[str, GaitPreset] = {
@@ -123,6 +127,9 @@ PRESETS: dict[str, GaitPreset] = {
         optimiser="refine",
         feedback=("heading", "roll"),
         episodes=10,
+        # the accepted correction overshoots a little: played at 0.6 it gave gyro 0.270 / 0.266 / 0.266 rad/s
+        # (1.0: 0.270 / 0.279 / 0.278) and survived 12 / 10 / 14 of 20 pushes (1.0: 10 / 8 / 12), tuning seeds 10-12
+        correction_fraction=0.6,
     ),
 }
 """Named pipeline settings for :func:`prepare_gait` / :func:`learn_walk`."""
@@ -217,8 +224,9 @@ class WalkResult:
     def controller(self, scale: float = 1.0, control_dt: float = 0.02, rng: Any = None) -> Any:
         """The learned walk's controller at ``scale``.
 
-        A ``"refine"`` preset plays the learned correction (at the scale it was
-        learned at, scaled with the pattern otherwise); a ``"predictive"`` one is
+        A ``"refine"`` preset plays the learned correction times its
+        ``correction_fraction`` (scaled with the pattern away from the scale it
+        was learned at); a ``"predictive"`` one is
         the last predictor choosing actions at the learned cadence
         (:meth:`lfdkit.subspace.learning.LearningResult.controller`).
         """
@@ -226,7 +234,7 @@ class WalkResult:
             from lfdkit.subspace.refinement import PatternController
 
             r = self.refinement
-            corr = r.correction if abs(scale - r.scale) < 1e-9 else r.correction.scaled(scale / r.scale)
+            corr = r.correction.scaled(_preset(self.preset).correction_fraction * scale / r.scale)
             return PatternController(self.gait.embedding, scale, self.gait.phase_rate * control_dt, corr)
         return self.learning.controller(self.gait, scale, control_dt, rng)
 
