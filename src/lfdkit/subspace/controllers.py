@@ -34,7 +34,7 @@ import numpy as np
 from lfdkit.core.validation import check_rng
 from lfdkit.subspace.action_selection import SearchSpace, gyro_cost
 from lfdkit.subspace.clock import PhaseClock
-from lfdkit.subspace.narx import ExtrapolationWarning, NARXPredictor, narx_features
+from lfdkit.subspace.narx import ExtrapolationWarning, NARXPredictor
 
 __all__ = ["NominalController", "PredictiveController", "decimate_episode", "next_phase"]
 
@@ -194,25 +194,16 @@ class PredictiveController:
         if self.explore or len(self.omega) < 2:
             i = int(self.rng.integers(len(rates))) if self.explore else 0
         else:
-            n = len(rates)
-            s1 = np.broadcast_to(self.omega[-1], (n, 3))
-            s0 = np.broadcast_to(self.omega[-2], (n, 3))
-            a_prev = np.broadcast_to(a_start, (n, d))
-            lam = np.asarray(self.space.lambdas, dtype=np.float64)
-            cost = np.zeros(n)
-            first = None
+            # each candidate holds its rate and offset over the horizon: actions at the ends of windows 1..H
+            plan = np.stack([self._actions(a_start[0], rates, offsets, ramp, j) for j in range(1, self.horizon + 1)], axis=1)
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always", ExtrapolationWarning)
-                for j in range(1, self.horizon + 1):
-                    a_j = self._actions(a_start[0], rates, offsets, ramp, j)
-                    om = self.predictor.predict(narx_features(s1, s0, a_j, a_prev), s1, warn=j == 1)
-                    cost += gyro_cost(om, lam)
-                    first = om if first is None else first
-                    s0, s1, a_prev = s1, om, a_j
+                om = self.predictor.predict_sequence(self.omega[-1], self.omega[-2], plan, a_start)
+            cost = gyro_cost(om.reshape(-1, 3), self.space.lambdas).reshape(om.shape[:2]).sum(axis=1)
             if any(issubclass(w.category, ExtrapolationWarning) for w in caught):
                 self.n_extrapolated += 1
             i = int(np.argmin(cost))
-            self.forecast.append(first[i])
+            self.forecast.append(om[i, 0])
         self._rate, self._offset = rates[i], offsets[i]
 
     def act(self, t: int, s_t, s_prev, a_prev, ramp: float) -> np.ndarray:

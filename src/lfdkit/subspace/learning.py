@@ -338,19 +338,8 @@ class LearningResult:
         """The learned controller at ``scale``: the last predictor choosing actions around the learned ``g`` at the learned cadence."""
         if self.predictor is None or self.embedding is None or self.config is None:
             raise ValueError("this learning run trained no predictor (it ended before its first optimised episode)")
-        cfg, emb = self.config, self.embedding
-        return PredictiveController(
-            self.predictor,
-            lambda phi: scale * emb.g(phi),
-            _scaled_space(self.space, self.cadence),
-            self.cadence * gait.phase_rate * control_dt,
-            rng,
-            cfg.mode,
-            clock=gait.clock,
-            decision_steps=cfg.decision_steps,
-            horizon=cfg.horizon,
-            offset_scale=scale,
-        )
+        return _predictive_controller(self.predictor, _scaled_g(self.embedding, scale), self.space, self.cadence,
+                                      gait.phase_rate * control_dt, rng, self.config, gait, scale)
 
 
 def default_space(
@@ -381,6 +370,15 @@ def default_space(
 
 def _scaled_g(embedding: CylindricalEmbedding, factor: float):
     return lambda phi: factor * embedding.g(phi)
+
+
+def _predictive_controller(predictor, g, space: SearchSpace, cadence: float, step: float, rng: Any, cfg: LearningConfig, gait: GaitModel,
+                           offset_scale: float, explore: bool = False) -> PredictiveController:
+    """The loop's :class:`PredictiveController` at a cadence (x the human's nominal phase step ``step``)."""
+    return PredictiveController(
+        predictor, g, _scaled_space(space, cadence), cadence * step, rng, cfg.mode, clock=gait.clock,
+        decision_steps=cfg.decision_steps, horizon=cfg.horizon, offset_scale=offset_scale, explore=explore,
+    )
 
 
 def _next_cadence(current: float, tried: list, cadences: tuple) -> float | None:
@@ -475,10 +473,7 @@ def learn_gait(
             result.best_episode = len(result.episodes) - 1
 
     def controller(predictor, emb, factor, target, cadence, explore=False):
-        return PredictiveController(
-            predictor, _scaled_g(emb, factor), _scaled_space(space, cadence), cadence * step, rng, cfg.mode, clock=gait.clock,
-            decision_steps=m, horizon=cfg.horizon, offset_scale=target, explore=explore,
-        )
+        return _predictive_controller(predictor, _scaled_g(emb, factor), space, cadence, step, rng, cfg, gait, target, explore)
 
     # step 1: scale the human pattern down until it is stable, then excite it there
     scale = cfg.start_scale
