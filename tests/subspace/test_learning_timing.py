@@ -19,6 +19,7 @@ import pytest
 
 from lfdkit.subspace.action_selection import SearchSpace
 from lfdkit.subspace.learning import GaitModel, LearningConfig, build_gait, learn_gait
+from plant_tools import UprightPlant
 
 LAG = 4
 RHO_STAR = 0.7
@@ -26,10 +27,8 @@ GAIN = 1.0
 NOISE = 0.01
 
 
-class DelayedPhasePlant:
+class DelayedPhasePlant(UprightPlant):
     """A black box with the HumanoidSim interface the loop uses: posture in, gyro out."""
-
-    control_dt = 0.02
 
     def __init__(self, gait: GaitModel, seed: int):
         self.gait, self.rng = gait, np.random.default_rng(seed)
@@ -52,18 +51,6 @@ class DelayedPhasePlant:
         self.steps.append(dphi)
         old = self.steps.pop(0)
         return GAIN * (old / self.nominal - RHO_STAR) * np.array([1.0, 0.5, 0.25]) + NOISE * self.rng.standard_normal(3)
-
-    def torso_height(self):
-        return 1.0
-
-    def torso_tilt(self):
-        return 0.0
-
-    def torso_xy(self):
-        return np.zeros(2)
-
-    def is_fallen(self):
-        return False
 
 
 @pytest.fixture(scope="module")

@@ -18,6 +18,7 @@ from lfdkit.subspace.refinement import (
     refine_correction,
     smooth_dither,
 )
+from plant_tools import UprightPlant
 
 STEP = 2.0 * np.pi / 50  # 50 steps a cycle
 D = 3  # action dims (phase, r, h)
@@ -136,10 +137,8 @@ def test_bad_inputs_are_refused():
         refine_correction(m, PatternCorrection.zeros(3, D), -np.ones(D), 0.1)
 
 
-class PeriodicPlant:
+class PeriodicPlant(UprightPlant):
     """A black-box robot for run_episode: gyro = c(theta_t) + FIR of the posture's deviation from the nominal pattern + noise."""
-
-    control_dt = 0.02
 
     def __init__(self, gait, H_q, c, seed):
         self.gait, self.H_q, self.c, self.seed = gait, H_q, c, seed
@@ -159,18 +158,6 @@ class PeriodicPlant:
             omega = omega + self.H_q[j] @ self.dev[-1 - j]
         self.t += 1
         return omega
-
-    def torso_height(self):
-        return 1.0
-
-    def torso_tilt(self):
-        return 0.0
-
-    def torso_xy(self):
-        return np.zeros(2)
-
-    def is_fallen(self):
-        return False
 
 
 def test_refine_pattern_learns_on_a_black_box_plant():
