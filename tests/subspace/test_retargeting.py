@@ -135,7 +135,7 @@ def test_lipm_retargeting_puts_the_com_over_the_stance_sole(sim):
 
 
 def test_clean_footholds_stay_put_in_stance_and_advance_one_stride():
-    from lfdkit.subspace.retargeting import _clean_footholds, _clean_swing
+    from lfdkit.subspace.lipm import _clean_footholds, _clean_swing
 
     T = 40
     t = np.arange(T)
