@@ -25,10 +25,11 @@ def test_model_is_hoap2_sized(sim):
 
 def test_robot_stands_and_is_fast(sim):
     sim.reset()
-    t0 = time.perf_counter()
+    # CPU time of this process, not wall time: the check is about the simulator's cost, not the machine's load
+    t0 = time.process_time()
     for _ in range(100):  # 2 s
         gyro = sim.step(np.zeros(20))
-    wall = time.perf_counter() - t0
+    wall = max(time.process_time() - t0, 1e-9)
     assert not sim.is_fallen()
     assert abs(sim.torso_height() - sim.standing_height) < 0.01
     assert np.all(np.abs(gyro) < 0.05)
