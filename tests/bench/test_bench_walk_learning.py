@@ -21,13 +21,14 @@ TOP_FIELDS = {
 TARGETS = {"literal_learned_scale_at_least_0.8", "literal_learned_0.2_above_unoptimised", "balanced_gyro_rms_25pct_lower",
            "balanced_at_most_1_fall_in_10", "narx_error_ratio_at_most_0.5", "walk_heading_at_most_15_deg",
            "walk_forward_at_least_2.5_m", "push_survival_0.2_above", "under_30_min", "narx_error_ratio_literal_at_most_0.5",
-           "balanced_gyro_rms_25pct_lower_than_with_feedback_alone", "push_survival_0.2_above_feedback_alone"}
+           "balanced_gyro_rms_25pct_lower_than_with_feedback_alone", "push_survival_0.2_above_feedback_alone",
+           "literal_learned_scale_reproduced"}
 
 
 def test_tiny_run_writes_every_field_and_the_figures(tmp_path, capsys):
     out, plots = tmp_path / "wl.json", tmp_path / "plots"
     rc = main(["bench", "walk-learning", "--seeds", "0", "--episodes", "3", "--episode-s", "2", "--walk-s", "2", "--pushes", "2",
-               "--jobs", "1", "--json", str(out), "--plots", str(plots)])
+               "--verify", "2", "--jobs", "1", "--json", str(out), "--plots", str(plots)])
     assert rc == 0
     rec = json.loads(out.read_text())
     for key, kind in TOP_FIELDS.items():
@@ -40,6 +41,10 @@ def test_tiny_run_writes_every_field_and_the_figures(tmp_path, capsys):
     assert seed["seed"] == 0 and 1 <= seed["episodes"] <= 3 and 0 <= seed["falls_learned"] <= seed["episodes"]
     assert seed["narx_error_ratio"] > 0 and seed["narx_error_ratio"] == pytest.approx(seed["narx_rmse"] / seed["persistence_rmse"])
     assert 0.0 <= seed["unoptimised_max_stable_scale"] <= 1.0 and 0.0 <= seed["push_survival_learned"] <= 1.0
+    if seed["literal_verified_survivals"] is not None:  # two fresh episodes of the learned literal controller
+        survived = int(seed["literal_verified_survivals"].split("/")[0])
+        assert seed["literal_verified_survivals"].endswith("/2") and seed["literal_verified_fraction"] == survived / 2
+        assert len(seed["literal_verified_fall_times"]) == 2 and seed["literal_verified"] == (survived == 2)
     assert len(seed["pushes"]["learned"]["pushes"]) == 2 and len(seed["pushes"]["unoptimised"]["pushes"]) == 2
     # the same pushes for both controllers
     assert [p["impulse"] for p in seed["pushes"]["learned"]["pushes"]] == [p["impulse"] for p in seed["pushes"]["unoptimised"]["pushes"]]
@@ -74,12 +79,12 @@ def test_unoptimised_scan_stops_at_the_first_fall_above_a_survival(monkeypatch):
     assert walk_learning.unoptimised_scan(None, None, 20.0, 2.0)[0] == 0.0 and len(tried) == len(walk_learning.SCAN_SCALES)
 
 
-def _record(seed, unopt, learned, g_un, g_ln, falls, eps, ratio, head, fwd, p_un, p_ln):
+def _record(seed, unopt, learned, g_un, g_ln, falls, eps, ratio, head, fwd, p_un, p_ln, verified=1.0):
     return {"seed": seed, "unoptimised_max_stable_scale": unopt, "learned_max_stable_scale": learned, "gyro_rms_unoptimised": g_un,
             "gyro_rms_learned": g_ln, "falls_learned": falls, "episodes": eps, "narx_error_ratio": ratio, "walk_heading_change_deg": head,
             "walk_forward_m": fwd, "turn_heading_change_deg": 80.0, "push_survival_unoptimised": p_un, "push_survival_learned": p_ln,
             "narx_error_ratio_literal": ratio, "gyro_rms_unoptimised_feedback": g_un, "push_survival_unoptimised_feedback": p_un,
-            "literal_verified": True, "wall_s": {"a": 1.0}}
+            "literal_verified": verified >= 0.8, "literal_verified_fraction": verified, "wall_s": {"a": 1.0}}
 
 
 def test_summary_takes_medians_and_checks_each_floor():
@@ -89,6 +94,8 @@ def test_summary_takes_medians_and_checks_each_floor():
     assert out["walk_heading_change_deg"] == 14.0  # the median magnitude, not the median of signed values (5)
     missed = [_record(0, 0.5, 0.8, 0.4, 0.31, 2, 10, 0.6, 16.0, 2.4, 0.4, 0.55), _record(1, 0.7, 0.79, 0.4, 0.31, 2, 10, 0.6, 16.0, 2.4, 0.4, 0.55),
               _record(2, 0.7, 0.79, 0.4, 0.31, 2, 10, 0.6, 16.0, 2.4, 0.4, 0.55)]
+    for r, v in zip(missed, (0.6, 1.0, 0.4)):
+        r["literal_verified_fraction"] = v
     out = walk_learning.summarise(missed, 80.0, 1900.0)
     assert not any(out["targets"].values())
     assert out["wall_s_parts"] == {"a": 3.0}

@@ -9,9 +9,11 @@ action sampling and the predictor's k-means; the simulator is deterministic):
   largest scale at which the *unoptimised* pattern survives a whole episode,
   found by fresh nominal episodes at 0.3, 0.4, ..., 1.0 that stop at the first
   fall above a survival; ``learned_max_stable_scale`` is the learning loop's
-  (the largest scale of an episode that did not fall); ``literal_verified``
-  says whether a fresh episode of the learned controller (a new random
-  stream for its candidates) walks the whole episode at that scale too.
+  (the largest scale of an episode that did not fall);
+  ``literal_verified_survivals`` counts the fresh episodes of the learned
+  controller (``--verify`` of them, each with a new random stream for its
+  candidates) that walk the whole episode at that scale too, and
+  ``literal_verified`` says whether at least 4 in 5 did.
 * **Balanced pipeline** at scale 1.0 (the optimiser of its preset,
   :data:`lfdkit.subspace.walk.PRESETS`): ``gyro_rms_unoptimised`` is a fresh
   nominal episode without any feedback, ``gyro_rms_unoptimised_feedback`` one
@@ -30,7 +32,7 @@ action sampling and the predictor's k-means; the simulator is deterministic):
   persistence predictor ``s_{t+1} = s_t`` on the same data; 1 = no better
   than persistence.  ``narx_error_ratio_literal`` is the same for the literal
   pipeline's predictor (the one that chose its actions) on the verification
-  episode.
+  episodes.
 * **Turning**: the balanced pipeline learns the ``turn_left0`` clip and its
   learned controller walks ``--walk-s`` s at scale 1.0;
   ``turn_heading_change_deg`` is its heading change, beside the human's
@@ -55,7 +57,8 @@ A ``*`` in the printed table marks an evaluation episode that fell.
 
 Top-level figures are medians over the seeds (the walk's heading change as
 the median of its magnitude); ``targets`` checks each floor:
-literal learned scale >= 0.8 and >= 0.2 above the unoptimised one, balanced
+literal learned scale >= 0.8 and >= 0.2 above the unoptimised one (and
+reproduced: fresh episodes survive it at least 4 times in 5), balanced
 learned gyro RMS >= 25 % below the unoptimised with at most 1 fall in 10
 learning episodes, ``narx_error_ratio <= 0.5``, heading change <= 15 degrees
 with >= 2.5 m forward, push survival of the learned gait >= 0.2 above the
@@ -92,6 +95,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--walk-s", type=positive_float, default=20.0,
                         help="duration of the evaluation walks at scale 1.0: gyro RMS, heading, distance, pushes (default 20 s)")
     parser.add_argument("--pushes", type=positive_int, default=20, help="pushes per controller (default 20)")
+    parser.add_argument("--verify", type=positive_int, default=5,
+                        help="fresh episodes of the learned literal controller at its learned scale (default 5)")
     parser.add_argument("--feedback", choices=("preset", "none"), default="preset",
                         help="evaluation episodes (both controllers) carry each pipeline's gyro feedback hooks "
                              "(lfdkit.subspace.walk.walk_hooks: heading, roll), or none (default preset)")
@@ -161,12 +166,12 @@ def _learn(clip: str, preset: str, episodes: int, episode_s: float, seed: int, p
     return learn_walk(clip, None, LearningConfig(max_episodes=episodes, episode_s=episode_s), rng=seed, progress=progress, retarget=preset)
 
 
-def _learned_episode(res: Any, scale: float, duration_s: float, seed: int, hooks=()) -> Any:
+def _learned_episode(res: Any, scale: float, duration_s: float, seed: int, hooks=(), stream: int = 0) -> Any:
     from lfdkit.robots.humanoid import HumanoidSim
     from lfdkit.subspace.learning import run_episode
 
     sim = HumanoidSim(res.spec)
-    ctrl = learned_controller(res, sim, scale, np.random.default_rng([seed, 1]))
+    ctrl = learned_controller(res, sim, scale, np.random.default_rng([seed, 1] if stream == 0 else [seed, 1, stream]))
     return run_episode(sim, res.gait, ctrl, scale, duration_s, res.learning.config.ramp_s, hooks=hooks)
 
 
@@ -197,7 +202,8 @@ def _push_survival(res: Any, n_pushes: int, seed: int, hooks=()) -> dict:
     return out
 
 
-def run_seed(seed: int, episodes: int | tuple, episode_s: float, walk_s: float, n_pushes: int, feedback: str = "preset", progress: bool = False) -> dict:
+def run_seed(seed: int, episodes: int | tuple, episode_s: float, walk_s: float, n_pushes: int, feedback: str = "preset", progress: bool = False,
+             n_verify: int = 5) -> dict:
     """Every part of the bench for one seed: the record (JSON-ready) and, under ``"plot"``, the arrays of the figures.
 
     ``episodes`` is one budget or ``(literal, balanced)``.
@@ -223,16 +229,19 @@ def run_seed(seed: int, episodes: int | tuple, episode_s: float, walk_s: float, 
     rec.update(literal_preset=lit, unoptimised_max_stable_scale=unopt, learned_max_stable_scale=float(res_lit.learning.max_stable_scale),
                literal_episodes=len(res_lit.learning.episodes), literal_falls=int(sum(e.fell for e in res_lit.learning.episodes)),
                unoptimised_scan=scan)
-    # a fresh episode of the learned literal controller at its largest stable scale: does it hold, and how well
-    # does the NARX predictor that chose its actions forecast it (held out, on the predictor's time grid)?
+    # fresh episodes of the learned literal controller at its largest stable scale: do they hold, and how well
+    # does the NARX predictor that chose their actions forecast them (held out, on the predictor's time grid)?
     t0 = time.perf_counter()
     lit_scale = float(res_lit.learning.max_stable_scale)
-    rec.update(literal_verified=None, narx_error_ratio_literal=None)
+    rec.update(literal_verified=None, literal_verified_survivals=None, narx_error_ratio_literal=None)
     if lit_scale > 0 and res_lit.learning.predictor is not None:
-        check = _learned_episode(res_lit, lit_scale, episode_s, seed, evaluation_hooks(res_lit, feedback))
-        held_lit = [decimate_episode(check.gyro, check.actions, int(res_lit.learning.config.decision_steps))]
-        rec.update(literal_verified=not check.fell, literal_verified_fall_time=check.fall_time,
-                   narx_error_ratio_literal=res_lit.learning.predictor.rmse_on(held_lit) / persistence_rmse(held_lit))
+        checks = [_learned_episode(res_lit, lit_scale, episode_s, seed, evaluation_hooks(res_lit, feedback), stream=k) for k in range(int(n_verify))]
+        held_lit = [decimate_episode(c.gyro, c.actions, int(res_lit.learning.config.decision_steps)) for c in checks]
+        held_lit = [h for h in held_lit if len(h[0]) > 3]
+        survived = int(sum(not c.fell for c in checks))
+        rec.update(literal_verified=survived >= 0.8 * len(checks), literal_verified_survivals=f"{survived}/{len(checks)}",
+                   literal_verified_fraction=survived / len(checks), literal_verified_fall_times=[c.fall_time for c in checks],
+                   narx_error_ratio_literal=None if not held_lit else res_lit.learning.predictor.rmse_on(held_lit) / persistence_rmse(held_lit))
     wall["literal_verification"] = time.perf_counter() - t0
 
     # balanced pipeline at full scale
@@ -300,7 +309,7 @@ def summarise(records: list[dict], human_turn_deg: float | None, wall_s: float) 
     """Top-level medians over the seeds and the task's ``targets``."""
     med = {k: _median(r.get(k) for r in records) for k in (
         "unoptimised_max_stable_scale", "learned_max_stable_scale", "gyro_rms_unoptimised", "gyro_rms_learned",
-        "narx_error_ratio", "narx_error_ratio_literal", "walk_forward_m", "turn_heading_change_deg", "push_survival_unoptimised",
+        "narx_error_ratio", "narx_error_ratio_literal", "literal_verified_fraction", "walk_forward_m", "turn_heading_change_deg", "push_survival_unoptimised",
         "push_survival_learned", "push_survival_unoptimised_feedback", "gyro_rms_unoptimised_feedback")}
     heading = _median(None if r["walk_heading_change_deg"] is None else abs(r["walk_heading_change_deg"]) for r in records)
     gain = _median(r["learned_max_stable_scale"] - r["unoptimised_max_stable_scale"] for r in records)
@@ -318,6 +327,8 @@ def summarise(records: list[dict], human_turn_deg: float | None, wall_s: float) 
     targets = {
         "literal_learned_scale_at_least_0.8": med["learned_max_stable_scale"] >= 0.8,
         "literal_learned_0.2_above_unoptimised": gain is not None and gain >= 0.2 - 1e-9,
+        # the learned scale holds: fresh episodes of the learned controller walk there at least 4 times in 5
+        "literal_learned_scale_reproduced": med["literal_verified_fraction"] is not None and med["literal_verified_fraction"] >= 0.8 - 1e-9,
         "balanced_gyro_rms_25pct_lower": gyro_ratio is not None and gyro_ratio <= 0.75,
         "balanced_at_most_1_fall_in_10": fall_rate is not None and fall_rate <= 0.1 + 1e-9,
         "narx_error_ratio_at_most_0.5": med["narx_error_ratio"] is not None and med["narx_error_ratio"] <= 0.5,
@@ -346,15 +357,17 @@ def summarise(records: list[dict], human_turn_deg: float | None, wall_s: float) 
 
 def _table(record: dict) -> None:
     f = lambda v, w=8, p=3: f"{'-':>{w}s}" if v is None else f"{v:{w}.{p}f}"  # noqa: E731
-    print(f"{'seed':>4s} {'unopt s':>8s} {'learn s':>8s} {'gyro un':>8s} {'gyro ln':>8s} {'eps':>4s} {'falls':>5s} {'narx/p':>8s} "
+    print(f"{'seed':>4s} {'unopt s':>8s} {'learn s':>8s} {'fresh':>5s} {'gyro un':>8s} {'gyro ln':>8s} {'eps':>4s} {'falls':>5s} {'narx/p':>8s} "
           f"{'head':>8s} {'fwd [m]':>8s} {'turn':>8s} {'push un':>8s} {'push ln':>8s} {'wall [s]':>8s}")
     for r in record["seeds"]:
-        print(f"{r['seed']:4d} {f(r['unoptimised_max_stable_scale'])} {f(r['learned_max_stable_scale'])} {f(r['gyro_rms_unoptimised'], 7)}{'*' if r['unoptimised_fell'] else ' '} "
+        print(f"{r['seed']:4d} {f(r['unoptimised_max_stable_scale'])} {f(r['learned_max_stable_scale'])} {r.get('literal_verified_survivals') or '-':>5s} "
+              f"{f(r['gyro_rms_unoptimised'], 7)}{'*' if r['unoptimised_fell'] else ' '} "
               f"{f(r['gyro_rms_learned'], 7)}{'*' if r['learned_fell'] else ' '} {r['episodes']:4d} {r['falls_learned']:5d} {f(r['narx_error_ratio'])} {f(r['walk_heading_change_deg'], 8, 1)} "
               f"{f(r['walk_forward_m'])} {f(r['turn_heading_change_deg'], 7, 1)}{'*' if r['turn_fell'] else ' '} {f(r['push_survival_unoptimised'], 8, 2)} "
               f"{f(r['push_survival_learned'], 8, 2)} {sum(r['wall_s'].values()):8.1f}")
     m = record["medians"]
-    print(f"{'med':>4s} {f(m['unoptimised_max_stable_scale'])} {f(m['learned_max_stable_scale'])} {f(m['gyro_rms_unoptimised'])} "
+    print(f"{'med':>4s} {f(m['unoptimised_max_stable_scale'])} {f(m['learned_max_stable_scale'])} {f(m['literal_verified_fraction'], 5, 2)} "
+          f"{f(m['gyro_rms_unoptimised'])} "
           f"{f(m['gyro_rms_learned'])} {'':4s} {'':5s} {f(m['narx_error_ratio'])} {f(m['walk_heading_change_deg'], 8, 1)} {f(m['walk_forward_m'])} "
           f"{f(m['turn_heading_change_deg'], 8, 1)} {f(m['push_survival_unoptimised'], 8, 2)} {f(m['push_survival_learned'], 8, 2)}")
     print(f"(scales: literal pipeline '{record['seeds'][0]['literal_preset']}'; gyro, heading |deg|, forward, pushes: balanced at scale 1.0; "
@@ -376,13 +389,14 @@ def run(args: argparse.Namespace) -> dict:
     serial = args.jobs == 1 or len(seeds) == 1
     episodes = args.episodes if args.episodes is not None else (args.literal_episodes, args.balanced_episodes)
     job = partial(_run_job, episodes=episodes, episode_s=args.episode_s, walk_s=args.walk_s, n_pushes=args.pushes, feedback=args.feedback,
-                  progress=serial)
+                  progress=serial, n_verify=args.verify)
     with cluster_from_args(args):
         records = sweep(job, seeds, n_jobs=args.jobs, desc="walk-learning seeds", backend=getattr(args, "backend", None))
     plots = [r.pop("plot") for r in records]
     human = human_heading_change_deg(TURN_CLIP, args.walk_s)
     record = summarise(records, human, time.perf_counter() - t0)
     record["settings"] = {"episodes": list(episodes) if isinstance(episodes, tuple) else episodes, "episode_s": args.episode_s, "walk_s": args.walk_s, "pushes": args.pushes,
+                          "verify": args.verify,
                           "feedback": args.feedback,
                           "walk_clip": WALK_CLIP, "turn_clip": TURN_CLIP}
     if args.plots is not None:
