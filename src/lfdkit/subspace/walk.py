@@ -7,7 +7,7 @@
 Files written to ``out``: ``gait.npz`` (eigenposes, human and optimised
 embedding coefficients, the best episode's actions), ``episodes.npz`` (every
 episode's actions, gyro, torso height/tilt/xy), ``log.jsonl`` (one line per
-episode) and ``summary.json``.  Everything is plain arrays / JSON (no pickle).
+episode) and ``summary.json`` (the learned balance gains under ``"balance"``).  Everything is plain arrays / JSON (no pickle).
 """
 
 from __future__ import annotations
@@ -39,6 +39,8 @@ __all__ = [
     "load_walk",
     "play_walk",
     "walk_playback",
+    "walk_hooks",
+    "balance_gains",
     "WalkPlayback",
     "ReplayController",
 ]
@@ -84,7 +86,13 @@ class GaitPreset:
     feedback : tuple of str
         Gyro feedback every episode of the walk carries (:func:`walk_hooks`):
         ``"heading"`` (:class:`lfdkit.subspace.heading.HeadingFeedback` at the
-        clip's turn rate) and ``"roll"`` (:class:`lfdkit.subspace.pushes.RollFeedback`).
+        clip's turn rate), ``"roll"`` (:class:`lfdkit.subspace.pushes.RollFeedback`,
+        a hand-set gain) and ``"balance"`` (:class:`lfdkit.subspace.balance.BalanceFeedback`
+        with gains learned by :func:`lfdkit.subspace.balance.learn_balance`).
+    balance_evaluations : (int, int)
+        A ``"balance"`` preset's budget of :func:`~lfdkit.subspace.balance.learn_balance`
+        candidates: on the unoptimised pattern from zero gains (before the
+        optimiser), then on the learned pattern from those gains.
     """
 
     retarget: dict
@@ -99,6 +107,7 @@ class GaitPreset:
     feedback: tuple = ()
     episodes: int = 30
     correction_fraction: float = 1.0
+    balance_evaluations: tuple = (13, 7)
 
 
 PRESETS: dict[str, GaitPreset] = {
@@ -125,7 +134,7 @@ PRESETS: dict[str, GaitPreset] = {
         {"leg_damping": 0.3, "leg_kv": 1.0, "friction": 1.5},
         (0.9, 1.1),
         optimiser="refine",
-        feedback=("heading", "roll"),
+        feedback=("heading", "balance"),
         episodes=10,
         # the accepted correction overshoots a little: played at 0.6 it gave gyro 0.270 / 0.266 / 0.266 rad/s
         # (1.0: 0.270 / 0.279 / 0.278) and survived 12 / 10 / 14 of 20 pushes (1.0: 10 / 8 / 12), tuning seeds 10-12
@@ -174,13 +183,15 @@ def spec_from_json(d: dict | None) -> Any:
     return HumanoidSpec(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items() if k in known})
 
 
-def walk_hooks(clip: Any, retarget: str = DEFAULT_PRESET, ramp_s: float | None = None) -> tuple:
+def walk_hooks(clip: Any, retarget: str = DEFAULT_PRESET, ramp_s: float | None = None, balance: Any = None) -> tuple:
     """Fresh instances of a preset's feedback hooks (:attr:`GaitPreset.feedback`) for a clip.
 
     ``clip`` is a :class:`lfdkit.datasets.mocap.MocapClip` or a clip name; the
     heading feedback holds the human's turn rate
     (:func:`lfdkit.subspace.heading.turn_rate_of_clip`) from half-way through
     the amplitude ramp-up of ``ramp_s`` seconds (default: the preset's).
+    ``balance`` (:class:`lfdkit.subspace.balance.BalanceGains`, default zero
+    gains) are the learned gains of a ``"balance"`` feedback.
     """
     preset = _preset(retarget)
     ramp = preset.ramp_s if ramp_s is None else float(ramp_s)
@@ -195,6 +206,10 @@ def walk_hooks(clip: Any, retarget: str = DEFAULT_PRESET, ramp_s: float | None =
         from lfdkit.subspace.pushes import RollFeedback
 
         hooks.append(RollFeedback(start_s=ramp))
+    if "balance" in preset.feedback:
+        from lfdkit.subspace.balance import BalanceFeedback
+
+        hooks.append(BalanceFeedback(balance, start_s=ramp))
     return tuple(hooks)
 
 
@@ -203,8 +218,11 @@ class WalkResult:
     """What :func:`learn_walk` produced.
 
     ``refinement`` holds the :class:`lfdkit.subspace.refinement.RefinementResult`
-    of a ``"refine"`` preset (None otherwise).  :meth:`controller` and
-    :meth:`hooks` give what plays the learned walk.
+    of a ``"refine"`` preset (None otherwise), ``balance`` the
+    :class:`lfdkit.subspace.balance.BalanceResult` of a ``"balance"`` feedback
+    (its gains, the search and its pushed training episodes, counted apart
+    from ``learning.episodes``).  :meth:`controller` and :meth:`hooks` give
+    what plays the learned walk.
     """
 
     clip: str
@@ -216,10 +234,12 @@ class WalkResult:
     spec: Any = None
     preset: str = DEFAULT_PRESET
     refinement: Any = None
+    balance: Any = None
 
     def hooks(self) -> tuple:
-        """Fresh feedback hooks of the preset (:func:`walk_hooks`), to pass to :func:`run_episode` with :meth:`controller`."""
-        return walk_hooks(self.clip, self.preset, self.learning.config.ramp_s if self.learning.config else None)
+        """Fresh feedback hooks of the preset with the learned gains (:func:`walk_hooks`), to pass to :func:`run_episode` with :meth:`controller`."""
+        gains = None if self.balance is None else self.balance.gains
+        return walk_hooks(self.clip, self.preset, self.learning.config.ramp_s if self.learning.config else None, gains)
 
     def controller(self, scale: float = 1.0, control_dt: float = 0.02, rng: Any = None) -> Any:
         """The learned walk's controller at ``scale``.
@@ -318,6 +338,14 @@ def learn_walk(
     Without ``config.space`` the search space is the preset's
     (:func:`preset_space`) with half-widths ``eps_r`` / ``eps_h`` in ``r`` / ``h``
     (0: motion-phase optimisation).
+
+    A preset with ``"balance"`` feedback learns its gains
+    (:func:`lfdkit.subspace.balance.learn_balance`, training pushes of seed
+    :func:`lfdkit.subspace.balance.training_push_seed`) twice: from zero on the unoptimised pattern
+    before the optimiser, whose episodes then carry them, and again on the
+    learned pattern from the first result (half the compass steps); the
+    budgets are :attr:`GaitPreset.balance_evaluations`.  Learning episodes
+    shorter than 10 s cannot carry a push and leave the gains at 0.
     """
     import time
 
@@ -336,15 +364,58 @@ def learn_walk(
         config = replace(config, ramp_s=_preset(retarget).ramp_s)
     preset = _preset(retarget)
     hooks = walk_hooks(clip, retarget, config.ramp_s)
-    refinement = None
+    refinement = balance = None
+    from lfdkit.subspace.balance import MIN_EPISODE_S, training_push_seed
+
+    if "balance" in preset.feedback and config.episode_s >= MIN_EPISODE_S:  # first on the unoptimised pattern, from zero gains
+        seed = training_push_seed(rng)
+        balance = _learn_balance(sim, gait, None, seed, preset.balance_evaluations[0], None, clip, retarget, config.ramp_s, log)
+        # the optimiser's dithered episodes carry the ankle term only: with the learned foot placement (k_s = -0.1)
+        # as well, 2 of 10 refinement episodes fell (tuning seed 11)
+        hooks = walk_hooks(clip, retarget, config.ramp_s, replace(balance.gains, step_gain=0.0))
     if preset.optimiser == "refine":
         learning, refinement = _refine_walk(sim, gait, config, rng, progress, log, hooks)
     else:
         learning = learn_gait(sim, gait, config, rng=rng, progress=progress, log=log, hooks=hooks)
-    result = WalkResult(clip, gait, learning, motion, time.perf_counter() - t0, spec=spec, preset=retarget, refinement=refinement)
+    result = WalkResult(clip, gait, learning, motion, time.perf_counter() - t0, spec=spec, preset=retarget, refinement=refinement, balance=balance)
+    if balance is not None and preset.balance_evaluations[1] > 0:  # then retuned on the learned pattern
+        first = balance
+        make = lambda: result.controller(1.0, sim.control_dt, np.random.default_rng(0))  # noqa: E731
+        balance = _learn_balance(sim, gait, make, seed, preset.balance_evaluations[1], first.gains, clip, retarget, config.ramp_s, log)
+        balance.history[:0] = first.history
+        balance.pushed_episodes += first.pushed_episodes
+        balance.pushed_falls += first.pushed_falls
+        result.balance = balance
+    result.wall_s = time.perf_counter() - t0
     if out is not None:
         result.out = save_walk(result, out)
     return result
+
+
+def _learn_balance(sim: Any, gait: GaitModel, make: Callable[[], Any] | None, seed: int, evaluations: int, start: Any, clip: Any, retarget: str,
+                   ramp_s: float, log: Callable[[dict], None] | None) -> Any:
+    """:func:`~lfdkit.subspace.balance.learn_balance` with the preset's other hooks; ``make=None`` plays the unoptimised pattern."""
+    from dataclasses import replace
+
+    from lfdkit.subspace.balance import BalanceConfig, BalanceFeedback, learn_balance
+
+    if make is None:
+        step = gait.phase_rate * sim.control_dt
+        make = lambda: NominalController(lambda p: gait.embedding.g(p), step, clock=gait.clock)  # noqa: E731
+    cfg = BalanceConfig(max_evaluations=int(evaluations))
+    if start is None:  # the gains the optimiser's dithered episodes carry: ankle gains of 0.2 let 2-3 of 10 fall
+        cfg = replace(cfg, bounds=(0.15, cfg.bounds[1]))
+    else:
+        cfg = replace(cfg, steps=tuple(0.5 * s for s in cfg.steps))
+    others = tuple(h for h in walk_hooks(clip, retarget, ramp_s) if not isinstance(h, BalanceFeedback))
+    count = [0]
+
+    def tick(entry: dict) -> None:
+        log({**entry, "mode": "balance", "episode": count[0], "scale": 1.0, "fall_time": None})  # type: ignore[misc]
+        count[0] += 1
+
+    tick = None if log is None else tick
+    return learn_balance(sim, gait, make, seed, cfg, start, others, ramp_s, tick)
 
 
 def _refine_walk(sim: Any, gait: GaitModel, config: LearningConfig, rng: Any, progress: bool, log: Callable[[dict], None] | None, hooks: tuple) -> tuple:
@@ -434,6 +505,7 @@ def save_walk(result: WalkResult, out: str | Path) -> Path:
         "best_scale": None if best is None else best.scale,
         "ramp_s": result.learning.config.ramp_s if result.learning.config else None,
         "episode_meta": [{"scale": e.scale, "mode": e.mode, "fell": e.fell} for e in eps],
+        "balance": None if result.balance is None else result.balance.to_dict(),
     }
     (out / "summary.json").write_text(json.dumps(meta, indent=2, default=float))
     return out
@@ -455,6 +527,18 @@ def load_walk(folder: str | Path) -> tuple[GaitModel, CylindricalEmbedding, dict
     coef = arrays.get("clock_coef", np.zeros(0))
     clock = PhaseClock(coef) if coef.size else None
     return GaitModel(eig, emb, float(meta["period_s"]), clock), opt, meta, arrays
+
+
+def balance_gains(meta: dict) -> Any:
+    """The learned :class:`~lfdkit.subspace.balance.BalanceGains` in a walk's ``summary.json`` dict (None when it holds none)."""
+    b = meta.get("balance")
+    if not b:
+        return None
+    from lfdkit.subspace.balance import BalanceGains
+
+    if not isinstance(b, dict) or "gains" not in b:
+        raise ValueError(f"summary.json 'balance' must be a dict with 'gains', got {type(b).__name__}")
+    return BalanceGains.from_dict(b["gains"])
 
 
 class ReplayController:
@@ -501,7 +585,7 @@ def walk_playback(folder: str | Path, scale: float | None = None) -> WalkPlaybac
         if arrays["best_actions"].shape[0] < 2:
             raise ValueError(f"{folder} holds no stable episode to replay; pass scale= to play the unoptimised pattern")
         preset = meta.get("preset", DEFAULT_PRESET)
-        hooks = walk_hooks(meta["clip"], preset, meta.get("ramp_s")) if preset in PRESETS else ()
+        hooks = walk_hooks(meta["clip"], preset, meta.get("ramp_s"), balance_gains(meta)) if preset in PRESETS else ()
         return WalkPlayback(sim, gait, ReplayController(arrays["best_actions"]), float(meta["best_scale"]), 0.0, hooks)
     s = float(scale)
     ctrl = NominalController(lambda phi: s * gait.embedding.g(phi), gait.phase_rate * sim.control_dt, clock=gait.clock)
