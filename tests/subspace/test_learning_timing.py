@@ -65,7 +65,7 @@ def _run(gait, decision_steps, horizon, seed):
     step = plant.nominal
     space = SearchSpace(eps_phi=1.6 * step, min_phase_step=0.4 * step, n_samples=32, lambdas=(1.0, 1.0, 1.0))
     cfg = LearningConfig(start_scale=1.0, max_scale=1.0, max_episodes=6, optimise_episodes=10, episode_s=8.0, ramp_s=0.5,
-                         space=space, decision_steps=decision_steps, horizon=horizon, cadences=())
+                         space=space, decision_steps=decision_steps, horizon=horizon, cadences=(), min_gain=0.0)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         res = learn_gait(plant, gait, cfg, rng=seed, progress=False)

@@ -121,6 +121,12 @@ class PredictiveController:
         Multiplies the offset half-widths (the episode's scale).
     explore : bool, default False
         Pick a random candidate instead of the best one.
+    min_gain : float, default 0.0
+        Keep the first candidate (the nominal phase rate, or the last window's
+        under ``space.rate_change``, with no offset) unless the best one's
+        predicted cost is lower by more than :meth:`gain_margin`, i.e.
+        ``min_gain`` times the Gamma of the predictor's own held-out error over
+        the horizon; 0 = always the argmin (Chalodhorn et al.).
     """
 
     def __init__(
@@ -137,6 +143,7 @@ class PredictiveController:
         horizon: int = 1,
         offset_scale: float = 1.0,
         explore: bool = False,
+        min_gain: float = 0.0,
     ):
         if mode not in ("online", "plan"):
             raise ValueError(f"mode must be 'online' or 'plan', got {mode!r}")
@@ -148,6 +155,10 @@ class PredictiveController:
         self.phase_step, self.rng, self.mode, self.phi0, self.clock = phase_step, check_rng(rng), mode, phi0, clock
         self.decision_steps, self.horizon = int(decision_steps), int(horizon)
         self.offset_scale, self.explore = float(offset_scale), bool(explore)
+        if not float(min_gain) >= 0.0:
+            raise ValueError(f"min_gain must be a non-negative number, got {min_gain!r}")
+        self.min_gain = float(min_gain)
+        self.n_kept = 0  # decisions that kept the first candidate because no predicted gain beat the margin
         self.mode = "explore" if explore else mode
         self.n_extrapolated = 0
         self.omega: list[np.ndarray] = []  # window means (measured, or forecast in plan mode)
@@ -187,6 +198,18 @@ class PredictiveController:
         ph = self._phases(phi, rates, j * self.decision_steps)
         return np.column_stack([ph, ramp * self.g(ph) + offsets])
 
+    def gain_margin(self) -> float:
+        """The predicted gain a candidate needs over the first one: ``min_gain * H * sum_i lambda_i sigma^2``.
+
+        ``sigma`` is the predictor's held-out one-step RMS error
+        (``validation_rmse_``, else its training error), so the margin is the
+        Gamma of its own error summed over the horizon.
+        """
+        if self.min_gain <= 0.0 or self.predictor is None:
+            return 0.0
+        sigma = self.predictor.train_rmse_
+        return self.min_gain * self.horizon * float(np.sum(self.space.lambdas)) * float(sigma) ** 2
+
     # -- one decision ----------------------------------------------------------------------
     def _decide(self, a_start: np.ndarray, ramp: float) -> None:
         d = a_start.shape[0]
@@ -203,6 +226,9 @@ class PredictiveController:
             if any(issubclass(w.category, ExtrapolationWarning) for w in caught):
                 self.n_extrapolated += 1
             i = int(np.argmin(cost))
+            if i and cost[0] - cost[i] <= self.gain_margin():
+                i = 0
+                self.n_kept += 1
             self.forecast.append(om[i, 0])
         self._rate, self._offset = rates[i], offsets[i]
 

@@ -14,6 +14,13 @@ posture), ``(phi, r, h) -> (phi, s r, s h)``.  Learning starts at ``s = 0.3``
 optimised episode is stable, ``g`` is refitted to the executed (optimised)
 actions and that result is scaled up by ``scale_step`` towards 1.0.
 
+A scale counts as learned only when the learned controller walks it again in
+a confirmation: ``confirm_episodes`` fresh episodes of the same predictor,
+cadence and ``g`` with a new random stream for the candidates.  So
+``LearningResult.max_stable_scale`` is a scale the learned controller
+(:meth:`LearningResult.controller`) has walked at least twice, not the best of
+many tries.
+
 A fall (torso below 70 % of standing height or tilted more than 30 degrees)
 ends the episode; it is recorded, its data still train the predictor, and
 learning continues.
@@ -288,8 +295,31 @@ class LearningConfig:
         two equally near; the first that walks the whole episode is kept for
         the larger scales.  Empty = the human's cadence throughout (the
         published loop).  A small robot walking a human pattern needs shorter
-        steps in time: episodes of the literal pipeline above 0.3 of full
-        scale survive only at 2-3 x the human's cadence (at 1 x none does).
+        steps in time (dynamic similarity at equal Froude number
+        ``v^2 / (g L)``, Alexander & Jayes 1983, makes the cadence scale as
+        ``1 / sqrt(L)`` with leg length ``L``): episodes of the literal pipeline
+        above 0.3 of full scale survive only at 2-3 x the human's cadence (at
+        1 x none does, nor at 0.5-0.8 x), and at 0.8 of full scale the nominal
+        pattern with a 10 s ramp walks at 2.2-2.6 x and falls at 2.0 and 2.8 x.
+        The default is the human's cadence and faster, finer between 2 and 3.
+    confirm_episodes : int
+        Fresh episodes of the learned controller (the same predictor, cadence
+        and ``g``, a new random stream) that must also walk the whole episode
+        before a scale counts as stable; a fall among them counts as a fall
+        at that scale and cadence.  0 = any stable episode counts (the best
+        of many tries: on the literal pipeline, 40 episodes, a fresh episode
+        at that scale then walked on 1 of 3 seeds).  With 1 (the default),
+        fresh episodes at the loop's scale walked 5 of 5 on every tuning seed
+        (0.8 / 0.825 / 0.825 of full scale); 2 gave 0.75 / 0.85 / 0.75, also 5 of 5.
+    min_gain : float
+        :class:`PredictiveController`'s margin: a candidate replaces the
+        nominal phase rate only when its predicted cost is lower by more than
+        ``min_gain`` times the Gamma of the predictor's own one-step error
+        over the horizon.  1 (the default) keeps the literal loop's learned
+        controller from following fitted noise; 0 = the plain argmin
+        (Chalodhorn et al.).  Literal pipeline, tuning seeds, 40 episodes,
+        one confirmation: 0 gave 0.8 / 0.8 / 0.75 with fresh episodes walking
+        4 / 5 / 5 of 5; 1 gave 0.8 / 0.825 / 0.825 with 5 / 5 / 5.
     """
 
     start_scale: float = 0.3
@@ -308,7 +338,9 @@ class LearningConfig:
     decision_steps: int = 3
     horizon: int = 5
     explore_episodes: int = 1
-    cadences: tuple = (0.5, 0.63, 0.8, 1.0, 1.25, 1.6, 2.0, 2.5, 3.0)
+    cadences: tuple = (1.0, 1.25, 1.6, 2.0, 2.25, 2.5, 2.75, 3.0)
+    confirm_episodes: int = 1
+    min_gain: float = 1.0
 
 
 @dataclass
@@ -316,8 +348,11 @@ class LearningResult:
     """Outcome of :func:`learn_gait`.
 
     ``embedding`` is the learned ``g`` at full scale (the human pattern refitted
-    to the optimised actions); ``predictor`` the last NARX predictor;
-    ``space`` and ``config`` what the controllers used.
+    to the optimised actions), ``predictor`` the NARX predictor and ``cadence``
+    the timing (x the human's) of the controller that walked
+    ``max_stable_scale`` and its confirmation (with ``confirm_episodes = 0``
+    or before any confirmation: the last predictor and the last stable
+    cadence); ``space`` and ``config`` what the controllers used.
     """
 
     episodes: list = field(default_factory=list)
@@ -377,7 +412,7 @@ def _predictive_controller(predictor, g, space: SearchSpace, cadence: float, ste
     """The loop's :class:`PredictiveController` at a cadence (x the human's nominal phase step ``step``)."""
     return PredictiveController(
         predictor, g, _scaled_space(space, cadence), cadence * step, rng, cfg.mode, clock=gait.clock,
-        decision_steps=cfg.decision_steps, horizon=cfg.horizon, offset_scale=offset_scale, explore=explore,
+        decision_steps=cfg.decision_steps, horizon=cfg.horizon, offset_scale=offset_scale, explore=explore, min_gain=cfg.min_gain,
     )
 
 
@@ -417,9 +452,12 @@ def learn_gait(
     2. Train the NARX predictor on the last ``history`` episodes, decimated to
        the decision windows (:func:`~lfdkit.subspace.controllers.decimate_episode`).
     3. Run an optimised episode (:class:`PredictiveController`) at the target
-       scale; a stable one refits ``g`` to its actions (when ``r``/``h`` are
-       searched) and raises the target by ``scale_step``; a fall retries, and
-       after ``retries_per_scale`` falls the step is halved.
+       scale, then ``confirm_episodes`` fresh episodes of the same controller
+       (new random streams); when all walk, the scale is learned: ``g`` is
+       refitted to the optimised episode's actions (when ``r``/``h`` are
+       searched) and the target rises by ``scale_step``.  A fall retries at
+       the next cadence, and after ``retries_per_scale`` falls the step is
+       halved.
     4. Repeat 2-3 until the budget or ``max_scale``.
 
     Parameters
@@ -440,8 +478,13 @@ def learn_gait(
     Returns
     -------
     LearningResult
-        ``max_stable_scale`` is the largest scale at which an episode (of any
-        kind) lasted its whole duration without a fall.
+        ``max_stable_scale`` is the largest scale at which an optimised
+        episode and its ``confirm_episodes`` confirmations (fresh random
+        streams) all lasted their whole duration without a fall, or the
+        scale of the stable unoptimised start when none was confirmed above
+        it (the nominal pattern is deterministic); with
+        ``confirm_episodes = 0``, the largest scale of any episode that did
+        not fall.
     """
     cfg = config or LearningConfig()
     if cfg.ramp_s is None:
@@ -459,7 +502,7 @@ def learn_gait(
 
         bar = tqdm(total=cfg.max_episodes, desc="learning episodes", unit="ep")
 
-    def record(ep: EpisodeRecord, note: str) -> None:
+    def record(ep: EpisodeRecord, note: str, counts: bool = True) -> None:
         result.episodes.append(ep)
         entry = {"episode": len(result.episodes) - 1, **ep.summary(), "note": note}
         result.log.append(entry)
@@ -468,7 +511,7 @@ def learn_gait(
         if bar is not None:
             bar.update(1)
             bar.set_postfix(scale=ep.scale, fell=ep.fell, gyro=round(ep.gyro_rms, 3))
-        if not ep.fell and ep.scale >= result.max_stable_scale:
+        if counts and not ep.fell and ep.scale >= result.max_stable_scale:
             result.max_stable_scale = ep.scale
             result.best_episode = len(result.episodes) - 1
 
@@ -494,6 +537,20 @@ def learn_gait(
     stable_here = 0
     cadence = 1.0  # learned timing, a multiple of the human's cadence
     tried: list[float] = []  # cadences that fell at the current target scale
+    confirmed = None  # (predictor, cadence, emb_ref, scale_ref) of the largest confirmed scale
+
+    def confirm(predictor, trial: float) -> bool:
+        """Fresh episodes of the learned controller at ``target`` (new random streams); True when all walk."""
+        for _ in range(int(cfg.confirm_episodes)):
+            if len(result.episodes) >= cfg.max_episodes:
+                return False
+            fresh = np.random.default_rng(rng.integers(2**63 - 1))
+            ctrl = _predictive_controller(predictor, _scaled_g(emb_ref, target / scale_ref), space, trial, step, fresh, cfg, gait, target)
+            ep = run_episode(sim, gait, ctrl, target, cfg.episode_s, cfg.ramp_s, hooks=hooks)
+            record(ep, f"confirmation ({cfg.mode}, cadence x{trial:.3g}, a fresh random stream)", counts=False)
+            if ep.fell:
+                return False
+        return True
     # steps 2-4 with scale-up
     while len(result.episodes) < cfg.max_episodes:
         train = [decimate_episode(e.gyro, e.actions, m) for e in result.episodes[-cfg.history :]]
@@ -505,7 +562,16 @@ def learn_gait(
         trial = _next_cadence(cadence, tried, cfg.cadences)
         ctrl = controller(predictor, emb_ref, target / scale_ref, target, trial)
         ep = run_episode(sim, gait, ctrl, target, cfg.episode_s, cfg.ramp_s, hooks=hooks)
-        record(ep, f"optimised ({cfg.mode}, cadence x{trial:.3g}), {ctrl.n_extrapolated} extrapolating decisions")
+        record(ep, f"optimised ({cfg.mode}, cadence x{trial:.3g}), {ctrl.n_extrapolated} extrapolating decisions, "
+                   f"{ctrl.n_kept} kept the nominal rate", counts=cfg.confirm_episodes < 1)
+        best_here = len(result.episodes) - 1
+        if not ep.fell and cfg.confirm_episodes > 0 and stable_here + 1 >= cfg.optimise_episodes:
+            if confirm(predictor, trial):
+                if target >= result.max_stable_scale:
+                    result.max_stable_scale, result.best_episode = target, best_here
+                    confirmed = (predictor, trial, emb_ref, scale_ref)
+            else:
+                ep = result.episodes[-1]  # the confirmation's fall counts as a fall at this scale and cadence
         if not ep.fell:
             fails = 0
             tried = []
@@ -534,6 +600,8 @@ def learn_gait(
                     break
     if bar is not None:
         bar.close()
+    if confirmed is not None:  # the learned controller is the one confirmed at the largest stable scale
+        result.predictor, result.cadence, emb_ref, scale_ref = confirmed
     result.embedding = emb_ref.with_coefficients(emb_ref.coef_ * (1.0 / scale_ref))
     return result
 
