@@ -113,8 +113,10 @@ class GaitPreset:
 PRESETS: dict[str, GaitPreset] = {
     # the published pipeline: direct retargeting (the clip's joint angles; the hip rolls
     # widened to the robot's hip width), 3 eigenposes, phi in the leading PCA plane, uniform phase
-    # (a 6 s ramp-up: at larger scales the robot needs a slow start to settle into the gait)
-    "literal": GaitPreset({"lateral": "clip"}, phase_step_range=(0.85, 1.2), ramp_s=6.0, episodes=40),
+    # (a 10 s ramp-up: at larger scales the robot needs a slow start to settle into the gait; with 6 s
+    # a fresh episode at the loop's learned scale walked on 1 of 3 seeds, with 10 s and one confirmation
+    # per scale the learned 0.8 / 0.825 / 0.825 walked 5 of 5 fresh tries on each tuning seed)
+    "literal": GaitPreset({"lateral": "clip"}, phase_step_range=(0.85, 1.2), ramp_s=10.0, episodes=40),
     # the human's lateral sway on the robot's stance width, uniform phase, 3 eigenposes
     "sway": GaitPreset({"lateral": "sway"}),
     # inverted-pendulum CoM, clean footholds (no skating, one swing per foot), constant
