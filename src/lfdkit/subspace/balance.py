@@ -30,7 +30,28 @@ the cost
 so the search prefers robustness first and a calm walk second (the gyro
 term is the cost the pattern refinement lowers).  Each candidate meets the
 same training pushes (common random numbers), drawn from a seed the
-evaluation pushes never use.
+evaluation pushes never use.  The training impulses default to 1.2-2.2 N s,
+the band where the outcome depends on the controller: on the ``balanced``
+walk pushes under 1.2 N s are survived and pushes over 2.2 N s fall with any
+gains tried, so a candidate's survival over the band separates candidates
+(0.19-0.69 over one search) where the full 0.5-2.5 N s range left most of
+them at the same count (0.50-0.69).
+
+Measured (``balanced`` walk of the ``walk`` clip at scale 1.0, the search
+inside :func:`lfdkit.subspace.walk.learn_walk`, 20 evaluation pushes of
+:func:`~lfdkit.subspace.pushes.push_trials` with its default range, seeds 0,
+1, 2; training pushes of seeds 1000-1002): the learned gains are
+``(k_a, k_s)`` = (0.15, 0.025), (0.125, -0.05), (0.175, -0.025); the learned
+walk survives 65 / 70 / 65 % of the pushes, the unoptimised pattern without
+feedback 55 / 45 / 35 % and with the learned feedback 65 / 65 / 65 %; the
+same pipeline with a hand-set ankle gain of 0.1 in place of the learned
+feedback (:class:`~lfdkit.subspace.pushes.RollFeedback`) gave 55 / 65 / 70 %.  The search reaches the hand-set
+figure, not more: pushes over about 1.8 N s still fall within 0.5-1 s
+whatever the gains, and the foot-placement gain stays small (|k_s| <= 0.05;
+``|k_s| >= 0.3`` costs survival; on the unoptimised pattern 24 pushes of
+1.8-2.2 N s at six gait phases are survived 8 times with ``k_s = 0``, 9 with
+-0.2 and 3 with -0.6): a step with the pattern's own
+timing comes too late, and half of the pushes meet the wrong leg swinging.
 """
 
 from __future__ import annotations

@@ -24,7 +24,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from lfdkit.core.validation import check_finite_float, check_positive
-from lfdkit.robots.humanoid import JOINT_NAMES
+from lfdkit.subspace.balance import BalanceFeedback
 
 __all__ = ["LateralPush", "RollFeedback", "PushRecord", "PushReport", "push_trials", "DEFAULT_IMPULSE_RANGE", "DEFAULT_TIME_RANGE"]
 
@@ -87,8 +87,8 @@ class LateralPush:
         self.applied_t, self.force = now, force
 
 
-class RollFeedback:
-    """Ankle-roll damping of the torso's roll rate (a :func:`run_episode` hook).
+class RollFeedback(BalanceFeedback):
+    """Ankle-roll damping of the torso's roll rate with a hand-set gain (a :func:`run_episode` hook).
 
     Both ankle rolls get ``gain`` times the last torso gyro roll-rate reading
     ``omega_x`` (rad/s, the robot's own IMU; no model):
@@ -96,8 +96,9 @@ class RollFeedback:
     The stance ankle then turns the sole against the torso's roll, which
     moves the centre of pressure towards the side the body falls to (the ankle
     strategy of balance, Horak & Nashner 1986; Stephens & Atkeson 2010); the
-    swing ankle's offset does not matter.  It is a feedback term a learned
-    controller can carry on top of its pattern.
+    swing ankle's offset does not matter.  It is the ankle term of
+    :class:`lfdkit.subspace.balance.BalanceFeedback` alone, whose gains
+    :func:`lfdkit.subspace.balance.learn_balance` learns from pushed episodes.
 
     On the unoptimised ``balanced`` walk at scale 1.0 under the default pushes
     of :func:`push_trials` it raises survival from 55/45/35 % to 65/60/75 %
@@ -116,24 +117,13 @@ class RollFeedback:
     """
 
     def __init__(self, gain: float = 0.1, start_s: float = 2.0):
+        from lfdkit.subspace.balance import BalanceGains
+
         self.gain = check_positive(gain, "RollFeedback.gain", strict=False)
-        self.start_s = check_positive(start_s, "RollFeedback.start_s", strict=False)
-        self._cols = [JOINT_NAMES.index(n) for n in ("left_ankle_roll", "right_ankle_roll")]
-        self.dt = 0.02
+        super().__init__(BalanceGains(ankle_gain=self.gain), start_s=check_positive(start_s, "RollFeedback.start_s", strict=False))
 
     def __repr__(self) -> str:
         return f"RollFeedback(gain={self.gain!r}, start_s={self.start_s!r})"
-
-    def reset(self, sim: Any) -> None:
-        self.dt = check_positive(sim.control_dt, "sim.control_dt")
-
-    def command(self, t: int, q: np.ndarray, gyro: np.ndarray) -> np.ndarray:
-        """The posture command (J,) with ``gain * gyro[0]`` added to both ankle rolls from ``start_s`` on."""
-        if t * self.dt < self.start_s - 1e-9 or self.gain == 0.0:
-            return q
-        q = np.array(q, dtype=np.float64, copy=True)
-        q[self._cols] += self.gain * float(gyro[0])
-        return q
 
 
 @dataclass(frozen=True)

@@ -136,6 +136,8 @@ PRESETS: dict[str, GaitPreset] = {
         {"leg_damping": 0.3, "leg_kv": 1.0, "friction": 1.5},
         (0.9, 1.1),
         optimiser="refine",
+        # heading held by the gyro; the balance gains learned from pushed episodes (lfdkit.subspace.balance):
+        # seeds 0-2 survive 65 / 70 / 65 % of 20 pushes (unoptimised 55 / 45 / 35 %), gyro 0.265 / 0.308 / 0.264 rad/s
         feedback=("heading", "balance"),
         episodes=10,
         # the accepted correction overshoots a little: played at 0.6 it gave gyro 0.270 / 0.266 / 0.266 rad/s
