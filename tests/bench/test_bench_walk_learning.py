@@ -22,7 +22,7 @@ TARGETS = {"literal_learned_scale_at_least_0.8", "literal_learned_0.2_above_unop
            "balanced_at_most_1_fall_in_10", "narx_error_ratio_at_most_0.5", "walk_heading_at_most_15_deg",
            "walk_forward_at_least_2.5_m", "push_survival_0.2_above", "under_30_min", "narx_error_ratio_literal_at_most_0.5",
            "balanced_gyro_rms_25pct_lower_than_with_feedback_alone", "push_survival_0.2_above_feedback_alone",
-           "literal_learned_scale_reproduced"}
+           "literal_learned_scale_reproduced", "literal_reproduced_scale_at_least_0.8", "literal_reproduced_0.2_above_unoptimised"}
 
 
 def test_tiny_run_writes_every_field_and_the_figures(tmp_path, capsys):
@@ -45,6 +45,10 @@ def test_tiny_run_writes_every_field_and_the_figures(tmp_path, capsys):
         survived = int(seed["literal_verified_survivals"].split("/")[0])
         assert seed["literal_verified_survivals"].endswith("/2") and seed["literal_verified_fraction"] == survived / 2
         assert len(seed["literal_verified_fall_times"]) == 2 and seed["literal_verified"] == (survived == 2)
+        rows = seed["literal_reproduction"]  # tries at lower scales stop at the first that 4 in 5 (here 2 of 2) walk
+        assert rows[0]["scale"] == seed["learned_max_stable_scale"] and all(b["scale"] < a["scale"] for a, b in zip(rows, rows[1:]))
+        good = [r["scale"] for r in rows if r["survived"] == r["tries"]]
+        assert seed["literal_reproduced_scale"] == (good[0] if good else None) and (not good or rows[-1]["scale"] == good[0])
     assert len(seed["pushes"]["learned"]["pushes"]) == 2 and len(seed["pushes"]["unoptimised"]["pushes"]) == 2
     # the same pushes for both controllers
     assert [p["impulse"] for p in seed["pushes"]["learned"]["pushes"]] == [p["impulse"] for p in seed["pushes"]["unoptimised"]["pushes"]]
@@ -84,7 +88,8 @@ def _record(seed, unopt, learned, g_un, g_ln, falls, eps, ratio, head, fwd, p_un
             "gyro_rms_learned": g_ln, "falls_learned": falls, "episodes": eps, "narx_error_ratio": ratio, "walk_heading_change_deg": head,
             "walk_forward_m": fwd, "turn_heading_change_deg": 80.0, "push_survival_unoptimised": p_un, "push_survival_learned": p_ln,
             "narx_error_ratio_literal": ratio, "gyro_rms_unoptimised_feedback": g_un, "push_survival_unoptimised_feedback": p_un,
-            "literal_verified": verified >= 0.8, "literal_verified_fraction": verified, "wall_s": {"a": 1.0}}
+            "literal_verified": verified >= 0.8, "literal_verified_fraction": verified, "literal_reproduced_scale": learned if verified >= 0.8 else None,
+            "wall_s": {"a": 1.0}}
 
 
 def test_summary_takes_medians_and_checks_each_floor():

@@ -13,7 +13,10 @@ action sampling and the predictor's k-means; the simulator is deterministic):
   ``literal_verified_survivals`` counts the fresh episodes of the learned
   controller (``--verify`` of them, each with a new random stream for its
   candidates) that walk the whole episode at that scale too, and
-  ``literal_verified`` says whether at least 4 in 5 did.
+  ``literal_verified`` says whether at least 4 in 5 did; where fewer did,
+  ``literal_reproduced_scale`` is the largest scale 0.025, 0.05, ... (at most
+  0.1) lower that 4 in 5 fresh episodes walk (``literal_reproduction`` lists
+  every try).
 * **Balanced pipeline** at scale 1.0 (the optimiser of its preset,
   :data:`lfdkit.subspace.walk.PRESETS`): ``gyro_rms_unoptimised`` is a fresh
   nominal episode without any feedback, ``gyro_rms_unoptimised_feedback`` one
@@ -58,7 +61,8 @@ A ``*`` in the printed table marks an evaluation episode that fell.
 Top-level figures are medians over the seeds (the walk's heading change as
 the median of its magnitude); ``targets`` checks each floor:
 literal learned scale >= 0.8 and >= 0.2 above the unoptimised one (and
-reproduced: fresh episodes survive it at least 4 times in 5), balanced
+reproduced: fresh episodes survive it at least 4 times in 5; the scale
+that 4 in 5 fresh episodes walk >= 0.8 and >= 0.2 above the unoptimised one), balanced
 learned gyro RMS >= 25 % below the unoptimised with at most 1 fall in 10
 learning episodes, ``narx_error_ratio <= 0.5``, heading change <= 15 degrees
 with >= 2.5 m forward, push survival of the learned gait >= 0.2 above the
@@ -83,6 +87,8 @@ WALK_CLIP = "walk"
 TURN_CLIP = "turn_left0"
 SCAN_SCALES = tuple(round(0.1 * k, 1) for k in range(3, 11))
 """Scales of the unoptimised scan (0.3 .. 1.0)."""
+REPRODUCE_STEP, REPRODUCE_STEPS = 0.025, 4
+"""Below the learned literal scale, fresh episodes are tried at most 4 steps of 0.025 lower (to 0.1 below)."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -242,6 +248,18 @@ def run_seed(seed: int, episodes: int | tuple, episode_s: float, walk_s: float, 
         rec.update(literal_verified=survived >= 0.8 * len(checks), literal_verified_survivals=f"{survived}/{len(checks)}",
                    literal_verified_fraction=survived / len(checks), literal_verified_fall_times=[c.fall_time for c in checks],
                    narx_error_ratio_literal=None if not held_lit else res_lit.learning.predictor.rmse_on(held_lit) / persistence_rmse(held_lit))
+        # the largest scale at or below it (steps of REPRODUCE_STEP, at most REPRODUCE_STEPS of them) that 4 in 5 fresh episodes walk
+        rows = [{"scale": lit_scale, "survived": survived, "tries": len(checks)}]
+        for k in range(1, REPRODUCE_STEPS + 1):
+            if rows[-1]["survived"] >= 0.8 * rows[-1]["tries"]:
+                break
+            s_k = round(lit_scale - k * REPRODUCE_STEP, 6)
+            if s_k <= 0:
+                break
+            fresh = [_learned_episode(res_lit, s_k, episode_s, seed, evaluation_hooks(res_lit, feedback), stream=j) for j in range(int(n_verify))]
+            rows.append({"scale": s_k, "survived": int(sum(not c.fell for c in fresh)), "tries": len(fresh)})
+        good = [r["scale"] for r in rows if r["survived"] >= 0.8 * r["tries"]]
+        rec.update(literal_reproduced_scale=good[0] if good else None, literal_reproduction=rows)
     wall["literal_verification"] = time.perf_counter() - t0
 
     # balanced pipeline at full scale
@@ -309,10 +327,11 @@ def summarise(records: list[dict], human_turn_deg: float | None, wall_s: float) 
     """Top-level medians over the seeds and the task's ``targets``."""
     med = {k: _median(r.get(k) for r in records) for k in (
         "unoptimised_max_stable_scale", "learned_max_stable_scale", "gyro_rms_unoptimised", "gyro_rms_learned",
-        "narx_error_ratio", "narx_error_ratio_literal", "literal_verified_fraction", "walk_forward_m", "turn_heading_change_deg", "push_survival_unoptimised",
+        "narx_error_ratio", "narx_error_ratio_literal", "literal_verified_fraction", "literal_reproduced_scale", "walk_forward_m", "turn_heading_change_deg", "push_survival_unoptimised",
         "push_survival_learned", "push_survival_unoptimised_feedback", "gyro_rms_unoptimised_feedback")}
     heading = _median(None if r["walk_heading_change_deg"] is None else abs(r["walk_heading_change_deg"]) for r in records)
     gain = _median(r["learned_max_stable_scale"] - r["unoptimised_max_stable_scale"] for r in records)
+    repro_gain = _median((r.get("literal_reproduced_scale") or 0.0) - r["unoptimised_max_stable_scale"] for r in records)
     gyro_ratio = _median(r["gyro_rms_learned"] / r["gyro_rms_unoptimised"] for r in records)
     fall_rate = _median(r["falls_learned"] / max(1, r["episodes"]) for r in records)
     push_gain = _median(None if r["push_survival_learned"] is None else r["push_survival_learned"] - r["push_survival_unoptimised"] for r in records)
@@ -329,6 +348,9 @@ def summarise(records: list[dict], human_turn_deg: float | None, wall_s: float) 
         "literal_learned_0.2_above_unoptimised": gain is not None and gain >= 0.2 - 1e-9,
         # the learned scale holds: fresh episodes of the learned controller walk there at least 4 times in 5
         "literal_learned_scale_reproduced": med["literal_verified_fraction"] is not None and med["literal_verified_fraction"] >= 0.8 - 1e-9,
+        # the largest scale that fresh episodes of the learned controller walk 4 times in 5: >= 0.8 and 0.2 above the unoptimised
+        "literal_reproduced_scale_at_least_0.8": med["literal_reproduced_scale"] is not None and med["literal_reproduced_scale"] >= 0.8 - 1e-9,
+        "literal_reproduced_0.2_above_unoptimised": repro_gain is not None and repro_gain >= 0.2 - 1e-9,
         "balanced_gyro_rms_25pct_lower": gyro_ratio is not None and gyro_ratio <= 0.75,
         "balanced_at_most_1_fall_in_10": fall_rate is not None and fall_rate <= 0.1 + 1e-9,
         "narx_error_ratio_at_most_0.5": med["narx_error_ratio"] is not None and med["narx_error_ratio"] <= 0.5,
@@ -357,16 +379,16 @@ def summarise(records: list[dict], human_turn_deg: float | None, wall_s: float) 
 
 def _table(record: dict) -> None:
     f = lambda v, w=8, p=3: f"{'-':>{w}s}" if v is None else f"{v:{w}.{p}f}"  # noqa: E731
-    print(f"{'seed':>4s} {'unopt s':>8s} {'learn s':>8s} {'fresh':>5s} {'gyro un':>8s} {'gyro ln':>8s} {'eps':>4s} {'falls':>5s} {'narx/p':>8s} "
+    print(f"{'seed':>4s} {'unopt s':>8s} {'learn s':>8s} {'fresh':>5s} {'repro s':>8s} {'gyro un':>8s} {'gyro ln':>8s} {'eps':>4s} {'falls':>5s} {'narx/p':>8s} "
           f"{'head':>8s} {'fwd [m]':>8s} {'turn':>8s} {'push un':>8s} {'push ln':>8s} {'wall [s]':>8s}")
     for r in record["seeds"]:
-        print(f"{r['seed']:4d} {f(r['unoptimised_max_stable_scale'])} {f(r['learned_max_stable_scale'])} {r.get('literal_verified_survivals') or '-':>5s} "
+        print(f"{r['seed']:4d} {f(r['unoptimised_max_stable_scale'])} {f(r['learned_max_stable_scale'])} {r.get('literal_verified_survivals') or '-':>5s} {f(r.get('literal_reproduced_scale'))} "
               f"{f(r['gyro_rms_unoptimised'], 7)}{'*' if r['unoptimised_fell'] else ' '} "
               f"{f(r['gyro_rms_learned'], 7)}{'*' if r['learned_fell'] else ' '} {r['episodes']:4d} {r['falls_learned']:5d} {f(r['narx_error_ratio'])} {f(r['walk_heading_change_deg'], 8, 1)} "
               f"{f(r['walk_forward_m'])} {f(r['turn_heading_change_deg'], 7, 1)}{'*' if r['turn_fell'] else ' '} {f(r['push_survival_unoptimised'], 8, 2)} "
               f"{f(r['push_survival_learned'], 8, 2)} {sum(r['wall_s'].values()):8.1f}")
     m = record["medians"]
-    print(f"{'med':>4s} {f(m['unoptimised_max_stable_scale'])} {f(m['learned_max_stable_scale'])} {f(m['literal_verified_fraction'], 5, 2)} "
+    print(f"{'med':>4s} {f(m['unoptimised_max_stable_scale'])} {f(m['learned_max_stable_scale'])} {f(m['literal_verified_fraction'], 5, 2)} {f(m['literal_reproduced_scale'])} "
           f"{f(m['gyro_rms_unoptimised'])} "
           f"{f(m['gyro_rms_learned'])} {'':4s} {'':5s} {f(m['narx_error_ratio'])} {f(m['walk_heading_change_deg'], 8, 1)} {f(m['walk_forward_m'])} "
           f"{f(m['turn_heading_change_deg'], 8, 1)} {f(m['push_survival_unoptimised'], 8, 2)} {f(m['push_survival_learned'], 8, 2)}")
