@@ -209,7 +209,7 @@ class BalanceConfig:
     Attributes
     ----------
     n_pushes : int
-        Training pushes per candidate (:func:`~lfdkit.subspace.pushes.push_trials`, its default range and timing).
+        Training pushes per candidate (:func:`~lfdkit.subspace.pushes.push_trials` with its default timing).
     max_evaluations : int
         Candidates evaluated (the start included).
     steps : (float, float)
@@ -223,7 +223,8 @@ class BalanceConfig:
     episode_s : float
         Duration of the unpushed episode that measures the gyro and the phase-locked roll rate.
     impulse_range : (float, float)
-        Impulses (N s) of the training pushes.
+        Impulses (N s) of the training pushes: the band where the outcome
+        depends on the gains (module docstring).
     """
 
     n_pushes: int = 16

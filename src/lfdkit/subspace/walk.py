@@ -375,7 +375,7 @@ def learn_walk(
         seed = training_push_seed(rng)
         balance = _learn_balance(sim, gait, None, seed, preset.balance_evaluations[0], None, clip, retarget, config.ramp_s, log)
         # the optimiser's dithered episodes carry the ankle term only: with the learned foot placement (k_s = -0.1)
-        # as well, 2 of 10 refinement episodes fell (tuning seed 11)
+        # as well, 2 of 10 refinement episodes fell (tuning seed 11; 2 with the ankle term alone too)
         hooks = walk_hooks(clip, retarget, config.ramp_s, replace(balance.gains, step_gain=0.0))
     if preset.optimiser == "refine":
         learning, refinement = _refine_walk(sim, gait, config, rng, progress, log, hooks)
@@ -407,7 +407,7 @@ def _learn_balance(sim: Any, gait: GaitModel, make: Callable[[], Any] | None, se
         step = gait.phase_rate * sim.control_dt
         make = lambda: NominalController(lambda p: gait.embedding.g(p), step, clock=gait.clock)  # noqa: E731
     cfg = BalanceConfig(max_evaluations=int(evaluations))
-    if start is None:  # the gains the optimiser's dithered episodes carry: ankle gains of 0.2 let 2-3 of 10 fall
+    if start is None:  # the gains the optimiser's dithered episodes carry: 0.2 let 3 of 10 fall (seed 0; 0 at 0.15)
         cfg = replace(cfg, bounds=(0.15, cfg.bounds[1]))
     else:
         cfg = replace(cfg, steps=tuple(0.5 * s for s in cfg.steps))
