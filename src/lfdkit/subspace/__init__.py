@@ -12,12 +12,15 @@ over a horizon of decision windows.
 
 Modules: :mod:`.eigenposes`, :mod:`.cylindrical`, :mod:`.narx`,
 :mod:`.action_selection`, :mod:`.controllers` (the unoptimised pattern and the
-model-predictive controller), :mod:`.learning` (steps 1-7, motion scaling, a cadence
-learned from falls), :mod:`.refinement` (a periodic pattern correction learned episode
-by episode, Arimoto et al. 1984), :mod:`.heading` and :mod:`.pushes` (gyro feedback
-hooks and lateral pushes), :mod:`.retargeting` (DeepMimic clips, Peng et al. 2018,
-onto the robot), :mod:`.clock` (the clip's phase timing), :mod:`.walk` (learn / save /
-play a walk from a DeepMimic clip).
+model-predictive controller), :mod:`.episodes` (the gait model and one episode on the
+robot), :mod:`.learning` (steps 1-7, motion scaling, a cadence learned from falls,
+each learned scale confirmed by a fresh episode), :mod:`.refinement` (a periodic
+pattern correction learned episode by episode, Arimoto et al. 1984), :mod:`.heading`
+and :mod:`.pushes` (gyro feedback hooks and lateral pushes), :mod:`.balance` (a
+lateral balance feedback whose gains are learned from pushed episodes),
+:mod:`.retargeting` and :mod:`.lipm` (DeepMimic clips, Peng et al. 2018, onto the
+robot), :mod:`.clock` (the clip's phase timing), :mod:`.walk` (learn / save / play a
+walk from a DeepMimic clip).
 """
 
 from lfdkit.subspace.action_selection import SearchSpace, gyro_cost, sample_search_space, select_action

@@ -313,7 +313,7 @@ def learn_balance(
     -------
     BalanceResult
     """
-    from lfdkit.subspace.learning import run_episode
+    from lfdkit.subspace.episodes import run_episode
     from lfdkit.subspace.pushes import push_trials
 
     cfg = config or BalanceConfig()

@@ -261,7 +261,7 @@ def push_trials(
     -------
     PushReport
     """
-    from lfdkit.subspace.learning import run_episode
+    from lfdkit.subspace.episodes import run_episode
 
     if isinstance(n_pushes, bool) or not isinstance(n_pushes, (int, np.integer)) or n_pushes < 1:
         raise ValueError(f"n_pushes must be an integer >= 1, got {n_pushes!r}")

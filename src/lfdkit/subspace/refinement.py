@@ -509,7 +509,7 @@ def refine_pattern(
     -------
     RefinementResult
     """
-    from lfdkit.subspace.learning import run_episode
+    from lfdkit.subspace.episodes import run_episode
 
     cfg = config or RefinementConfig()
     rng = check_rng(rng)
@@ -588,7 +588,7 @@ def corrected_gait(gait: Any, correction: PatternCorrection, scale: float, space
     :class:`~lfdkit.subspace.learning.NominalController` plays it at ``scale``
     (the "scaled-up optimisation result" of Chalodhorn et al. 2007, 2010).
     """
-    from lfdkit.subspace.learning import GaitModel
+    from lfdkit.subspace.episodes import GaitModel
 
     check_positive(scale, "scale")
     ctrl = PatternController(gait.embedding, scale, 2.0 * np.pi / n_frames, correction, space=space)
