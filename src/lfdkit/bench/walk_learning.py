@@ -52,10 +52,15 @@ Feedback: the learned walk's evaluation episodes carry the gyro feedback
 hooks its pipeline learned with (:func:`lfdkit.subspace.walk.walk_hooks`:
 for ``balanced`` the heading feedback of
 :class:`lfdkit.subspace.heading.HeadingFeedback`, holding the clip's turn rate,
-and the ankle-roll damping of :class:`lfdkit.subspace.pushes.RollFeedback`);
+and the lateral balance feedback of :class:`lfdkit.subspace.balance.BalanceFeedback`,
+ankle-roll damping plus swing-leg foot placement, whose gains the walk
+learned from zero on pushed training episodes: training pushes come from seed
+``1000 + seed``, never the evaluation pushes; ``balance_gains``,
+``balance_pushed_episodes`` and ``balance_pushed_falls`` record them);
 ``--feedback none`` runs them without.  The floors compare the learned walk
 with the unoptimised pattern; the ``*_feedback_alone`` targets compare it
-with the unoptimised pattern carrying the same hooks (the learning's own share).
+with the unoptimised pattern carrying the same (learned) hooks, the share of
+the learned pattern correction.
 A ``*`` in the printed table marks an evaluation episode that fell.
 
 Top-level figures are medians over the seeds (the walk's heading change as
@@ -278,6 +283,9 @@ def run_seed(seed: int, episodes: int | tuple, episode_s: float, walk_s: float, 
                learned_fell=bool(learned.fell), balanced_max_stable_scale=float(lr.max_stable_scale), episodes=len(lr.episodes),
                falls_learned=int(sum(e.fell for e in lr.episodes)), walk_heading_change_deg=learned.heading_change_deg,
                walk_forward_m=learned.forward_distance)
+    bal = getattr(res_bal, "balance", None)
+    rec.update(balance_gains=None if bal is None else bal.gains.to_dict(), balance_pushed_episodes=None if bal is None else int(bal.pushed_episodes),
+               balance_pushed_falls=None if bal is None else int(bal.pushed_falls))
 
     # NARX one-step error on the held-out learned episode vs persistence, on the predictor's time grid
     m = int(lr.config.decision_steps)
