@@ -81,8 +81,8 @@ class GaitPreset:
         correction scaled by this fraction (:meth:`WalkResult.controller`).
     episodes : int
         Learning-episode budget when none is given (the best measured: the
-        literal loop's largest stable scale is 0.75-0.85 after 40, 0.75-0.9
-        after 30 on other runs; the refinement settles within 10).
+        literal loop confirms 0.8-0.85 after 40, and 60 gave no more; the
+        refinement settles within 10).
     feedback : tuple of str
         Gyro feedback every episode of the walk carries (:func:`walk_hooks`):
         ``"heading"`` (:class:`lfdkit.subspace.heading.HeadingFeedback` at the
