@@ -63,7 +63,7 @@ def _speed(sim, gait, repeats: int = 3) -> float:
     best = 0.0
     for _ in range(repeats):
         t0 = time.perf_counter()
-        ep = run_episode(sim, gait, NominalController(lambda p: 0.0 * gait.embedding.g(p), gait.phase_rate * sim.control_dt, clock=gait.clock), 0.0, 5.0, 0.0)
+        ep = run_episode(sim, gait, NominalController.for_gait(gait, 0.0, sim.control_dt), 0.0, 5.0, 0.0)
         best = max(best, ep.duration / (time.perf_counter() - t0))
     return best
 
@@ -107,7 +107,7 @@ def bench_clip(clip: str, episodes: int, episode_s: float, seed: int, retarget: 
     }
     if best is not None:
         s = best.scale
-        nominal = run_episode(sim, gait, NominalController(lambda p: s * gait.embedding.g(p), gait.phase_rate * sim.control_dt, clock=gait.clock), s, episode_s, 2.0)
+        nominal = run_episode(sim, gait, NominalController.for_gait(gait, s, sim.control_dt), s, episode_s, 2.0)
         rec.update(
             distance_m=best.distance,
             forward_m=best.forward_distance,

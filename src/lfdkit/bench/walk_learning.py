@@ -139,7 +139,7 @@ def literal_preset() -> str:
 def _nominal(sim: Any, gait: Any, scale: float, duration_s: float, ramp_s: float, hooks=()) -> Any:
     from lfdkit.subspace.learning import NominalController, run_episode
 
-    ctrl = NominalController(lambda p: scale * gait.embedding.g(p), gait.phase_rate * sim.control_dt, clock=gait.clock)
+    ctrl = NominalController.for_gait(gait, scale, sim.control_dt)
     return run_episode(sim, gait, ctrl, scale, duration_s, ramp_s, hooks=hooks)
 
 
@@ -202,9 +202,8 @@ def _push_survival(res: Any, n_pushes: int, seed: int, hooks=()) -> dict:
 
     sim = HumanoidSim(res.spec)
     gait = res.gait
-    step = gait.phase_rate * sim.control_dt
     out = {}
-    nominal = lambda: NominalController(lambda p: gait.embedding.g(p), step, clock=gait.clock)  # noqa: E731
+    nominal = lambda: NominalController.for_gait(gait, 1.0, sim.control_dt)  # noqa: E731
     runs = [("unoptimised", nominal, ()), ("learned", lambda: learned_controller(res, sim, 1.0, np.random.default_rng([seed, 2])), hooks)]
     if hooks:
         runs.append(("unoptimised_feedback", nominal, hooks))

@@ -85,6 +85,16 @@ class NominalController:
     def __init__(self, g: Callable[[np.ndarray], np.ndarray], phase_step: float, phi0: float = 0.0, clock: PhaseClock | None = None):
         self.g, self.phase_step, self.phi0, self.clock = g, phase_step, phi0, clock
 
+    @classmethod
+    def for_gait(cls, gait: Any, scale: float, control_dt: float) -> "NominalController":
+        """The unoptimised pattern of ``gait`` (a :class:`~lfdkit.subspace.episodes.GaitModel`) at ``scale``.
+
+        ``[r, h] = scale g(phi)`` with the gait's embedding, the nominal phase
+        step ``phase_rate * control_dt`` and the gait's clock.
+        """
+        emb, s = gait.embedding, float(scale)
+        return cls(lambda phi: s * emb.g(phi), gait.phase_rate * control_dt, clock=gait.clock)
+
     def act(self, t: int, s_t, s_prev, a_prev, ramp: float) -> np.ndarray:
         phi = self.phi0 if a_prev is None else next_phase(a_prev[0], self.phase_step, self.clock)
         return np.concatenate([[phi], ramp * self.g(np.array([phi]))[0]])
@@ -125,7 +135,7 @@ class PredictiveController:
         Keep the first candidate (the nominal phase rate, or the last window's
         under ``space.rate_change``, with no offset) unless the best one's
         predicted cost is lower by more than :meth:`gain_margin`, i.e.
-        ``min_gain`` times the Gamma of the predictor's own held-out error over
+        ``min_gain`` times the Gamma of the predictor's own training error over
         the horizon; 0 = always the argmin (Chalodhorn et al.).
     """
 
@@ -201,9 +211,11 @@ class PredictiveController:
     def gain_margin(self) -> float:
         """The predicted gain a candidate needs over the first one: ``min_gain * H * sum_i lambda_i sigma^2``.
 
-        ``sigma`` is the predictor's held-out one-step RMS error
-        (``validation_rmse_``, else its training error), so the margin is the
-        Gamma of its own error summed over the horizon.
+        ``sigma`` is the predictor's one-step RMS error on its training
+        episodes (``train_rmse_``), so the margin is the Gamma of its own error
+        summed over the horizon.  (Its held-out error, measured on the first
+        predictor against the exploration episode alone, was too large: it
+        blocked the real gain on a plant whose best phase speed is known.)
         """
         if self.min_gain <= 0.0 or self.predictor is None:
             return 0.0
