@@ -6,7 +6,8 @@ import pytest
 from lfdkit.robots.humanoid import HumanoidSim
 from lfdkit.subspace.learning import NominalController, run_episode
 from lfdkit.robots.humanoid import JOINT_NAMES
-from lfdkit.subspace.pushes import LateralPush, PushReport, RollFeedback, push_trials
+from lfdkit.subspace.balance import RollFeedback
+from lfdkit.subspace.pushes import LateralPush, PushReport, push_trials
 from lfdkit.subspace.walk import make_spec, prepare_gait
 
 

@@ -45,7 +45,7 @@ inside :func:`lfdkit.subspace.walk.learn_walk`, 20 evaluation pushes of
 walk survives 65 / 70 / 65 % of the pushes, the unoptimised pattern without
 feedback 55 / 45 / 35 % and with the learned feedback 65 / 65 / 65 %; the
 same pipeline with a hand-set ankle gain of 0.1 in place of the learned
-feedback (:class:`~lfdkit.subspace.pushes.RollFeedback`) gave 55 / 65 / 70 %.  The search reaches the hand-set
+feedback (:class:`RollFeedback`) gave 55 / 65 / 70 %.  The search reaches the hand-set
 figure, not more: pushes over about 1.8 N s still fall within 0.5-1 s
 whatever the gains, and the foot-placement gain stays small (|k_s| <= 0.05;
 ``|k_s| >= 0.3`` costs survival; on the unoptimised pattern 24 pushes of
@@ -61,11 +61,13 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from lfdkit.core.validation import check_finite_float, check_positive
+from lfdkit.core.validation import check_finite_float, check_positive, check_rng
 from lfdkit.robots.humanoid import JOINT_NAMES
 from lfdkit.subspace.cylindrical import fit_fourier, fourier_basis
+from lfdkit.subspace.episodes import run_episode
+from lfdkit.subspace.pushes import push_trials
 
-__all__ = ["BalanceGains", "BalanceFeedback", "BalanceConfig", "BalanceResult", "phase_locked_roll", "learn_balance", "training_push_seed",
+__all__ = ["BalanceGains", "BalanceFeedback", "RollFeedback", "BalanceConfig", "BalanceResult", "phase_locked_roll", "learn_balance", "training_push_seed",
            "PUSH_SEED_OFFSET", "MIN_EPISODE_S"]
 
 _SWING_N = 2.0  # a sole under this normal force (N) is in the air
@@ -79,8 +81,6 @@ def training_push_seed(rng: Any) -> int:
     """The training-push seed: ``1000 + rng`` for an int ``rng``, else one drawn from the Generator ``rng``."""
     if isinstance(rng, (int, np.integer)) and not isinstance(rng, bool):
         return PUSH_SEED_OFFSET + int(rng)
-    from lfdkit.core.validation import check_rng
-
     return int(check_rng(rng).integers(PUSH_SEED_OFFSET, 2**31 - 1))
 
 
@@ -187,6 +187,48 @@ class BalanceFeedback:
         return q
 
 
+class RollFeedback(BalanceFeedback):
+    """Ankle-roll damping of the torso's roll rate with a hand-set gain (a :func:`run_episode` hook).
+
+    Both ankle rolls get ``gain`` times the last torso gyro roll-rate reading
+    ``omega_x`` (rad/s, the robot's own IMU; no model):
+    ``q_ankle_roll += gain * omega_x`` for every command from ``start_s`` on.
+    The stance ankle then turns the sole against the torso's roll, which
+    moves the centre of pressure towards the side the body falls to (the ankle
+    strategy of balance, Horak & Nashner 1986; Stephens & Atkeson 2010); the
+    swing ankle's offset does not matter.  It is the ankle term of
+    :class:`BalanceFeedback` alone, whose gains :func:`learn_balance` learns
+    from pushed episodes.
+
+    On the unoptimised ``balanced`` walk at scale 1.0 under the default pushes
+    of :func:`~lfdkit.subspace.pushes.push_trials` it raises survival from 55/45/35 % to 65/60/75 %
+    (seeds 0, 1, 2; 35/35/40 % to 65/70/75 % with the gyro heading feedback of
+    :class:`lfdkit.subspace.heading.HeadingFeedback` on both): every push below
+    1.5 N s is survived, against 74 % without it (65 / 65 / 75 % with the
+    heading feedback's defaults).  Gains 0.05-0.3 give the
+    same figures within a push or two; 0.1 is the best measured.
+
+    Parameters
+    ----------
+    gain : float, default 0.1
+        rad of ankle roll per rad/s of torso roll rate (>= 0; 0 = off).
+    start_s : float, default 2.0
+        Seconds from the episode start before the feedback acts (the ramp-up of the pattern).
+    """
+
+    def __init__(self, gain: float = 0.1, start_s: float = 2.0):
+        self.gain = check_positive(gain, "RollFeedback.gain", strict=False)
+        super().__init__(BalanceGains(ankle_gain=self.gain), start_s=check_positive(start_s, "RollFeedback.start_s", strict=False))
+
+    def __repr__(self) -> str:
+        return f"RollFeedback(gain={self.gain!r}, start_s={self.start_s!r})"
+
+
+def _reference_steps(n_harmonics: int = 10, skip: int = 150) -> int:
+    """Fewest readings :func:`phase_locked_roll` fits: the skipped ramp-up plus 4 per coefficient."""
+    return skip + 4 * (2 * n_harmonics + 1)
+
+
 def phase_locked_roll(gyro: np.ndarray, phase_step: float, n_harmonics: int = 10, skip: int = 150) -> tuple:
     """Fourier coefficients (2M + 1,) of the roll rate ``gyro[:, 0]`` over the clock phase ``theta_t = t dtheta``.
 
@@ -196,8 +238,8 @@ def phase_locked_roll(gyro: np.ndarray, phase_step: float, n_harmonics: int = 10
     """
     G = np.asarray(gyro, dtype=np.float64)
     check_positive(phase_step, "phase_step")
-    if G.ndim != 2 or G.shape[1] != 3 or len(G) - skip < 4 * (2 * n_harmonics + 1):
-        raise ValueError(f"gyro must be (T, 3) with T > {skip + 4 * (2 * n_harmonics + 1)} steps, got shape {G.shape}")
+    if G.ndim != 2 or G.shape[1] != 3 or len(G) < _reference_steps(n_harmonics, skip):
+        raise ValueError(f"gyro must be (T, 3) with T > {_reference_steps(n_harmonics, skip) - 1} steps, got shape {G.shape}")
     theta = np.arange(len(G))[skip:] * float(phase_step)
     return tuple(float(v) for v in fit_fourier(theta, G[skip:, :1], n_harmonics)[:, 0])
 
@@ -313,9 +355,6 @@ def learn_balance(
     -------
     BalanceResult
     """
-    from lfdkit.subspace.episodes import run_episode
-    from lfdkit.subspace.pushes import push_trials
-
     cfg = config or BalanceConfig()
     for name in ("n_pushes", "max_evaluations"):
         v = getattr(cfg, name)
@@ -338,7 +377,7 @@ def learn_balance(
             return cache[key][0]
         trial = BalanceGains(float(k[0]), float(k[1]), start.reference, phase_step)
         ep = run_episode(sim, gait, make_controller(), 1.0, cfg.episode_s, ramp_s, hooks=(*hooks, BalanceFeedback(trial, start_s=ramp_s)))
-        if len(ep.gyro) > 150 + 4 * 21:
+        if len(ep.gyro) >= _reference_steps():
             trial = replace(trial, reference=phase_locked_roll(ep.gyro, phase_step))
         rep = push_trials(sim, gait, make_controller, 1.0, n_pushes=int(cfg.n_pushes), impulse_range=cfg.impulse_range, seed=int(push_seed), ramp_s=ramp_s,
                           hooks=(*hooks, BalanceFeedback(trial, start_s=ramp_s)))

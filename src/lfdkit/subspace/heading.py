@@ -125,7 +125,7 @@ class HeadingFeedback:
         Saturation of ``u`` (rad).  The steering costs gyro: the defaults
         (gain, integral gain, saturation) are the best measured on the
         ``balanced`` walk refined by :func:`lfdkit.subspace.refinement.refine_pattern`
-        with this hook and :class:`lfdkit.subspace.pushes.RollFeedback` on
+        with this hook and :class:`lfdkit.subspace.balance.RollFeedback` on
         every episode: 0.5 / 0.2 / 0.15 left the refined walk at 0.79 of the
         unoptimised gyro RMS, these at 0.77 (one held-out seed, the same
         refinement); with the refinement's defaults 0.70 (median of three),

@@ -320,8 +320,8 @@ def learn_gait(
             result.max_stable_scale = ep.scale
             result.best_episode = len(result.episodes) - 1
 
-    def controller(predictor, emb, factor, target, cadence, explore=False):
-        return _predictive_controller(predictor, _scaled_g(emb, factor), space, cadence, step, rng, cfg, gait, target, explore)
+    def controller(predictor, emb, factor, target, cadence, explore=False, stream=None):
+        return _predictive_controller(predictor, _scaled_g(emb, factor), space, cadence, step, rng if stream is None else stream, cfg, gait, target, explore)
 
     # step 1: scale the human pattern down until it is stable, then excite it there
     scale = cfg.start_scale
@@ -350,7 +350,7 @@ def learn_gait(
             if len(result.episodes) >= cfg.max_episodes:
                 return False
             fresh = np.random.default_rng(rng.integers(2**63 - 1))
-            ctrl = _predictive_controller(predictor, _scaled_g(emb_ref, target / scale_ref), space, trial, step, fresh, cfg, gait, target)
+            ctrl = controller(predictor, emb_ref, target / scale_ref, target, trial, stream=fresh)
             ep = run_episode(sim, gait, ctrl, target, cfg.episode_s, cfg.ramp_s, hooks=hooks)
             record(ep, f"confirmation ({cfg.mode}, cadence x{trial:.3g}, a fresh random stream)", counts=False)
             if ep.fell:

@@ -12,8 +12,8 @@ of the impulse.
 humanoid balance do (e.g. Pratt et al. 2006; Stephens & Atkeson 2010): random
 impulses at random times, survival = no fall until the end.  Every push is
 drawn from ``numpy.random.default_rng(seed)``, so two controllers compared with
-the same seed meet exactly the same pushes.  :class:`RollFeedback` is a
-gyro feedback (ankle strategy) that raises the survival of a walk.
+the same seed meet exactly the same pushes.  The gyro feedback
+of :mod:`lfdkit.subspace.balance` (ankle strategy, foot placement) raises the survival of a walk.
 """
 
 from __future__ import annotations
@@ -24,9 +24,8 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from lfdkit.core.validation import check_finite_float, check_positive
-from lfdkit.subspace.balance import BalanceFeedback
 
-__all__ = ["LateralPush", "RollFeedback", "PushRecord", "PushReport", "push_trials", "DEFAULT_IMPULSE_RANGE", "DEFAULT_TIME_RANGE"]
+__all__ = ["LateralPush", "PushRecord", "PushReport", "push_trials", "DEFAULT_IMPULSE_RANGE", "DEFAULT_TIME_RANGE"]
 
 DEFAULT_IMPULSE_RANGE = (0.5, 2.5)
 """Impulses (N s) of :func:`push_trials` (see its docstring for the calibration)."""
@@ -85,45 +84,6 @@ class LateralPush:
             force = unit * (self.impulse / applied)
             sim.push(force, applied)
         self.applied_t, self.force = now, force
-
-
-class RollFeedback(BalanceFeedback):
-    """Ankle-roll damping of the torso's roll rate with a hand-set gain (a :func:`run_episode` hook).
-
-    Both ankle rolls get ``gain`` times the last torso gyro roll-rate reading
-    ``omega_x`` (rad/s, the robot's own IMU; no model):
-    ``q_ankle_roll += gain * omega_x`` for every command from ``start_s`` on.
-    The stance ankle then turns the sole against the torso's roll, which
-    moves the centre of pressure towards the side the body falls to (the ankle
-    strategy of balance, Horak & Nashner 1986; Stephens & Atkeson 2010); the
-    swing ankle's offset does not matter.  It is the ankle term of
-    :class:`lfdkit.subspace.balance.BalanceFeedback` alone, whose gains
-    :func:`lfdkit.subspace.balance.learn_balance` learns from pushed episodes.
-
-    On the unoptimised ``balanced`` walk at scale 1.0 under the default pushes
-    of :func:`push_trials` it raises survival from 55/45/35 % to 65/60/75 %
-    (seeds 0, 1, 2; 35/35/40 % to 65/70/75 % with the gyro heading feedback of
-    :class:`lfdkit.subspace.heading.HeadingFeedback` on both): every push below
-    1.5 N s is survived, against 74 % without it (65 / 65 / 75 % with the
-    heading feedback's defaults).  Gains 0.05-0.3 give the
-    same figures within a push or two; 0.1 is the best measured.
-
-    Parameters
-    ----------
-    gain : float, default 0.1
-        rad of ankle roll per rad/s of torso roll rate (>= 0; 0 = off).
-    start_s : float, default 2.0
-        Seconds from the episode start before the feedback acts (the ramp-up of the pattern).
-    """
-
-    def __init__(self, gain: float = 0.1, start_s: float = 2.0):
-        from lfdkit.subspace.balance import BalanceGains
-
-        self.gain = check_positive(gain, "RollFeedback.gain", strict=False)
-        super().__init__(BalanceGains(ankle_gain=self.gain), start_s=check_positive(start_s, "RollFeedback.start_s", strict=False))
-
-    def __repr__(self) -> str:
-        return f"RollFeedback(gain={self.gain!r}, start_s={self.start_s!r})"
 
 
 @dataclass(frozen=True)

@@ -407,7 +407,7 @@ class RefinementConfig:
     Notes
     -----
     The defaults are the best measured on the ``balanced`` walk at scale 1.0
-    with :class:`~lfdkit.subspace.pushes.RollFeedback` and
+    with :class:`~lfdkit.subspace.balance.RollFeedback` and
     :class:`~lfdkit.subspace.heading.HeadingFeedback` (their defaults, the
     clip's turn rate, ``start_s = ramp_s / 2``) on every episode, seeds 0-2:
     gyro RMS of a fresh 20 s episode with the same hooks 0.268 / 0.312 /

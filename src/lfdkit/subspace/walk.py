@@ -86,7 +86,7 @@ class GaitPreset:
     feedback : tuple of str
         Gyro feedback every episode of the walk carries (:func:`walk_hooks`):
         ``"heading"`` (:class:`lfdkit.subspace.heading.HeadingFeedback` at the
-        clip's turn rate), ``"roll"`` (:class:`lfdkit.subspace.pushes.RollFeedback`,
+        clip's turn rate), ``"roll"`` (:class:`lfdkit.subspace.balance.RollFeedback`,
         a hand-set gain) and ``"balance"`` (:class:`lfdkit.subspace.balance.BalanceFeedback`
         with gains learned by :func:`lfdkit.subspace.balance.learn_balance`).
     balance_evaluations : (int, int)
@@ -207,7 +207,7 @@ def walk_hooks(clip: Any, retarget: str = DEFAULT_PRESET, ramp_s: float | None =
         mocap = load_deepmimic_clip(clip) if isinstance(clip, (str, Path)) else clip
         hooks.append(HeadingFeedback(target_rate=turn_rate_of_clip(mocap), start_s=ramp / 2))
     if "roll" in preset.feedback:
-        from lfdkit.subspace.pushes import RollFeedback
+        from lfdkit.subspace.balance import RollFeedback
 
         hooks.append(RollFeedback(start_s=ramp))
     if "balance" in preset.feedback:
@@ -404,8 +404,7 @@ def _learn_balance(sim: Any, gait: GaitModel, make: Callable[[], Any] | None, se
     from lfdkit.subspace.balance import BalanceConfig, BalanceFeedback, learn_balance
 
     if make is None:
-        step = gait.phase_rate * sim.control_dt
-        make = lambda: NominalController(lambda p: gait.embedding.g(p), step, clock=gait.clock)  # noqa: E731
+        make = lambda: NominalController.for_gait(gait, 1.0, sim.control_dt)  # noqa: E731
     cfg = BalanceConfig(max_evaluations=int(evaluations))
     if start is None:  # the gains the optimiser's dithered episodes carry: 0.2 let 3 of 10 fall (seed 0; 0 at 0.15)
         cfg = replace(cfg, bounds=(0.15, cfg.bounds[1]))
@@ -592,7 +591,7 @@ def walk_playback(folder: str | Path, scale: float | None = None) -> WalkPlaybac
         hooks = walk_hooks(meta["clip"], preset, meta.get("ramp_s"), balance_gains(meta)) if preset in PRESETS else ()
         return WalkPlayback(sim, gait, ReplayController(arrays["best_actions"]), float(meta["best_scale"]), 0.0, hooks)
     s = float(scale)
-    ctrl = NominalController(lambda phi: s * gait.embedding.g(phi), gait.phase_rate * sim.control_dt, clock=gait.clock)
+    ctrl = NominalController.for_gait(gait, s, sim.control_dt)
     return WalkPlayback(sim, gait, ctrl, s, 2.0)
 
 
