@@ -16,8 +16,8 @@ import pytest
 
 from lfdkit.subspace.action_selection import SearchSpace
 from lfdkit.subspace.controllers import PredictiveController
-from lfdkit.subspace.learning import LearningConfig, build_gait, learn_gait
-from plant_tools import UprightPlant
+from lfdkit.subspace.learning import LearningConfig, learn_gait
+from plant_tools import UprightPlant, synthetic_gait
 from test_learning_timing import RHO_STAR, DelayedPhasePlant
 
 NOISE = 0.05
@@ -38,9 +38,7 @@ class NoisePlant(UprightPlant):
 
 @pytest.fixture(scope="module")
 def gait():
-    t = np.linspace(0, 2 * np.pi, 60, endpoint=False)
-    angles = np.column_stack([np.cos(t), np.sin(t), 0.3 * np.cos(2 * t), 0.2 * np.sin(t + 0.5), 0.1 * np.cos(3 * t)])
-    return build_gait(angles, period_s=1.2, n_components=3, n_harmonics=3)
+    return synthetic_gait()
 
 
 def _learn(plant, gait, min_gain, seed):

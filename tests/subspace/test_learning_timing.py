@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 
 from lfdkit.subspace.action_selection import SearchSpace
-from lfdkit.subspace.learning import GaitModel, LearningConfig, build_gait, learn_gait
-from plant_tools import UprightPlant
+from lfdkit.subspace.learning import GaitModel, LearningConfig, learn_gait
+from plant_tools import UprightPlant, synthetic_gait
 
 LAG = 4
 RHO_STAR = 0.7
@@ -55,9 +55,7 @@ class DelayedPhasePlant(UprightPlant):
 
 @pytest.fixture(scope="module")
 def gait():
-    t = np.linspace(0, 2 * np.pi, 60, endpoint=False)
-    angles = np.column_stack([np.cos(t), np.sin(t), 0.3 * np.cos(2 * t), 0.2 * np.sin(t + 0.5), 0.1 * np.cos(3 * t)])
-    return build_gait(angles, period_s=1.2, n_components=3, n_harmonics=3)
+    return synthetic_gait()
 
 
 def _run(gait, decision_steps, horizon, seed):
