@@ -68,3 +68,11 @@ def test_without_confirmation_any_stable_episode_counts(setup):
     assert not any("confirmation" in e["note"] for e in res.log)
     stable = [e.scale for e in res.episodes if not e.fell]
     assert res.max_stable_scale == pytest.approx(max(stable))
+
+
+@pytest.mark.parametrize("kwargs, name", [({"confirm_episodes": -1}, "confirm_episodes"), ({"min_gain": -0.5}, "min_gain"),
+                                          ({"min_gain": float("nan")}, "min_gain"), ({"decision_steps": 0}, "decision_steps"),
+                                          ({"horizon": 1.5}, "horizon"), ({"cadences": (1.0, -2.0)}, "cadences"), ({"cadences": ("fast",)}, "cadences")])
+def test_bad_learning_settings_are_refused_when_the_config_is_made(kwargs, name):
+    with pytest.raises(ValueError, match=f"LearningConfig.{name}"):
+        LearningConfig(**kwargs)

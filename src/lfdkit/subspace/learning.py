@@ -147,6 +147,20 @@ class LearningConfig:
     confirm_episodes: int = 1
     min_gain: float = 1.0
 
+    def __post_init__(self) -> None:
+        for name, low in (("decision_steps", 1), ("horizon", 1), ("explore_episodes", 0), ("confirm_episodes", 0), ("optimise_episodes", 1)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
+                raise ValueError(f"LearningConfig.{name} must be an integer >= {low}, got {v!r}")
+        if not (isinstance(self.min_gain, (int, float, np.floating)) and np.isfinite(self.min_gain) and self.min_gain >= 0):
+            raise ValueError(f"LearningConfig.min_gain must be a finite number >= 0, got {self.min_gain!r}")
+        try:
+            bad = [c for c in self.cadences if not (np.isfinite(float(c)) and float(c) > 0)]
+        except (TypeError, ValueError):
+            bad = [self.cadences]
+        if bad:
+            raise ValueError(f"LearningConfig.cadences must be positive numbers (multiples of the human's cadence), got {self.cadences!r}")
+
 
 @dataclass
 class LearningResult:
