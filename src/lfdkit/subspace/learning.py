@@ -189,7 +189,7 @@ class LearningResult:
         return None if self.best_episode is None else self.episodes[self.best_episode]
 
     def controller(self, gait: GaitModel, scale: float, control_dt: float, rng: Any = None) -> PredictiveController:
-        """The learned controller at ``scale``: the last predictor choosing actions around the learned ``g`` at the learned cadence."""
+        """The learned controller at ``scale``: the predictor of ``max_stable_scale`` choosing actions around the learned ``g`` at the learned cadence."""
         if self.predictor is None or self.embedding is None or self.config is None:
             raise ValueError("this learning run trained no predictor (it ended before its first optimised episode)")
         return _predictive_controller(self.predictor, _scaled_g(self.embedding, scale), self.space, self.cadence,

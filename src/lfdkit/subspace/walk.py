@@ -250,8 +250,8 @@ class WalkResult:
 
         A ``"refine"`` preset plays the learned correction times its
         ``correction_fraction`` (scaled with the pattern away from the scale it
-        was learned at); a ``"predictive"`` one is
-        the last predictor choosing actions at the learned cadence
+        was learned at); a ``"predictive"`` one is the predictor confirmed at
+        the learned scale choosing actions at the learned cadence
         (:meth:`lfdkit.subspace.learning.LearningResult.controller`).
         """
         if self.refinement is not None:
